@@ -1,0 +1,61 @@
+"""usvjax: a differentiable JAX simulator and gain tuner for unmanned surface vessels.
+
+The system is the CyberShip II model ship with the controllers, disturbances and
+trajectories of "Adaptive Sliding Mode Control Design for Nonlinear Unmanned Surface
+Vessel Using RBFNN and Disturbance-Observer"; DESIGN.md resolves the paper's garbled
+parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (the CLI does).
+"""
+
+from usvjax.controllers import (
+    ASMC,
+    CONTROLLERS,
+    DOB_SMC,
+    PID,
+    Controller,
+    ControllerOutput,
+    PIDGains,
+    SMCGains,
+    get_controller,
+    pid_gains,
+    smc_gains,
+)
+from usvjax.disturbances import (
+    DisturbanceParams,
+    disturbance,
+    environmental_force,
+    modelling_uncertainty,
+)
+from usvjax.metrics import AXES, Metrics, miac
+from usvjax.simulate import (
+    History,
+    LoopState,
+    SimulationResult,
+    StepSizeError,
+    check_step_size,
+    closed_loop_eigenvalues,
+    initial_state,
+    make_rollout,
+    simulate,
+)
+from usvjax.trajectories import SET1, SET2, TRAJECTORIES, Reference, Trajectory, get_trajectory
+from usvjax.vessel import (
+    PRESETS,
+    VesselParams,
+    cybership2,
+    earth_frame_matrices,
+    paper_table1,
+    vessel,
+    with_nonlinear_damping,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ASMC", "AXES", "CONTROLLERS", "DOB_SMC", "PID", "PRESETS", "SET1", "SET2", "TRAJECTORIES",
+    "Controller", "ControllerOutput", "DisturbanceParams", "History", "LoopState", "Metrics",
+    "PIDGains", "Reference", "SMCGains", "SimulationResult", "StepSizeError", "Trajectory",
+    "VesselParams", "check_step_size", "closed_loop_eigenvalues", "cybership2", "disturbance",
+    "earth_frame_matrices", "environmental_force", "get_controller", "get_trajectory",
+    "initial_state", "make_rollout", "miac", "modelling_uncertainty", "paper_table1",
+    "pid_gains", "simulate", "smc_gains", "vessel", "with_nonlinear_damping",
+]  # fmt: skip

@@ -1,0 +1,56 @@
+"""What every controller shares: the reference, the output, the interface, the errors.
+
+A controller is a pair of pure functions (``init``, ``law``) bundled in a
+:class:`Controller`. The closed loop integrates the controller's own state from the
+derivative that ``law`` returns: inside RK4 ("continuous" mode) or by one forward-Euler
+step per sample ("sampled" mode), DESIGN.md section 7.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax.numpy as jnp
+
+from usvjax.trajectories import Reference
+
+__all__ = ["Reference", "ControllerOutput", "Controller", "tracking_errors"]
+
+
+class ControllerOutput(NamedTuple):
+    """Body-frame control tau, and the controller's disturbance estimates.
+
+    ``d_s_hat`` (the observer (31)) and ``d_m_hat`` (the RBFNN (24)) are zero for a
+    controller without them, so every controller's history has the same shape.
+    """
+
+    tau: jnp.ndarray
+    d_s_hat: jnp.ndarray
+    d_m_hat: jnp.ndarray
+
+
+class Controller(NamedTuple):
+    """A controller as a pair of pure functions.
+
+    Attributes:
+        name: short label ("C2", "C3", "C4").
+        description: one line for tables and figures.
+        init: ``init(gains, model, eta0, eta_dot0) -> state`` (a pytree).
+        law: ``law(gains, model, state, ref, eta, eta_dot) -> (ControllerOutput, state_dot)``
+            where ``state_dot`` has the structure of ``state``.
+        default_gains: ``() -> gains``, the paper's section V values.
+        validate_gains: ``(gains) -> gains``, raising ``ValueError`` on bad values.
+    """
+
+    name: str
+    description: str
+    init: Callable[..., Any]
+    law: Callable[..., tuple[ControllerOutput, Any]]
+    default_gains: Callable[[], Any]
+    validate_gains: Callable[[Any], Any]
+
+
+def tracking_errors(ref: Reference, eta: jnp.ndarray, eta_dot: jnp.ndarray):
+    """e = eta - eta_d and e_dot = eta_dot - eta_d_dot (20); psi is not wrapped."""
+    return eta - ref.eta_d, eta_dot - ref.eta_d_dot

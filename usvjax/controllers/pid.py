@@ -1,0 +1,75 @@
+"""C2: the PID controller of section V, (43).
+
+``tau = R^T (Kp (eta_d - eta) + Kd (eta_d_dot - eta_dot) + Ki int(eta_d - eta) dt)``
+with the section V gains Kp = Kd = diag(100), Ki = diag(20). The integral is the
+controller's state; its derivative is ``eta_d - eta`` (so a sampled controller advances
+it by ``Ts * e_k``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+from usvjax._validation import check_finite
+from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
+from usvjax.vessel import rotation
+
+__all__ = ["PIDGains", "PIDState", "pid_gains", "PID"]
+
+
+class PIDGains(NamedTuple):
+    """Diagonals (3,) of Kp, Kd, Ki in (43)."""
+
+    Kp: jnp.ndarray
+    Kd: jnp.ndarray
+    Ki: jnp.ndarray
+
+
+class PIDState(NamedTuple):
+    integral: jnp.ndarray  # int (eta_d - eta) dt, (3,)
+
+
+def _diag3(value, name):
+    arr = jnp.broadcast_to(jnp.asarray(value, dtype=float), (3,))
+    check_finite(arr, name)
+    return jnp.array(arr)
+
+
+def validate_pid_gains(gains: PIDGains) -> PIDGains:
+    for field, value in gains._asdict().items():
+        check_finite(value, f"PID gain {field}")
+    return gains
+
+
+def pid_gains(Kp=100.0, Kd=100.0, Ki=20.0) -> PIDGains:
+    """PID gains; scalars broadcast to the three axes. Defaults: section V.
+
+    >>> from usvjax.controllers.pid import pid_gains
+    >>> pid_gains().Ki.tolist()
+    [20.0, 20.0, 20.0]
+    """
+    return PIDGains(_diag3(Kp, "Kp"), _diag3(Kd, "Kd"), _diag3(Ki, "Ki"))
+
+
+def _init(gains, model, eta0, eta_dot0) -> PIDState:
+    return PIDState(jnp.zeros_like(jnp.asarray(eta0, dtype=float)))
+
+
+def _law(gains: PIDGains, model, state: PIDState, ref, eta, eta_dot):
+    e, e_dot = tracking_errors(ref, eta, eta_dot)
+    earth_force = -gains.Kp * e - gains.Kd * e_dot + gains.Ki * state.integral
+    tau = rotation(eta[2]).T @ earth_force
+    zero = jnp.zeros_like(tau)
+    return ControllerOutput(tau, zero, zero), PIDState(-e)
+
+
+PID = Controller(
+    name="C2",
+    description="PID (43)",
+    init=_init,
+    law=_law,
+    default_gains=pid_gains,
+    validate_gains=validate_pid_gains,
+)

@@ -1,0 +1,91 @@
+"""Disturbances of section V, both earth frame, added on the right of (12).
+
+- ``d_m`` (44)-(46): "modelling uncertainty", a function of the state and reference.
+- ``d_s`` (47): slowly varying environmental force (wind, wave, current).
+
+Each is switchable and scaled per axis through :class:`DisturbanceParams`, whose
+leaves are arrays so a sweep can batch and randomise them.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+from usvjax._validation import check_finite
+from usvjax.trajectories import Reference
+
+__all__ = ["DisturbanceParams", "disturbance", "modelling_uncertainty", "environmental_force"]
+
+
+class DisturbanceParams(NamedTuple):
+    """Per-axis amplitude scales (0 switches a term off) and d_s phase offsets.
+
+    Attributes:
+        dm_scale: (3,) multiplies d_m (44)-(46) per axis [x, y, psi].
+        ds_scale: (3,) multiplies d_s (47) per axis (its constant part included).
+        ds_phase: (3, 2) radians added to the two harmonics of each axis of (47);
+            zero reproduces the paper.
+    """
+
+    dm_scale: jnp.ndarray
+    ds_scale: jnp.ndarray
+    ds_phase: jnp.ndarray
+
+
+def disturbance(
+    dm: bool | float = True, ds: bool | float = True, ds_phase=None
+) -> DisturbanceParams:
+    """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
+
+    >>> from usvjax import disturbance
+    >>> disturbance(dm=False).dm_scale.tolist()
+    [0.0, 0.0, 0.0]
+    """
+    dm_scale = jnp.broadcast_to(jnp.asarray(float(dm) if isinstance(dm, bool) else dm, float), (3,))
+    ds_scale = jnp.broadcast_to(jnp.asarray(float(ds) if isinstance(ds, bool) else ds, float), (3,))
+    phase = jnp.zeros((3, 2)) if ds_phase is None else jnp.asarray(ds_phase, float)
+    if phase.shape != (3, 2):
+        raise ValueError(f"ds_phase must have shape (3, 2), got {phase.shape}")
+    params = DisturbanceParams(jnp.array(dm_scale), jnp.array(ds_scale), phase)
+    for field, value in params._asdict().items():
+        check_finite(value, f"disturbance.{field}")
+    return params
+
+
+def modelling_uncertainty(
+    eta: jnp.ndarray, eta_dot: jnp.ndarray, ref: Reference, scale: jnp.ndarray
+) -> jnp.ndarray:
+    """d_m (44)-(46). The paper prints [d_mx d_my d_my]; the third entry is d_mpsi."""
+    qd, qd_dot = ref.eta_d, ref.eta_d_dot
+    a = jnp.array([2.0, 3.0, 0.4])  # cos(eta_d_dot) amplitudes
+    b = jnp.array([1.0, 1.0, 0.3])  # sin(eta_d)
+    c = jnp.array([2.0, 4.0, 4.0])  # sin(eta - eta_d)
+    d = jnp.array([2.0, 2.5, 2.0])  # cos(eta_dot - eta_d_dot)
+    dm = (
+        a * jnp.cos(qd_dot)
+        + b * jnp.sin(qd)
+        + c * jnp.sin(eta - qd)
+        + d * jnp.cos(eta_dot - qd_dot)
+    )
+    return scale * dm
+
+
+# (47): per axis, offset + A1 sin(w1 pi t + p1) + A2 cos(w2 pi t + p2).
+_DS_OFFSET = (15.0, 17.0, 7.0)
+_DS_SIN = ((0.2, 0.1, -1.0 / 3.0), (0.3, 0.2, 0.25), (0.5, 0.3, 1.0 / 6.0))  # (A, w, p/pi)
+_DS_COS = ((0.3, 0.3, 0.25), (0.4, 0.1, -1.0 / 6.0), (0.15, 0.2, -1.0 / 3.0))
+
+
+def environmental_force(t: jnp.ndarray, scale: jnp.ndarray, phase: jnp.ndarray) -> jnp.ndarray:
+    """d_s(t) (47), exactly as printed when ``phase`` is zero."""
+    off = jnp.array(_DS_OFFSET)
+    a1, w1, p1 = (jnp.array(col) for col in zip(*_DS_SIN, strict=True))
+    a2, w2, p2 = (jnp.array(col) for col in zip(*_DS_COS, strict=True))
+    ds = (
+        off
+        + a1 * jnp.sin(w1 * jnp.pi * t + p1 * jnp.pi + phase[:, 0])
+        + a2 * jnp.cos(w2 * jnp.pi * t + p2 * jnp.pi + phase[:, 1])
+    )
+    return scale * ds

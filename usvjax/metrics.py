@@ -1,0 +1,88 @@
+"""Tracking metrics: MIAC (48) per axis by the trapezoid rule, mean |tau|, max |e|.
+
+MIAC_j = (1 / (N dt)) * trapezoid integral of |e_j| over the grid t_k = k dt, k = 0..N
+(DESIGN.md section 7). Inside a rollout the sums run in the scan carry, so a
+metrics-only rollout needs O(1) memory whatever the horizon.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["Metrics", "miac", "trapezoid_mean", "AXES"]
+
+AXES = ("x", "y", "psi")
+
+
+class Metrics(NamedTuple):
+    """Per-axis metrics of one rollout; NaN where ``diverged`` is True.
+
+    Attributes:
+        miac: (3,) MIAC (48) of x_e, y_e, psi_e.
+        mean_abs_tau: (3,) trapezoid mean of |tau| (body frame: surge force, sway force,
+            yaw moment).
+        max_abs_e: (3,) max |e| over the grid.
+        diverged: bool, the state became non-finite or |e| exceeded the threshold.
+        t_diverged: time of that event, NaN if it did not happen.
+    """
+
+    miac: jnp.ndarray
+    mean_abs_tau: jnp.ndarray
+    max_abs_e: jnp.ndarray
+    diverged: jnp.ndarray
+    t_diverged: jnp.ndarray
+
+
+class _Accumulator(NamedTuple):
+    sum_abs_e: jnp.ndarray
+    sum_abs_tau: jnp.ndarray
+    max_abs_e: jnp.ndarray
+
+
+def init_accumulator(out0, dtype):
+    z = jnp.zeros(3, dtype)
+    return _Accumulator(z, z, z)
+
+
+def update_accumulator(acc: _Accumulator, e, tau) -> _Accumulator:
+    ae = jnp.abs(e)
+    return _Accumulator(acc.sum_abs_e + ae, acc.sum_abs_tau + jnp.abs(tau),
+                        jnp.maximum(acc.max_abs_e, ae))
+
+
+def finish_metrics(raw, n_intervals: int) -> Metrics:
+    """Close the running sums into trapezoid means.
+
+    ``acc`` holds sums over grid points 0..N-1; the trapezoid over 0..N is
+    ``sum_{0..N-1} + f_N/2 - f_0/2`` intervals-weighted, divided by N.
+    """
+    acc, out0, out_n, diverged, t_div = raw
+    e0, en = jnp.abs(out0.e), jnp.abs(out_n.e)
+    tau0, taun = jnp.abs(out0.tau), jnp.abs(out_n.tau)
+    miac_ = (acc.sum_abs_e + 0.5 * (en - e0)) / n_intervals
+    tau_ = (acc.sum_abs_tau + 0.5 * (taun - tau0)) / n_intervals
+    max_e = jnp.maximum(acc.max_abs_e, en)
+    nan = jnp.full_like(miac_, jnp.nan)
+    return Metrics(
+        jnp.where(diverged, nan, miac_),
+        jnp.where(diverged, nan, tau_),
+        jnp.where(diverged, nan, max_e),
+        diverged,
+        t_div,
+    )
+
+
+def trapezoid_mean(values, dt: float) -> np.ndarray:
+    """Trapezoid integral of ``values`` (N+1, ...) over a grid of spacing dt, over N dt."""
+    values = np.asarray(values)
+    n = values.shape[0] - 1
+    integral = dt * (values.sum(axis=0) - 0.5 * (values[0] + values[-1]))
+    return integral / (n * dt)
+
+
+def miac(e_history, dt: float) -> np.ndarray:
+    """MIAC (48) per axis from an (N+1, 3) history of tracking errors on a uniform grid."""
+    return trapezoid_mean(np.abs(np.asarray(e_history)), dt)

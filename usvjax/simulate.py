@@ -1,0 +1,458 @@
+"""The closed loop as one ODE, integrated by fixed-step RK4 inside ``jax.lax.scan``.
+
+Two modes (DESIGN.md section 7):
+
+- ``"continuous"`` (default): the controller is evaluated inside the right-hand side;
+  plant and controller states advance together by RK4 on the grid ``t_k = k dt``,
+  ``k = 0..N``, ``N = round(t_final / dt)``.
+- ``"sampled"``: at ``t_k = k Ts`` the controller reads (eta, eta_dot) and computes
+  ``tau_k`` and its state derivative; ``tau_k`` is held for ``Ts`` while the plant takes
+  ``Ts / dt`` RK4 substeps of ``dt``; then the controller state takes one forward-Euler
+  step of ``Ts``. Metrics are taken on the fine grid ``j dt``; the history at samples.
+
+:func:`make_rollout` builds a pure function of arrays only (gains, plant, model,
+disturbance, initial state), so ``jax.jit`` and ``jax.vmap`` compose over it without code
+changes and a new gain value never recompiles. :func:`simulate` is the validated,
+jitted convenience for one rollout.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+from typing import Any, NamedTuple
+
+import jax
+import jax.flatten_util
+import jax.numpy as jnp
+import numpy as np
+
+from usvjax._validation import check_finite
+from usvjax.controllers import Controller, get_controller
+from usvjax.disturbances import (
+    DisturbanceParams,
+    disturbance,
+    environmental_force,
+    modelling_uncertainty,
+)
+from usvjax.metrics import Metrics, finish_metrics, init_accumulator, update_accumulator
+from usvjax.trajectories import Trajectory, get_trajectory
+from usvjax.vessel import VesselParams, body_acceleration, cybership2, rotation, validate_vessel
+
+__all__ = [
+    "LoopState", "StepOutput", "History", "SimulationResult", "make_rollout", "simulate",
+    "closed_loop_rhs", "rk4_step", "grid_size", "check_step_size", "StepSizeError", "MODES",
+    "closed_loop_eigenvalues", "initial_state",
+]  # fmt: skip
+
+MODES = ("continuous", "sampled")
+#: A tracking error beyond this (m or rad) marks a rollout as diverged.
+DIVERGENCE_THRESHOLD = 1e3
+
+
+class StepSizeError(ValueError):
+    """dt is outside RK4's stability region for the closed loop's fastest mode."""
+
+
+class LoopState(NamedTuple):
+    """Closed-loop state: plant pose, plant body velocity, controller state."""
+
+    eta: jnp.ndarray
+    V: jnp.ndarray
+    ctrl: Any
+
+
+class StepOutput(NamedTuple):
+    """Everything recorded at one grid point (all earth frame except ``tau``)."""
+
+    t: jnp.ndarray
+    eta: jnp.ndarray
+    eta_dot: jnp.ndarray
+    eta_d: jnp.ndarray
+    e: jnp.ndarray
+    tau: jnp.ndarray
+    d_s: jnp.ndarray
+    d_s_hat: jnp.ndarray
+    d_m: jnp.ndarray
+    d_m_hat: jnp.ndarray
+
+
+History = StepOutput  # with a leading time axis
+
+
+class SimulationResult(NamedTuple):
+    metrics: Metrics
+    history: History | None
+
+
+def rk4_step(f, t, y, dt):
+    """One classical RK4 step of ``dy/dt = f(t, y)[0]``; returns (y_next, aux at (t, y))."""
+    k1, aux = f(t, y)
+
+    def stage(y0, k, c):
+        return jax.tree_util.tree_map(lambda a, b: a + c * b, y0, k)
+
+    k2, _ = f(t + 0.5 * dt, stage(y, k1, 0.5 * dt))
+    k3, _ = f(t + 0.5 * dt, stage(y, k2, 0.5 * dt))
+    k4, _ = f(t + dt, stage(y, k3, dt))
+    y_next = jax.tree_util.tree_map(
+        lambda y0, a, b, c, d: y0 + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + d), y, k1, k2, k3, k4
+    )
+    return y_next, aux
+
+
+def _plant_forces(trajectory, plant_dist, t, eta, eta_dot, ref):
+    d_m = modelling_uncertainty(eta, eta_dot, ref, plant_dist.dm_scale)
+    d_s = environmental_force(t, plant_dist.ds_scale, plant_dist.ds_phase)
+    return d_m, d_s
+
+
+def closed_loop_rhs(controller: Controller, trajectory: Trajectory, gains, plant: VesselParams,
+                    model: VesselParams, dist: DisturbanceParams):
+    """The continuous-mode right-hand side ``f(t, LoopState) -> (LoopState_dot, StepOutput)``.
+
+    The plant integrates (7) with the true ``plant`` parameters; the controller sees
+    only ``model`` (the nominal M0, C0, D0 of (12)).
+    """
+
+    def f(t, y: LoopState):
+        ref = trajectory(t)
+        R = rotation(y.eta[2])
+        eta_dot = R @ y.V
+        out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
+        d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
+        V_dot = body_acceleration(plant, y.eta[2], y.V, out.tau, d_m + d_s)
+        record = StepOutput(t, y.eta, eta_dot, ref.eta_d, y.eta - ref.eta_d, out.tau, d_s,
+                            out.d_s_hat, d_m, out.d_m_hat)
+        return LoopState(eta_dot, V_dot, ctrl_dot), record
+
+    return f
+
+
+def _plant_rhs(trajectory, plant, dist):
+    """Plant alone with tau held, for sampled mode: ``f((t, tau), (eta, V))``."""
+
+    def f(t, y, tau):
+        eta, V = y
+        ref = trajectory(t)
+        eta_dot = rotation(eta[2]) @ V
+        d_m, d_s = _plant_forces(trajectory, dist, t, eta, eta_dot, ref)
+        V_dot = body_acceleration(plant, eta[2], V, tau, d_m + d_s)
+        return (eta_dot, V_dot), (ref, eta_dot, d_m, d_s)
+
+    return f
+
+
+def grid_size(t_final: float, dt: float, mode: str = "continuous", ts: float | None = None):
+    """(number of steps or periods, substeps per period) of DESIGN.md section 7."""
+    if mode == "continuous":
+        return int(round(t_final / dt)), 1
+    substeps = int(round(ts / dt))
+    return int(round(t_final / ts)), substeps
+
+
+def _validate_static(dt, t_final, mode, ts):
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a positive finite number, got {dt!r}")
+    if not (math.isfinite(t_final) and t_final > 0):
+        raise ValueError(f"t_final must be a positive finite number, got {t_final!r}")
+    if mode == "sampled":
+        if ts is None or not (math.isfinite(ts) and ts > 0):
+            raise ValueError(f"sampled mode needs a positive sample time ts, got {ts!r}")
+        ratio = ts / dt
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            raise ValueError(f"ts = {ts} must be a whole multiple of dt = {dt} (ts/dt = {ratio:.6g})")
+    elif ts is not None:
+        raise ValueError("ts is only meaningful with mode='sampled'")
+    if dt > t_final:
+        raise ValueError(f"dt = {dt} is longer than the horizon t_final = {t_final}")
+
+
+def _finite_tree(tree):
+    leaves = jax.tree_util.tree_leaves(tree)
+    return functools.reduce(jnp.logical_and, [jnp.all(jnp.isfinite(x)) for x in leaves])
+
+
+def make_rollout(
+    controller: Controller | str,
+    trajectory: Trajectory | str,
+    *,
+    dt: float = 1e-3,
+    t_final: float | None = None,
+    mode: str = "continuous",
+    ts: float | None = None,
+    history: bool = False,
+    divergence_threshold: float = DIVERGENCE_THRESHOLD,
+):
+    """Build ``rollout(gains, plant, model, disturbance, eta0, eta_dot0)``, pure and unjitted.
+
+    Returns a function giving :class:`~usvjax.metrics.Metrics` (``history=False``: memory
+    independent of the horizon, running trapezoid sums inside the scan) or
+    ``(Metrics, History)``. Every argument of the returned function is an array pytree,
+    so compose ``jax.jit``/``jax.vmap`` freely.
+
+    >>> import jax, usvjax
+    >>> rollout = usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0)
+    >>> g, v = usvjax.pid_gains(), usvjax.cybership2()
+    >>> m = jax.jit(rollout)(g, v, v, usvjax.disturbance(), *usvjax.initial_state("SET1"))
+    >>> m.miac.shape
+    (3,)
+    """
+    controller = get_controller(controller)
+    trajectory = get_trajectory(trajectory)
+    t_final = trajectory.t_final if t_final is None else float(t_final)
+    _validate_static(dt, t_final, mode, ts)
+    n_steps, substeps = grid_size(t_final, dt, mode, ts)
+    n_fine = n_steps * substeps
+
+    def rollout(gains, plant, model, dist, eta0, eta_dot0):
+        eta0 = jnp.asarray(eta0, dtype=float)
+        eta_dot0 = jnp.asarray(eta_dot0, dtype=float)
+        dtype = eta0.dtype
+        ctrl0 = controller.init(gains, model, eta0, eta_dot0)
+        y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
+        if mode == "continuous":
+            metrics, hist = _continuous(controller, trajectory, gains, plant, model, dist, y0,
+                                        dt, n_steps, dtype, history, divergence_threshold)
+        else:
+            metrics, hist = _sampled(controller, trajectory, gains, plant, model, dist, y0,
+                                     dt, ts, n_steps, substeps, dtype, history,
+                                     divergence_threshold)
+        metrics = finish_metrics(metrics, n_fine)
+        return (metrics, hist) if history else metrics
+
+    rollout.n_steps = n_steps  # type: ignore[attr-defined]
+    rollout.substeps = substeps  # type: ignore[attr-defined]
+    rollout.t_final = t_final  # type: ignore[attr-defined]
+    return rollout
+
+
+def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold):
+    """Freeze the state and record the time at the first non-finite state or |e| > threshold."""
+    err_bad = jnp.any(jnp.abs(e) > threshold) | ~jnp.all(jnp.isfinite(e))
+    bad = err_bad | ~_finite_tree(y_next)
+    first = bad & ~diverged
+    t_div = jnp.where(first, jnp.where(err_bad, t, t_next), t_div)
+    diverged = diverged | bad
+    y_next = jax.tree_util.tree_map(lambda a, b: jnp.where(diverged, b, a), y_next, y)
+    return y_next, diverged, t_div
+
+
+def _continuous(controller, trajectory, gains, plant, model, dist, y0, dt, n_steps, dtype,
+                history, threshold):
+    f = closed_loop_rhs(controller, trajectory, gains, plant, model, dist)
+    _, out0 = f(jnp.zeros((), dtype), y0)
+    acc0 = init_accumulator(out0, dtype)
+
+    def step(carry, k):
+        y, acc, diverged, t_div = carry
+        t = k.astype(dtype) * dt
+        y_next, out = rk4_step(f, t, y, dt)
+        acc = update_accumulator(acc, out.e, out.tau)
+        y_next, diverged, t_div = _guard(y, y_next, out.e, t, t + dt, diverged, t_div, threshold)
+        return (y_next, acc, diverged, t_div), (out if history else None)
+
+    carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, dtype))
+    (y_n, acc, diverged, t_div), outs = jax.lax.scan(step, carry0, jnp.arange(n_steps))
+    _, out_n = f(jnp.asarray(n_steps, dtype) * dt, y_n)
+    metrics = (acc, out0, out_n, diverged, t_div)
+    hist = _append(outs, out_n) if history else None
+    return metrics, hist
+
+
+def _sampled(controller, trajectory, gains, plant, model, dist, y0, dt, ts, n_periods, substeps,
+             dtype, history, threshold):
+    plant_f = _plant_rhs(trajectory, plant, dist)
+
+    def sample(t, y):
+        ref = trajectory(t)
+        eta_dot = rotation(y.eta[2]) @ y.V
+        out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
+        return out, ctrl_dot, ref, eta_dot
+
+    def record(t, y, out, ref, eta_dot):
+        d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
+        return StepOutput(t, y.eta, eta_dot, ref.eta_d, y.eta - ref.eta_d, out.tau, d_s,
+                          out.d_s_hat, d_m, out.d_m_hat)
+
+    zero_t = jnp.zeros((), dtype)
+    out0_c, _, ref0, eta_dot0 = sample(zero_t, y0)
+    out0 = record(zero_t, y0, out0_c, ref0, eta_dot0)
+    acc0 = init_accumulator(out0, dtype)
+
+    def period(carry, k):
+        y, acc, diverged, t_div = carry
+        t_k = k.astype(dtype) * ts
+        out, ctrl_dot, ref, eta_dot = sample(t_k, y)
+
+        def substep(inner, j):
+            (eta, V), acc = inner
+            t = t_k + j.astype(dtype) * dt
+            (eta_n, V_n), (ref_j, _, _, _) = rk4_step(
+                lambda tt, yy: plant_f(tt, yy, out.tau), t, (eta, V), dt
+            )
+            acc = update_accumulator(acc, eta - ref_j.eta_d, out.tau)
+            return ((eta_n, V_n), acc), None
+
+        ((eta_n, V_n), acc), _ = jax.lax.scan(substep, ((y.eta, y.V), acc), jnp.arange(substeps))
+        ctrl_n = jax.tree_util.tree_map(lambda c, cd: c + ts * cd, y.ctrl, ctrl_dot)
+        y_next = LoopState(eta_n, V_n, ctrl_n)
+        y_next, diverged, t_div = _guard(y, y_next, y.eta - ref.eta_d, t_k, t_k + ts, diverged,
+                                         t_div, threshold)
+        rec = record(t_k, y, out, ref, eta_dot) if history else None
+        return (y_next, acc, diverged, t_div), rec
+
+    carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, dtype))
+    (y_n, acc, diverged, t_div), outs = jax.lax.scan(period, carry0, jnp.arange(n_periods))
+    t_n = jnp.asarray(n_periods, dtype) * ts
+    out_nc, _, ref_n, eta_dot_n = sample(t_n, y_n)
+    out_n = record(t_n, y_n, out_nc, ref_n, eta_dot_n)
+    metrics = (acc, out0, out_n, diverged, t_div)
+    hist = _append(outs, out_n) if history else None
+    return metrics, hist
+
+
+def _append(outs, last):
+    return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b[None]]), outs, last)
+
+
+# ----------------------------------------------------------------------------- step size
+
+def _rk4_amplification(z: np.ndarray) -> np.ndarray:
+    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+
+
+def _max_stable_dt(eigs: np.ndarray) -> float:
+    """Largest dt for which every decaying mode stays inside RK4's stability region."""
+    eigs = eigs[eigs.real < -1e-12]
+    if eigs.size == 0:
+        return math.inf
+    lo, hi = 0.0, 3.0 / np.max(np.abs(eigs))
+    while np.all(_rk4_amplification(eigs * hi) <= 1.0):
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if np.all(_rk4_amplification(eigs * mid) <= 1.0):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def closed_loop_eigenvalues(controller, trajectory, gains, model) -> np.ndarray:
+    """Eigenvalues of the closed loop's Jacobian on the reference at t = 0.
+
+    Linearised with the nominal model as plant and no disturbance, inside sat's boundary
+    layer: this is where the sliding-mode loop is fastest, (Kv + xi/Delta) over the inertia.
+    """
+    controller = get_controller(controller)
+    trajectory = get_trajectory(trajectory)
+    ref0 = trajectory(0.0)
+    eta0, eta_dot0 = ref0.eta_d, ref0.eta_d_dot
+    ctrl0 = controller.init(gains, model, eta0, eta_dot0)
+    y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
+    f = closed_loop_rhs(controller, trajectory, gains, model, model, disturbance(False, False))
+    flat, unravel = jax.flatten_util.ravel_pytree(y0)
+    jac = jax.jacfwd(lambda z: jax.flatten_util.ravel_pytree(f(0.0, unravel(z))[0])[0])(flat)
+    return np.linalg.eigvals(np.asarray(jac, dtype=float))
+
+
+def check_step_size(controller, trajectory, gains, model, dt, mode="continuous", ts=None,
+                    warn_only=False) -> float:
+    """Refuse a dt outside RK4's stability region for the closed loop; return the bound.
+
+    In continuous mode the whole loop is integrated by RK4, so ``dt`` must resolve the
+    fastest closed-loop mode. In sampled mode RK4 integrates the plant alone (slow), and
+    a sample time ``Ts`` with ``Ts |lambda_max| > 2`` gets a warning: the held control
+    then over-corrects every sample and the loop chatters (as the paper's gains do at
+    Ts = 0.01 s) or diverges.
+    """
+    eigs = closed_loop_eigenvalues(controller, trajectory, gains, model)
+    fastest = float(np.max(np.abs(eigs)))
+    bound = _max_stable_dt(eigs)
+    if mode == "continuous" and dt > bound:
+        msg = (f"dt = {dt:g} s is outside RK4's stability region for these gains: the fastest "
+               f"closed-loop eigenvalue has |lambda| = {fastest:.4g} 1/s, so dt must be "
+               f"<= {bound:.3g} s (use a smaller dt or mode='sampled')")
+        if warn_only:
+            warnings.warn(msg, stacklevel=2)
+        else:
+            raise StepSizeError(msg)
+    if mode == "sampled" and ts * fastest > 2.0:
+        warnings.warn(
+            f"ts = {ts:g} s with the fastest closed-loop mode |lambda| = {fastest:.4g} 1/s "
+            f"(ts*|lambda| = {ts * fastest:.2f} > 2): expect chattering or divergence",
+            stacklevel=2,
+        )
+    return bound
+
+
+# ----------------------------------------------------------------------------- convenience
+
+def initial_state(trajectory: Trajectory | str):
+    """(eta0, eta_dot0) of the paper for a trajectory, as arrays."""
+    trajectory = get_trajectory(trajectory)
+    return jnp.asarray(trajectory.eta0, dtype=float), jnp.asarray(trajectory.eta_dot0, dtype=float)
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold):
+    return jax.jit(make_rollout(controller, trajectory, dt=dt, t_final=t_final, mode=mode, ts=ts,
+                                history=history, divergence_threshold=threshold))
+
+
+def simulate(
+    controller: Controller | str = "C4",
+    trajectory: Trajectory | str = "SET1",
+    *,
+    gains=None,
+    plant: VesselParams | None = None,
+    model: VesselParams | None = None,
+    dist: DisturbanceParams | None = None,
+    eta0=None,
+    eta_dot0=None,
+    dt: float = 1e-3,
+    t_final: float | None = None,
+    mode: str = "continuous",
+    ts: float | None = None,
+    history: bool = True,
+    check_dt: bool = True,
+) -> SimulationResult:
+    """Validate the inputs, then run one jitted rollout.
+
+    Defaults: the paper's section V gains, the ``cybership2`` preset for both the plant
+    and the controller's model, both disturbances on, the paper's initial state.
+
+    >>> import usvjax
+    >>> res = usvjax.simulate("C2", "SET1", dt=1e-2, t_final=2.0)
+    >>> bool(res.metrics.diverged)
+    False
+    """
+    controller = get_controller(controller)
+    trajectory = get_trajectory(trajectory)
+    if not jax.config.jax_enable_x64:
+        warnings.warn("float32: the sliding-mode errors (~1e-4 m) are below float32's resolution "
+                      "at these positions; enable jax_enable_x64 for trustworthy MIAC",
+                      stacklevel=2)
+    gains = controller.default_gains() if gains is None else controller.validate_gains(gains)
+    plant = cybership2() if plant is None else validate_vessel(plant, "plant")
+    model = plant if model is None else validate_vessel(model, "model")
+    dist = disturbance() if dist is None else dist
+    for field, value in dist._asdict().items():
+        check_finite(value, f"disturbance.{field}")
+    d_eta0, d_eta_dot0 = initial_state(trajectory)
+    eta0 = d_eta0 if eta0 is None else jnp.asarray(eta0, dtype=float)
+    eta_dot0 = d_eta_dot0 if eta_dot0 is None else jnp.asarray(eta_dot0, dtype=float)
+    check_finite(eta0, "eta0")
+    check_finite(eta_dot0, "eta_dot0")
+    t_final = trajectory.t_final if t_final is None else float(t_final)
+    _validate_static(dt, t_final, mode, ts)
+    if check_dt:
+        check_step_size(controller, trajectory, gains, model, dt, mode, ts)
+    fn = _compiled(controller, trajectory, float(dt), t_final, mode,
+                   None if ts is None else float(ts), history, DIVERGENCE_THRESHOLD)
+    out = fn(gains, plant, model, dist, eta0, eta_dot0)
+    return SimulationResult(*out) if history else SimulationResult(out, None)

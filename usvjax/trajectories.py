@@ -1,0 +1,117 @@
+"""Reference trajectories SET1 (50)-(52) and SET2 (53)-(55), analytic and jittable.
+
+Each trajectory maps time to a :class:`Reference` (eta_d, eta_d_dot, eta_d_ddot) with no
+Python branching on the traced time: SET2's pieces are rows of a coefficient table
+selected by index, so one evaluation costs one sin/cos pair whatever the piece.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+__all__ = ["Reference", "Trajectory", "SET1", "SET2", "TRAJECTORIES", "set1_reference",
+           "set2_reference", "SET2_JOINTS", "get_trajectory"]
+
+
+class Reference(NamedTuple):
+    """Desired pose and its first two time derivatives, earth frame."""
+
+    eta_d: jnp.ndarray
+    eta_d_dot: jnp.ndarray
+    eta_d_ddot: jnp.ndarray
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A named reference with its horizon and the paper's initial state.
+
+    Static (hashable) configuration: the rollout is compiled once per trajectory.
+    ``eta0``/``eta_dot0`` are defaults; a rollout takes the initial state as arrays so a
+    batch of initial offsets needs no recompilation.
+    """
+
+    name: str
+    reference: Callable[[jnp.ndarray], Reference]
+    t_final: float
+    eta0: tuple[float, float, float]
+    eta_dot0: tuple[float, float, float]
+
+    def __call__(self, t) -> Reference:
+        return self.reference(t)
+
+    def with_horizon(self, t_final: float) -> Trajectory:
+        """The same reference over a different (e.g. shorter) horizon."""
+        if not (t_final > 0 and math.isfinite(t_final)):
+            raise ValueError(f"t_final must be a positive finite number, got {t_final!r}")
+        return replace(self, t_final=float(t_final))
+
+
+_SET1_SPEED = 3.0 * math.sqrt(2.0) / 2.0
+
+
+def set1_reference(t) -> Reference:
+    """SET1 (50)-(52): x_d = y_d = (3 sqrt(2)/2) t, psi_d = pi/4."""
+    t = jnp.asarray(t, dtype=float)
+    eta_d = jnp.stack([_SET1_SPEED * t, _SET1_SPEED * t, jnp.full_like(t, math.pi / 4)])
+    eta_d_dot = jnp.stack([jnp.full_like(t, _SET1_SPEED), jnp.full_like(t, _SET1_SPEED),
+                           jnp.zeros_like(t)])
+    return Reference(eta_d, eta_d_dot, jnp.zeros_like(eta_d))
+
+
+_PI = math.pi
+#: Start times of SET2's pieces: 0, T1..T5; T6 = 40 + 10 pi ends the run.
+SET2_JOINTS = (0.0, 10.0, 10.0 + 5 * _PI, 20.0 + 5 * _PI, 30.0 + 5 * _PI, 30.0 + 10 * _PI)
+_SET2_T6 = 40.0 + 10 * _PI
+
+# Each piece, in local time k = t - T_i (DESIGN.md section 5):
+#   x_d   = x0 + A cos(w k)
+#   y_d   = y0 + v0 k + q k^2 + A sin(w k)
+#   psi_d = psi0 + w k
+# Lines have A = w = 0; arcs have v0 = q = 0 and w = 0.2. Columns: x0, y0, v0, q, A, w, psi0.
+_SET2_TABLE = (
+    (15.0, 0.0, 5.0, -0.1, 0.0, 0.0, _PI / 2),  # [0, T1]
+    (0.0, 40.0, 0.0, 0.0, 15.0, 0.2, _PI / 2),  # (T1, T2]: y_d reconstructed semicircle
+    (-15.0, 40.0, -3.0, -0.1, 0.0, 0.0, 3 * _PI / 2),  # (T2, T3]
+    (-15.0, 0.0, -5.0, 0.1, 0.0, 0.0, 3 * _PI / 2),  # (T3, T4]
+    (0.0, -40.0, 0.0, 0.0, -15.0, 0.2, 3 * _PI / 2),  # (T4, T5]
+    (15.0, -40.0, 3.0, 0.1, 0.0, 0.0, 5 * _PI / 2),  # (T5, T6]
+)
+
+
+def set2_reference(t) -> Reference:
+    """SET2 (53)-(55) as reconstructed in DESIGN.md section 5 (C1 in position and velocity).
+
+    Pieces are closed on the right: (T_i, T_{i+1}], the first is [0, T1].
+    """
+    t = jnp.asarray(t, dtype=float)
+    joints = jnp.array(SET2_JOINTS)
+    piece = jnp.sum(t > joints[1:]).astype(jnp.int32)
+    x0, y0, v0, q, A, w, psi0 = jnp.array(_SET2_TABLE)[piece]
+    k = t - joints[piece]
+    c, s = jnp.cos(w * k), jnp.sin(w * k)
+    eta_d = jnp.stack([x0 + A * c, y0 + v0 * k + q * k**2 + A * s, psi0 + w * k])
+    eta_d_dot = jnp.stack([-A * w * s, v0 + 2 * q * k + A * w * c, w])
+    eta_d_ddot = jnp.stack([-A * w**2 * c, 2 * q - A * w**2 * s, jnp.zeros_like(t)])
+    return Reference(eta_d, eta_d_dot, eta_d_ddot)
+
+
+SET1 = Trajectory("SET1", set1_reference, 40.0, (0.0, 0.0, _PI / 4),
+                  (3 * math.cos(_PI / 4), 3 * math.sin(_PI / 4), 0.0))
+SET2 = Trajectory("SET2", set2_reference, _SET2_T6, (15.0, 0.0, _PI / 2), (0.0, 5.0, 0.0))
+
+TRAJECTORIES = {"SET1": SET1, "SET2": SET2}
+
+
+def get_trajectory(name: str | Trajectory) -> Trajectory:
+    """Look up a trajectory by name ("SET1", "SET2"), passing a Trajectory through."""
+    if isinstance(name, Trajectory):
+        return name
+    try:
+        return TRAJECTORIES[name.upper()]
+    except (KeyError, AttributeError):
+        raise ValueError(f"unknown trajectory {name!r}; choose one of {sorted(TRAJECTORIES)}") from None

@@ -1,0 +1,253 @@
+"""CyberShip II vessel model: parameters, the matrices (8)-(10) and the earth frame (12).
+
+Everything here is a pure function of a :class:`VesselParams` pytree whose leaves are
+arrays, so a batch of perturbed vessels is just a batched ``VesselParams`` under
+``jax.vmap``.
+
+Conventions (DESIGN.md sections 1-3): earth-frame pose ``eta = [x, y, psi]``, body
+velocity ``V = [u, v, r]``, ``eta_dot = R(psi) V`` (5)-(6); ``psi`` is never wrapped.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+from usvjax._validation import check_finite, check_positive
+
+__all__ = [
+    "VesselParams",
+    "PRESETS",
+    "vessel",
+    "cybership2",
+    "paper_table1",
+    "with_nonlinear_damping",
+    "rotation",
+    "rotation_rate_skew",
+    "mass_matrix",
+    "mass_matrix_inverse",
+    "coriolis_matrix",
+    "damping_matrix",
+    "body_acceleration",
+    "earth_frame_matrices",
+    "validate_vessel",
+]
+
+
+class VesselParams(NamedTuple):
+    """Rigid-body, added-mass and damping coefficients of a 3-DOF surface vessel.
+
+    Names follow the paper's Table 1 (SNAME notation): ``X_udot`` is X_u-dot, etc.
+    The nonlinear-damping coefficients (DESIGN.md section 2, Skjetne et al. 2004) are
+    named with the absolute value dropped: ``X_uu`` is X_|u|u, ``Y_rv`` is Y_|r|v, and so
+    on. They are zero in both presets (the paper uses linear damping only); use
+    :func:`with_nonlinear_damping` for the richer "true plant".
+    """
+
+    m: jnp.ndarray
+    Iz: jnp.ndarray
+    xg: jnp.ndarray
+    X_udot: jnp.ndarray
+    Y_vdot: jnp.ndarray
+    Y_rdot: jnp.ndarray
+    N_vdot: jnp.ndarray
+    N_rdot: jnp.ndarray
+    X_u: jnp.ndarray
+    Y_v: jnp.ndarray
+    Y_r: jnp.ndarray
+    N_v: jnp.ndarray
+    N_r: jnp.ndarray
+    X_uu: jnp.ndarray
+    X_uuu: jnp.ndarray
+    Y_vv: jnp.ndarray
+    Y_rv: jnp.ndarray
+    Y_vr: jnp.ndarray
+    Y_rr: jnp.ndarray
+    N_vv: jnp.ndarray
+    N_rv: jnp.ndarray
+    N_vr: jnp.ndarray
+    N_rr: jnp.ndarray
+
+
+_ZERO_NONLINEAR = dict(
+    X_uu=0.0, X_uuu=0.0, Y_vv=0.0, Y_rv=0.0, Y_vr=0.0, Y_rr=0.0,
+    N_vv=0.0, N_rv=0.0, N_vr=0.0, N_rr=0.0,
+)  # fmt: skip
+
+#: Skjetne, Smogeli & Fossen (2004), the paper's refs [39], [40] (DESIGN.md section 2).
+_CYBERSHIP2 = dict(
+    m=23.8, Iz=1.76, xg=0.046,
+    X_udot=-2.0, Y_vdot=-10.0, Y_rdot=0.0, N_vdot=0.0, N_rdot=-1.0,
+    X_u=-0.72253, Y_v=-0.88965, Y_r=-7.25, N_v=0.0313, N_r=-1.9,
+    **_ZERO_NONLINEAR,
+)  # fmt: skip
+
+#: Table 1 exactly as printed; its blank N_vdot is set equal to Y_rdot so M' is symmetric.
+_PAPER_TABLE1 = dict(_CYBERSHIP2, Y_rdot=-0.1, N_vdot=-0.1, N_rdot=-0.1)
+
+#: Nonlinear damping of the same 2004 source (DESIGN.md section 2).
+NONLINEAR_DAMPING = dict(
+    X_uu=-1.32742, X_uuu=-5.86643, Y_vv=-36.47287, Y_rv=-0.805, Y_vr=-0.845, Y_rr=-3.45,
+    N_vv=3.95645, N_rv=0.130, N_vr=0.080, N_rr=-0.75,
+)  # fmt: skip
+
+PRESETS: dict[str, dict[str, float]] = {"cybership2": _CYBERSHIP2, "paper_table1": _PAPER_TABLE1}
+
+
+def validate_vessel(params: VesselParams, name: str = "vessel") -> VesselParams:
+    """Reject non-finite values, non-positive m or Iz, and a singular M'.
+
+    Works on a single vessel or a batch (every leaf with a leading batch axis).
+    Traced values are skipped: validation happens at the edge, on concrete numbers.
+    """
+    for field, value in params._asdict().items():
+        check_finite(value, f"{name}.{field}")
+    check_positive(params.m, f"{name}.m (mass)")
+    check_positive(params.Iz, f"{name}.Iz (yaw inertia)")
+    try:
+        m_body = np.asarray(mass_matrix(params))
+    except Exception:  # traced: nothing to check here
+        return params
+    m_body = m_body.reshape(-1, 3, 3)
+    det = np.linalg.det(m_body)
+    scale = np.prod(np.abs(np.diagonal(m_body, axis1=1, axis2=2)), axis=1)
+    if np.any(np.abs(det) <= 1e-12 * np.maximum(scale, 1e-300)):
+        raise ValueError(
+            f"{name}: the inertia matrix M' (8) is singular (det = {det.min():.3g}); "
+            "check the added-mass coefficients X_udot, Y_vdot, Y_rdot, N_vdot, N_rdot"
+        )
+    return params
+
+
+def vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
+    """Build validated vessel parameters from a preset, with optional overrides.
+
+    Args:
+        preset: ``"cybership2"`` (default, Skjetne et al. 2004) or ``"paper_table1"``
+            (Table 1 as printed).
+        **overrides: any :class:`VesselParams` field, e.g. ``m=25.0``.
+
+    >>> from usvjax import vessel
+    >>> float(vessel("cybership2", m=25.0).m)
+    25.0
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"unknown vessel preset {preset!r}; choose one of {sorted(PRESETS)}")
+    unknown = set(overrides) - set(VesselParams._fields)
+    if unknown:
+        raise ValueError(f"unknown vessel parameter(s) {sorted(unknown)}")
+    values = dict(PRESETS[preset], **overrides)
+    params = VesselParams(**{k: jnp.asarray(v, dtype=float) for k, v in values.items()})
+    return validate_vessel(params, name=f"vessel({preset!r})")
+
+
+def cybership2(**overrides: float) -> VesselParams:
+    """The default CyberShip II preset (DESIGN.md section 2)."""
+    return vessel("cybership2", **overrides)
+
+
+def paper_table1(**overrides: float) -> VesselParams:
+    """Table 1 of the paper as printed (N_vdot := Y_rdot), DESIGN.md section 2."""
+    return vessel("paper_table1", **overrides)
+
+
+def with_nonlinear_damping(params: VesselParams) -> VesselParams:
+    """Return ``params`` with the 2004 source's nonlinear damping switched on."""
+    return params._replace(
+        **{k: jnp.full_like(getattr(params, k), v) for k, v in NONLINEAR_DAMPING.items()}
+    )
+
+
+def rotation(psi: jnp.ndarray) -> jnp.ndarray:
+    """R(psi), body to earth frame (6)."""
+    c, s = jnp.cos(psi), jnp.sin(psi)
+    zero, one = jnp.zeros_like(psi), jnp.ones_like(psi)
+    return jnp.array([[c, -s, zero], [s, c, zero], [zero, zero, one]])
+
+
+def rotation_rate_skew(r: jnp.ndarray) -> jnp.ndarray:
+    """S(r) = R^T R_dot = [[0,-r,0],[r,0,0],[0,0,0]] (DESIGN.md section 3)."""
+    zero = jnp.zeros_like(r)
+    return jnp.array([[zero, -r, zero], [r, zero, zero], [zero, zero, zero]])
+
+
+def _mass_entries(p: VesselParams):
+    m11 = p.m - p.X_udot
+    m22 = p.m - p.Y_vdot
+    m23 = p.m * p.xg - p.Y_rdot
+    m32 = p.m * p.xg - p.N_vdot
+    m33 = p.Iz - p.N_rdot
+    return m11, m22, m23, m32, m33
+
+
+def mass_matrix(p: VesselParams) -> jnp.ndarray:
+    """M' (8): rigid-body plus added mass, body frame."""
+    m11, m22, m23, m32, m33 = _mass_entries(p)
+    zero = jnp.zeros_like(m11)
+    return jnp.array([[m11, zero, zero], [zero, m22, m23], [zero, m32, m33]])
+
+
+def mass_matrix_inverse(p: VesselParams) -> jnp.ndarray:
+    """M'^-1 in closed form (surge decoupled, a 2x2 block in sway-yaw).
+
+    Cheaper and exact compared to a general 3x3 solve inside the integrator.
+    """
+    m11, m22, m23, m32, m33 = _mass_entries(p)
+    det = m22 * m33 - m23 * m32
+    zero = jnp.zeros_like(m11)
+    return jnp.array(
+        [[1.0 / m11, zero, zero], [zero, m33 / det, -m23 / det], [zero, -m32 / det, m22 / det]]
+    )
+
+
+def coriolis_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
+    """C'(V) (9), skew-symmetric, built from the entries m11, m22, m23 of M'."""
+    m11, m22, m23, _, _ = _mass_entries(p)
+    u, v, r = V[0], V[1], V[2]
+    c13 = -m22 * v - m23 * r
+    c23 = m11 * u
+    zero = jnp.zeros_like(u)
+    return jnp.array([[zero, zero, c13], [zero, zero, c23], [-c13, -c23, zero]])
+
+
+def damping_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
+    """D'(V) (10), plus the optional nonlinear terms of DESIGN.md section 2.
+
+    With the nonlinear coefficients zero (both presets) this is the paper's constant
+    ``D' = -[[X_u,0,0],[0,Y_v,Y_r],[0,N_v,N_r]]``.
+    """
+    u, v, r = V[0], V[1], V[2]
+    au, av, ar = jnp.abs(u), jnp.abs(v), jnp.abs(r)
+    d11 = -p.X_u - p.X_uu * au - p.X_uuu * u**2
+    d22 = -p.Y_v - p.Y_vv * av - p.Y_rv * ar
+    d23 = -p.Y_r - p.Y_vr * av - p.Y_rr * ar
+    d32 = -p.N_v - p.N_vv * av - p.N_rv * ar
+    d33 = -p.N_r - p.N_vr * av - p.N_rr * ar
+    zero = jnp.zeros_like(d11)
+    return jnp.array([[d11, zero, zero], [zero, d22, d23], [zero, d32, d33]])
+
+
+def body_acceleration(
+    p: VesselParams, psi: jnp.ndarray, V: jnp.ndarray, tau: jnp.ndarray, d_earth: jnp.ndarray
+) -> jnp.ndarray:
+    """V_dot from the body-frame ODE (7): M' V_dot + C'V + D'V = tau + R^T d.
+
+    ``d_earth`` is the earth-frame disturbance d_m + d_s added on the right of (12).
+    """
+    rhs = tau + rotation(psi).T @ d_earth - coriolis_matrix(p, V) @ V - damping_matrix(p, V) @ V
+    return mass_matrix_inverse(p) @ rhs
+
+
+def earth_frame_matrices(p: VesselParams, psi: jnp.ndarray, V: jnp.ndarray):
+    """(M0, C0, D0) of the Lagrange form (12).
+
+    ``M0 = R M' R^T``, ``C0 = R (C'(V) - M' S(r)) R^T``, ``D0 = R D' R^T``.
+    """
+    R = rotation(psi)
+    Mb = mass_matrix(p)
+    M0 = R @ Mb @ R.T
+    C0 = R @ (coriolis_matrix(p, V) - Mb @ rotation_rate_skew(V[2])) @ R.T
+    D0 = R @ damping_matrix(p, V) @ R.T
+    return M0, C0, D0

@@ -23,7 +23,9 @@ def _concrete(value):
 def check_finite(value, name: str) -> None:
     arr = _concrete(value)
     if arr is not None and not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr if arr.size <= 12 else '(array with NaN/inf)'}")
+        raise ValueError(
+            f"{name} must be finite, got {arr if arr.size <= 12 else '(array with NaN/inf)'}"
+        )
 
 
 def check_positive(value, name: str) -> None:

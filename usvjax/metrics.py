@@ -49,8 +49,9 @@ def init_accumulator(out0, dtype):
 
 def update_accumulator(acc: _Accumulator, e, tau) -> _Accumulator:
     ae = jnp.abs(e)
-    return _Accumulator(acc.sum_abs_e + ae, acc.sum_abs_tau + jnp.abs(tau),
-                        jnp.maximum(acc.max_abs_e, ae))
+    return _Accumulator(
+        acc.sum_abs_e + ae, acc.sum_abs_tau + jnp.abs(tau), jnp.maximum(acc.max_abs_e, ae)
+    )
 
 
 def finish_metrics(raw, n_intervals: int) -> Metrics:

@@ -108,8 +108,14 @@ def _plant_forces(trajectory, plant_dist, t, eta, eta_dot, ref):
     return d_m, d_s
 
 
-def closed_loop_rhs(controller: Controller, trajectory: Trajectory, gains, plant: VesselParams,
-                    model: VesselParams, dist: DisturbanceParams):
+def closed_loop_rhs(
+    controller: Controller,
+    trajectory: Trajectory,
+    gains,
+    plant: VesselParams,
+    model: VesselParams,
+    dist: DisturbanceParams,
+):
     """The continuous-mode right-hand side ``f(t, LoopState) -> (LoopState_dot, StepOutput)``.
 
     The plant integrates (7) with the true ``plant`` parameters; the controller sees
@@ -123,8 +129,18 @@ def closed_loop_rhs(controller: Controller, trajectory: Trajectory, gains, plant
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
         d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
         V_dot = body_acceleration(plant, y.eta[2], y.V, out.tau, d_m + d_s)
-        record = StepOutput(t, y.eta, eta_dot, ref.eta_d, y.eta - ref.eta_d, out.tau, d_s,
-                            out.d_s_hat, d_m, out.d_m_hat)
+        record = StepOutput(
+            t,
+            y.eta,
+            eta_dot,
+            ref.eta_d,
+            y.eta - ref.eta_d,
+            out.tau,
+            d_s,
+            out.d_s_hat,
+            d_m,
+            out.d_m_hat,
+        )
         return LoopState(eta_dot, V_dot, ctrl_dot), record
 
     return f
@@ -164,7 +180,9 @@ def _validate_static(dt, t_final, mode, ts):
             raise ValueError(f"sampled mode needs a positive sample time ts, got {ts!r}")
         ratio = ts / dt
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-            raise ValueError(f"ts = {ts} must be a whole multiple of dt = {dt} (ts/dt = {ratio:.6g})")
+            raise ValueError(
+                f"ts = {ts} must be a whole multiple of dt = {dt} (ts/dt = {ratio:.6g})"
+            )
     elif ts is not None:
         raise ValueError("ts is only meaningful with mode='sampled'")
     if dt > t_final:
@@ -215,12 +233,37 @@ def make_rollout(
         ctrl0 = controller.init(gains, model, eta0, eta_dot0)
         y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
         if mode == "continuous":
-            metrics, hist = _continuous(controller, trajectory, gains, plant, model, dist, y0,
-                                        dt, n_steps, dtype, history, divergence_threshold)
+            metrics, hist = _continuous(
+                controller,
+                trajectory,
+                gains,
+                plant,
+                model,
+                dist,
+                y0,
+                dt,
+                n_steps,
+                dtype,
+                history,
+                divergence_threshold,
+            )
         else:
-            metrics, hist = _sampled(controller, trajectory, gains, plant, model, dist, y0,
-                                     dt, ts, n_steps, substeps, dtype, history,
-                                     divergence_threshold)
+            metrics, hist = _sampled(
+                controller,
+                trajectory,
+                gains,
+                plant,
+                model,
+                dist,
+                y0,
+                dt,
+                ts,
+                n_steps,
+                substeps,
+                dtype,
+                history,
+                divergence_threshold,
+            )
         metrics = finish_metrics(metrics, n_fine)
         return (metrics, hist) if history else metrics
 
@@ -241,8 +284,9 @@ def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold):
     return y_next, diverged, t_div
 
 
-def _continuous(controller, trajectory, gains, plant, model, dist, y0, dt, n_steps, dtype,
-                history, threshold):
+def _continuous(
+    controller, trajectory, gains, plant, model, dist, y0, dt, n_steps, dtype, history, threshold
+):
     f = closed_loop_rhs(controller, trajectory, gains, plant, model, dist)
     _, out0 = f(jnp.zeros((), dtype), y0)
     acc0 = init_accumulator(out0, dtype)
@@ -263,8 +307,22 @@ def _continuous(controller, trajectory, gains, plant, model, dist, y0, dt, n_ste
     return metrics, hist
 
 
-def _sampled(controller, trajectory, gains, plant, model, dist, y0, dt, ts, n_periods, substeps,
-             dtype, history, threshold):
+def _sampled(
+    controller,
+    trajectory,
+    gains,
+    plant,
+    model,
+    dist,
+    y0,
+    dt,
+    ts,
+    n_periods,
+    substeps,
+    dtype,
+    history,
+    threshold,
+):
     plant_f = _plant_rhs(trajectory, plant, dist)
 
     def sample(t, y):
@@ -275,8 +333,18 @@ def _sampled(controller, trajectory, gains, plant, model, dist, y0, dt, ts, n_pe
 
     def record(t, y, out, ref, eta_dot):
         d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
-        return StepOutput(t, y.eta, eta_dot, ref.eta_d, y.eta - ref.eta_d, out.tau, d_s,
-                          out.d_s_hat, d_m, out.d_m_hat)
+        return StepOutput(
+            t,
+            y.eta,
+            eta_dot,
+            ref.eta_d,
+            y.eta - ref.eta_d,
+            out.tau,
+            d_s,
+            out.d_s_hat,
+            d_m,
+            out.d_m_hat,
+        )
 
     zero_t = jnp.zeros((), dtype)
     out0_c, _, ref0, eta_dot0 = sample(zero_t, y0)
@@ -300,8 +368,9 @@ def _sampled(controller, trajectory, gains, plant, model, dist, y0, dt, ts, n_pe
         ((eta_n, V_n), acc), _ = jax.lax.scan(substep, ((y.eta, y.V), acc), jnp.arange(substeps))
         ctrl_n = jax.tree_util.tree_map(lambda c, cd: c + ts * cd, y.ctrl, ctrl_dot)
         y_next = LoopState(eta_n, V_n, ctrl_n)
-        y_next, diverged, t_div = _guard(y, y_next, y.eta - ref.eta_d, t_k, t_k + ts, diverged,
-                                         t_div, threshold)
+        y_next, diverged, t_div = _guard(
+            y, y_next, y.eta - ref.eta_d, t_k, t_k + ts, diverged, t_div, threshold
+        )
         rec = record(t_k, y, out, ref, eta_dot) if history else None
         return (y_next, acc, diverged, t_div), rec
 
@@ -320,6 +389,7 @@ def _append(outs, last):
 
 
 # ----------------------------------------------------------------------------- step size
+
 
 def _rk4_amplification(z: np.ndarray) -> np.ndarray:
     return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
@@ -360,8 +430,9 @@ def closed_loop_eigenvalues(controller, trajectory, gains, model) -> np.ndarray:
     return np.linalg.eigvals(np.asarray(jac, dtype=float))
 
 
-def check_step_size(controller, trajectory, gains, model, dt, mode="continuous", ts=None,
-                    warn_only=False) -> float:
+def check_step_size(
+    controller, trajectory, gains, model, dt, mode="continuous", ts=None, warn_only=False
+) -> float:
     """Refuse a dt outside RK4's stability region for the closed loop; return the bound.
 
     In continuous mode the whole loop is integrated by RK4, so ``dt`` must resolve the
@@ -374,9 +445,11 @@ def check_step_size(controller, trajectory, gains, model, dt, mode="continuous",
     fastest = float(np.max(np.abs(eigs)))
     bound = _max_stable_dt(eigs)
     if mode == "continuous" and dt > bound:
-        msg = (f"dt = {dt:g} s is outside RK4's stability region for these gains: the fastest "
-               f"closed-loop eigenvalue has |lambda| = {fastest:.4g} 1/s, so dt must be "
-               f"<= {bound:.3g} s (use a smaller dt or mode='sampled')")
+        msg = (
+            f"dt = {dt:g} s is outside RK4's stability region for these gains: the fastest "
+            f"closed-loop eigenvalue has |lambda| = {fastest:.4g} 1/s, so dt must be "
+            f"<= {bound:.3g} s (use a smaller dt or mode='sampled')"
+        )
         if warn_only:
             warnings.warn(msg, stacklevel=2)
         else:
@@ -392,6 +465,7 @@ def check_step_size(controller, trajectory, gains, model, dt, mode="continuous",
 
 # ----------------------------------------------------------------------------- convenience
 
+
 def initial_state(trajectory: Trajectory | str):
     """(eta0, eta_dot0) of the paper for a trajectory, as arrays."""
     trajectory = get_trajectory(trajectory)
@@ -400,8 +474,18 @@ def initial_state(trajectory: Trajectory | str):
 
 @functools.lru_cache(maxsize=64)
 def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold):
-    return jax.jit(make_rollout(controller, trajectory, dt=dt, t_final=t_final, mode=mode, ts=ts,
-                                history=history, divergence_threshold=threshold))
+    return jax.jit(
+        make_rollout(
+            controller,
+            trajectory,
+            dt=dt,
+            t_final=t_final,
+            mode=mode,
+            ts=ts,
+            history=history,
+            divergence_threshold=threshold,
+        )
+    )
 
 
 def simulate(
@@ -434,9 +518,11 @@ def simulate(
     controller = get_controller(controller)
     trajectory = get_trajectory(trajectory)
     if not jax.config.jax_enable_x64:
-        warnings.warn("float32: the sliding-mode errors (~1e-4 m) are below float32's resolution "
-                      "at these positions; enable jax_enable_x64 for trustworthy MIAC",
-                      stacklevel=2)
+        warnings.warn(
+            "float32: the sliding-mode errors (~1e-4 m) are below float32's resolution "
+            "at these positions; enable jax_enable_x64 for trustworthy MIAC",
+            stacklevel=2,
+        )
     gains = controller.default_gains() if gains is None else controller.validate_gains(gains)
     plant = cybership2() if plant is None else validate_vessel(plant, "plant")
     model = plant if model is None else validate_vessel(model, "model")
@@ -452,7 +538,15 @@ def simulate(
     _validate_static(dt, t_final, mode, ts)
     if check_dt:
         check_step_size(controller, trajectory, gains, model, dt, mode, ts)
-    fn = _compiled(controller, trajectory, float(dt), t_final, mode,
-                   None if ts is None else float(ts), history, DIVERGENCE_THRESHOLD)
+    fn = _compiled(
+        controller,
+        trajectory,
+        float(dt),
+        t_final,
+        mode,
+        None if ts is None else float(ts),
+        history,
+        DIVERGENCE_THRESHOLD,
+    )
     out = fn(gains, plant, model, dist, eta0, eta_dot0)
     return SimulationResult(*out) if history else SimulationResult(out, None)

@@ -14,8 +14,17 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-__all__ = ["Reference", "Trajectory", "SET1", "SET2", "TRAJECTORIES", "set1_reference",
-           "set2_reference", "SET2_JOINTS", "get_trajectory"]
+__all__ = [
+    "Reference",
+    "Trajectory",
+    "SET1",
+    "SET2",
+    "TRAJECTORIES",
+    "set1_reference",
+    "set2_reference",
+    "SET2_JOINTS",
+    "get_trajectory",
+]
 
 
 class Reference(NamedTuple):
@@ -58,8 +67,9 @@ def set1_reference(t) -> Reference:
     """SET1 (50)-(52): x_d = y_d = (3 sqrt(2)/2) t, psi_d = pi/4."""
     t = jnp.asarray(t, dtype=float)
     eta_d = jnp.stack([_SET1_SPEED * t, _SET1_SPEED * t, jnp.full_like(t, math.pi / 4)])
-    eta_d_dot = jnp.stack([jnp.full_like(t, _SET1_SPEED), jnp.full_like(t, _SET1_SPEED),
-                           jnp.zeros_like(t)])
+    eta_d_dot = jnp.stack(
+        [jnp.full_like(t, _SET1_SPEED), jnp.full_like(t, _SET1_SPEED), jnp.zeros_like(t)]
+    )
     return Reference(eta_d, eta_d_dot, jnp.zeros_like(eta_d))
 
 
@@ -100,8 +110,13 @@ def set2_reference(t) -> Reference:
     return Reference(eta_d, eta_d_dot, eta_d_ddot)
 
 
-SET1 = Trajectory("SET1", set1_reference, 40.0, (0.0, 0.0, _PI / 4),
-                  (3 * math.cos(_PI / 4), 3 * math.sin(_PI / 4), 0.0))
+SET1 = Trajectory(
+    "SET1",
+    set1_reference,
+    40.0,
+    (0.0, 0.0, _PI / 4),
+    (3 * math.cos(_PI / 4), 3 * math.sin(_PI / 4), 0.0),
+)
 SET2 = Trajectory("SET2", set2_reference, _SET2_T6, (15.0, 0.0, _PI / 2), (0.0, 5.0, 0.0))
 
 TRAJECTORIES = {"SET1": SET1, "SET2": SET2}
@@ -114,4 +129,6 @@ def get_trajectory(name: str | Trajectory) -> Trajectory:
     try:
         return TRAJECTORIES[name.upper()]
     except (KeyError, AttributeError):
-        raise ValueError(f"unknown trajectory {name!r}; choose one of {sorted(TRAJECTORIES)}") from None
+        raise ValueError(
+            f"unknown trajectory {name!r}; choose one of {sorted(TRAJECTORIES)}"
+        ) from None

@@ -26,8 +26,13 @@ def observer_initial_state(H: jnp.ndarray, eta_dot0: jnp.ndarray) -> jnp.ndarray
 
 
 def observer_derivative(
-    H: jnp.ndarray, M0_inv: jnp.ndarray, C0: jnp.ndarray, D0: jnp.ndarray,
-    eta_dot: jnp.ndarray, R_tau: jnp.ndarray, d_s_hat: jnp.ndarray,
+    H: jnp.ndarray,
+    M0_inv: jnp.ndarray,
+    C0: jnp.ndarray,
+    D0: jnp.ndarray,
+    eta_dot: jnp.ndarray,
+    R_tau: jnp.ndarray,
+    d_s_hat: jnp.ndarray,
 ) -> jnp.ndarray:
     """Z_dot (31) with L = H^-1 M0^-1 (32)."""
     return (M0_inv @ ((C0 + D0) @ eta_dot - R_tau - d_s_hat)) / H

@@ -80,8 +80,15 @@ def validate_smc_gains(g: SMCGains) -> SMCGains:
 
 
 def smc_gains(
-    K=10.0, Kv=100.0, xi=100.0, H=0.1309, delta=0.1, Delta=0.1,
-    centres=None, width=10.0, n_nodes: int = 5,
+    K=10.0,
+    Kv=100.0,
+    xi=100.0,
+    H=0.1309,
+    delta=0.1,
+    Delta=0.1,
+    centres=None,
+    width=10.0,
+    n_nodes: int = 5,
 ) -> SMCGains:
     """Gains for C3/C4; scalars broadcast to the three axes. Defaults: section V.
 
@@ -116,7 +123,11 @@ def _make_law(use_rbf: bool):
         M0, C0, D0 = earth_frame_matrices(model, psi, V)
         e, e_dot = tracking_errors(ref, eta, eta_dot)
         s = gains.K * e + e_dot
-        rho = M0 @ (gains.K * e_dot - ref.eta_d_ddot) - C0 @ (ref.eta_d_dot - gains.K * e) - D0 @ eta_dot
+        rho = (
+            M0 @ (gains.K * e_dot - ref.eta_d_ddot)
+            - C0 @ (ref.eta_d_dot - gains.K * e)
+            - D0 @ eta_dot
+        )
         d_s_hat = observer_estimate(state.Z, gains.H, eta_dot)
         if use_rbf:
             h = rbf_features(rbf_input(ref, e, e_dot), gains.centres, gains.width)

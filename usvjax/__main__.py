@@ -1,0 +1,5 @@
+import sys
+
+from usvjax.cli import main
+
+sys.exit(main())

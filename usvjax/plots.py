@@ -1,0 +1,122 @@
+"""Figures of section V (Figs 4-11) from rollout histories. Matplotlib, Agg backend."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["paper_figures", "tracking_figure", "control_figure", "estimate_figure"]
+
+_AXIS_LABELS = ("x_e [m]", "y_e [m]", "psi_e [rad]")
+_COLORS = {"C1": "tab:purple", "C2": "tab:orange", "C3": "tab:green", "C4": "tab:blue"}
+
+
+def _decimate(hist, max_points: int = 4000):
+    n = np.asarray(hist.t).shape[0]
+    stride = max(1, n // max_points)
+    return {k: np.asarray(v)[::stride] for k, v in hist._asdict().items()}
+
+
+def tracking_figure(per_ctrl: dict, trajectory: str, path: Path) -> Path:
+    """Figs 4/8: (a) path in the plane, (b) |tracking errors| over time, per controller."""
+    fig = plt.figure(figsize=(12, 7))
+    ax_path = fig.add_subplot(1, 2, 1)
+    err_axes = [fig.add_subplot(3, 2, 2 * i + 2) for i in range(3)]
+    ref_drawn = False
+    for name, res in per_ctrl.items():
+        h = _decimate(res.history)
+        if not ref_drawn:
+            ax_path.plot(h["eta_d"][:, 0], h["eta_d"][:, 1], "k--", lw=1.5, label="reference")
+            ref_drawn = True
+        ax_path.plot(h["eta"][:, 0], h["eta"][:, 1], color=_COLORS.get(name), lw=1, label=name)
+        for j, ax in enumerate(err_axes):
+            ax.semilogy(h["t"], np.maximum(np.abs(h["e"][:, j]), 1e-9), color=_COLORS.get(name),
+                        lw=0.8, label=name)
+    ax_path.set(xlabel="x [m]", ylabel="y [m]", title=f"{trajectory}: path (a)", aspect="equal")
+    ax_path.legend()
+    for j, ax in enumerate(err_axes):
+        ax.set_ylabel("|" + _AXIS_LABELS[j].split(" ")[0] + "|")
+        ax.grid(True, which="major", alpha=0.3)
+    err_axes[0].set_title(f"{trajectory}: tracking errors (b), log scale")
+    err_axes[0].legend(ncol=4, fontsize=8)
+    err_axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def control_figure(res, name: str, trajectory: str, path: Path) -> Path:
+    """Figs 5/9: control inputs tau (body frame)."""
+    h = _decimate(res.history)
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for j, (ax, lab) in enumerate(zip(axes, ("tau_x [N]", "tau_y [N]", "tau_n [N m]"),
+                                      strict=True)):
+        ax.plot(h["t"], h["tau"][:, j], lw=0.8)
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axes[0].set_title(f"{trajectory}: control input of {name}")
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def estimate_figure(res, name: str, trajectory: str, path: Path, which: str) -> Path:
+    """Figs 6/10 (``which="dob"``) and 7/11 (``which="rbf"``): estimate against truth.
+
+    The observer (31) estimates the lumped d_s + d_m (see (35)), so its figure shows
+    both the true d_s and d_s + d_m.
+    """
+    h = _decimate(res.history)
+    fig, axes = plt.subplots(3, 2, figsize=(12, 7), sharex=True)
+    for j in range(3):
+        ax, ax_err = axes[j, 0], axes[j, 1]
+        if which == "dob":
+            est, true = h["d_s_hat"][:, j], h["d_s"][:, j]
+            lumped = true + h["d_m"][:, j]
+            ax.plot(h["t"], lumped, color="tab:gray", lw=0.8, label="true d_s + d_m")
+            label_est, label_true = "observer d_s_hat (31)", "true d_s (47)"
+        else:
+            est, true = h["d_m_hat"][:, j], h["d_m"][:, j]
+            label_est, label_true = "RBFNN d_m_hat (24)", "true d_m (44)-(46)"
+        ax.plot(h["t"], true, color="tab:red", lw=1, label=label_true)
+        ax.plot(h["t"], est, color="tab:blue", lw=1, label=label_est)
+        ax_err.plot(h["t"], true - est, color="k", lw=0.8)
+        ax.set_ylabel(("x", "y", "psi")[j])
+        ax.grid(alpha=0.3)
+        ax_err.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    title = "disturbance observer" if which == "dob" else "RBFNN approximation"
+    axes[0, 0].set_title(f"{trajectory}, {name}: {title}")
+    axes[0, 1].set_title("truth - estimate")
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def paper_figures(results: dict, out: Path) -> list[Path]:
+    """Write every figure of section V that the available controllers allow."""
+    out = Path(out)
+    paths = []
+    for trajectory, per_ctrl in results.items():
+        paths.append(tracking_figure(per_ctrl, trajectory, out / f"{trajectory}_tracking.png"))
+        focus = "C4" if "C4" in per_ctrl else next(iter(per_ctrl))
+        res = per_ctrl[focus]
+        paths.append(control_figure(res, focus, trajectory, out / f"{trajectory}_control_{focus}.png"))
+        if focus in ("C3", "C4"):
+            paths.append(estimate_figure(res, focus, trajectory,
+                                         out / f"{trajectory}_observer_{focus}.png", "dob"))
+        if focus == "C4":
+            paths.append(estimate_figure(res, focus, trajectory,
+                                         out / f"{trajectory}_rbfnn_{focus}.png", "rbf"))
+    return paths

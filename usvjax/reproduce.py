@@ -1,0 +1,215 @@
+"""Reproduce the paper's section V: SET1/SET2 for every controller, Tables 2 and 3, Figs 4-11.
+
+The paper's printed values (DESIGN.md section 8) always stand beside ours. Table 3 has
+no numbers in the paper's text, only C4 as a percentage of the other controllers, so
+that is what Table 3 compares.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from usvjax.controllers import CONTROLLERS, PAPER_CONTROLLERS, get_controller
+from usvjax.metrics import AXES
+from usvjax.simulate import simulate
+from usvjax.trajectories import TRAJECTORIES
+from usvjax.vessel import PRESETS, vessel
+
+__all__ = ["PAPER_TABLE2", "PAPER_TABLE3_PERCENT", "ReproduceConfig", "reproduce"]
+
+#: Table 2 (SET1) as printed: MIAC of x_e, y_e, psi_e.
+PAPER_TABLE2 = {
+    "C1": (0.0190, 0.0226, 0.0152),
+    "C2": (0.0246, 0.0275, 0.0364),
+    "C3": (0.0022, 0.0018, 0.0015),
+    "C4": (0.0018, 0.0014, 0.0011),
+}
+#: Table 3 (SET2) in the text: C4's MIAC as a percentage of each other controller's.
+PAPER_TABLE3_PERCENT = {
+    "C1": (0.013, 0.022, 0.48),
+    "C2": (0.082, 0.318, 0.49),
+    "C3": (10.0, 41.3, 15.1),
+}
+
+
+@dataclass
+class ReproduceConfig:
+    out: str = "results"
+    dt: float = 1e-3
+    preset: str = "cybership2"
+    mode: str = "continuous"
+    ts: float | None = None
+    t_final: float | None = None  # truncate every trajectory (smoke tests)
+    figures: bool = True
+    controllers: tuple[str, ...] = field(default_factory=lambda: tuple(CONTROLLERS))
+    gains: dict | None = None  # per-controller overrides, {"C4": {"Kv": 50.0}}
+
+
+def _progress(msg: str, quiet: bool = False) -> None:
+    if not quiet:
+        print(msg, file=sys.stderr, flush=True)
+
+
+def _fmt(v: float | None) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "n/a"
+    return f"{v:.4g}" if abs(v) >= 1e-3 else f"{v:.3e}"
+
+
+def run_all(cfg: ReproduceConfig, quiet: bool = False):
+    """Simulate every (trajectory, controller); return results with histories."""
+    plant = vessel(cfg.preset)
+    runs = [(tr, c) for tr in TRAJECTORIES for c in cfg.controllers]
+    results: dict[str, dict[str, object]] = {tr: {} for tr in TRAJECTORIES}
+    for i, (tr_name, c_name) in enumerate(runs, 1):
+        controller = get_controller(c_name)
+        gains = None
+        if cfg.gains and c_name in cfg.gains:
+            gains = controller.default_gains(**cfg.gains[c_name])
+        t0 = time.perf_counter()
+        res = simulate(controller, tr_name, gains=gains, plant=plant, model=plant, dt=cfg.dt,
+                       t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts, history=True)
+        miac = np.asarray(res.metrics.miac)
+        elapsed = time.perf_counter() - t0
+        status = (f"DIVERGED at t = {float(res.metrics.t_diverged):.3f} s"
+                  if bool(res.metrics.diverged) else
+                  "MIAC " + " ".join(f"{a}={_fmt(float(v))}" for a, v in zip(AXES, miac,
+                                                                             strict=True)))
+        _progress(f"[{i}/{len(runs)}] {tr_name} {c_name}: {status}  ({elapsed:.1f} s)", quiet)
+        results[tr_name][c_name] = res
+    return results
+
+
+def miac_table(results) -> dict:
+    """The miac.json payload: {"SET1": {"C2": {"x":..,"y":..,"psi":..}, ...}, ...}.
+
+    A diverged rollout has null values and its divergence time under "diverged_at".
+    """
+    table: dict = {}
+    for tr, per_ctrl in results.items():
+        table[tr] = {}
+        for c, res in per_ctrl.items():
+            m = res.metrics
+            if bool(m.diverged):
+                entry = {a: None for a in AXES} | {"diverged_at": float(m.t_diverged)}
+            else:
+                entry = {a: float(v) for a, v in zip(AXES, np.asarray(m.miac), strict=True)}
+            table[tr][c] = entry
+    return table
+
+
+def _table2_rows(miac: dict):
+    rows = []
+    for c in PAPER_CONTROLLERS:
+        ours = miac["SET1"].get(c)
+        for j, a in enumerate(AXES):
+            paper = PAPER_TABLE2[c][j]
+            if ours is None:
+                rows.append((c, a, "not yet", paper, ""))
+            elif ours[a] is None:
+                rows.append((c, a, f"diverged at t={ours['diverged_at']:.2f}", paper, ""))
+            else:
+                rows.append((c, a, ours[a], paper, ours[a] / paper))
+    return rows
+
+
+def _table3_rows(miac: dict):
+    """SET2: our MIAC, and C4 as a percentage of each controller, ours beside the paper's."""
+    rows = []
+    c4 = miac["SET2"].get("C4")
+    for c in PAPER_CONTROLLERS:
+        ours = miac["SET2"].get(c)
+        for j, a in enumerate(AXES):
+            paper_pct = PAPER_TABLE3_PERCENT.get(c, (None,) * 3)[j]
+            if ours is None:
+                rows.append((c, a, "not yet", "", paper_pct))
+                continue
+            if ours[a] is None:
+                rows.append((c, a, f"diverged at t={ours['diverged_at']:.2f}", "", paper_pct))
+                continue
+            pct = ""
+            if c != "C4" and c4 is not None and c4[a] is not None:
+                pct = 100.0 * c4[a] / ours[a]
+            rows.append((c, a, ours[a], pct, paper_pct))
+    return rows
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return _fmt(v)
+    return "" if v is None else str(v)
+
+
+def _write_table(path_stem: Path, header, rows, title: str, notes: list[str]) -> str:
+    with open(path_stem.with_suffix(".csv"), "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for r in rows:
+            w.writerow(["" if v is None else v for v in r])
+    lines = [f"## {title}", "", "| " + " | ".join(header) + " |",
+             "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_cell(v) for v in r) + " |" for r in rows]
+    lines += [""] + notes
+    text = "\n".join(lines) + "\n"
+    path_stem.with_suffix(".md").write_text(text)
+    return text
+
+
+def write_tables(miac: dict, out: Path, cfg: ReproduceConfig) -> str:
+    setup = (f"Setup: preset `{cfg.preset}`, dt = {cfg.dt:g} s, mode `{cfg.mode}`"
+             + (f", Ts = {cfg.ts:g} s" if cfg.ts else "")
+             + (f", horizon truncated to {cfg.t_final:g} s" if cfg.t_final else "")
+             + "; RBFNN n = 5, c_j = (-1 + 0.5 (j-1)) * ones(12), b = 10, W_hat(0) = 0; "
+               "observer Z(0) = -H^-1 eta_dot(0). C1 arrives with issue 3.")
+    t2 = _write_table(
+        out / "table2",
+        ["controller", "axis", "MIAC (ours)", "MIAC (paper)", "ours / paper"],
+        _table2_rows(miac), "Table 2: MIAC on SET1, ours beside the paper's", [setup],
+    )
+    t3 = _write_table(
+        out / "table3",
+        ["controller", "axis", "MIAC (ours)", "C4 as % of this (ours)", "C4 as % (paper)"],
+        _table3_rows(miac), "Table 3: MIAC on SET2 (the paper prints only C4 as % of others)",
+        [setup],
+    )
+    return t2 + "\n" + t3
+
+
+def reproduce(cfg: ReproduceConfig, quiet: bool = False, print_tables: bool = True) -> dict:
+    """Run the experiment, write miac.json, tables and figures to ``cfg.out``; return miac."""
+    if cfg.preset not in PRESETS:
+        raise ValueError(f"unknown preset {cfg.preset!r}; choose one of {sorted(PRESETS)}")
+    out = Path(cfg.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as err:
+        raise ValueError(f"cannot write to output folder {str(out)!r}: {err}") from None
+    t0 = time.perf_counter()
+    results = run_all(cfg, quiet)
+    miac = miac_table(results)
+    (out / "miac.json").write_text(json.dumps(miac, indent=2) + "\n")
+    tables = write_tables(miac, out, cfg)
+    if cfg.figures:
+        from usvjax import plots
+
+        _progress("writing figures ...", quiet)
+        paths = plots.paper_figures(results, out)
+        _progress(f"wrote {len(paths)} figures to {out}", quiet)
+    wall = time.perf_counter() - t0
+    meta = asdict(cfg) | {"wall_time_s": wall}
+    (out / "config.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    if print_tables:
+        print(tables)
+    _progress(f"done in {wall:.1f} s; results in {out}/", quiet)
+    return miac

@@ -43,8 +43,8 @@ from usvjax.vessel import (
     VesselParams,
     cybership2,
     earth_frame_matrices,
+    make_vessel,
     paper_table1,
-    vessel,
     with_nonlinear_damping,
 )
 
@@ -57,5 +57,5 @@ __all__ = [
     "VesselParams", "check_step_size", "closed_loop_eigenvalues", "cybership2", "disturbance",
     "earth_frame_matrices", "environmental_force", "get_controller", "get_trajectory",
     "initial_state", "make_rollout", "miac", "modelling_uncertainty", "paper_table1",
-    "pid_gains", "simulate", "smc_gains", "vessel", "with_nonlinear_damping",
+    "pid_gains", "simulate", "smc_gains", "make_vessel", "with_nonlinear_damping",
 ]  # fmt: skip

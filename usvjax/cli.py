@@ -29,16 +29,32 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="reproduce the paper's Tables 2/3 and Figs 4-11")
     rep.add_argument("--out", default="results", help="output folder (default: results)")
     rep.add_argument("--dt", type=_positive_float, default=1e-3, help="RK4 step [s] (1e-3)")
-    rep.add_argument("--preset", default="cybership2", choices=sorted(PRESETS),
-                     help="vessel preset for plant and model (default: cybership2)")
+    rep.add_argument(
+        "--preset",
+        default="cybership2",
+        choices=sorted(PRESETS),
+        help="vessel preset for plant and model (default: cybership2)",
+    )
     rep.add_argument("--mode", default="continuous", choices=["continuous", "sampled"])
-    rep.add_argument("--ts", type=_positive_float, default=None,
-                     help="controller sample time [s] for --mode sampled (default 0.01)")
-    rep.add_argument("--t-final", type=_positive_float, default=None,
-                     help="truncate every trajectory to this horizon [s] (quick checks)")
+    rep.add_argument(
+        "--ts",
+        type=_positive_float,
+        default=None,
+        help="controller sample time [s] for --mode sampled (default 0.01)",
+    )
+    rep.add_argument(
+        "--t-final",
+        type=_positive_float,
+        default=None,
+        help="truncate every trajectory to this horizon [s] (quick checks)",
+    )
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    rep.add_argument("--gains", type=Path, default=None,
-                     help='JSON of per-controller gain overrides, e.g. {"C4": {"Kv": 50}}')
+    rep.add_argument(
+        "--gains",
+        type=Path,
+        default=None,
+        help='JSON of per-controller gain overrides, e.g. {"C4": {"Kv": 50}}',
+    )
     rep.add_argument("--json", action="store_true", help="print miac.json to stdout")
     return parser
 
@@ -74,9 +90,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.mode == "continuous" and ts is not None:
             parser.error("--ts needs --mode sampled")
         try:
-            cfg = ReproduceConfig(out=str(args.out), dt=args.dt, preset=args.preset,
-                                  mode=args.mode, ts=ts, t_final=args.t_final,
-                                  figures=not args.no_figures, gains=_load_gains(args.gains))
+            cfg = ReproduceConfig(
+                out=str(args.out),
+                dt=args.dt,
+                preset=args.preset,
+                mode=args.mode,
+                ts=ts,
+                t_final=args.t_final,
+                figures=not args.no_figures,
+                gains=_load_gains(args.gains),
+            )
             miac = reproduce(cfg, print_tables=not args.json)
         except ValueError as err:  # bad input: a message, not a traceback
             print(f"usvjax reproduce: error: {err}", file=sys.stderr)

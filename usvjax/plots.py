@@ -35,8 +35,13 @@ def tracking_figure(per_ctrl: dict, trajectory: str, path: Path) -> Path:
             ref_drawn = True
         ax_path.plot(h["eta"][:, 0], h["eta"][:, 1], color=_COLORS.get(name), lw=1, label=name)
         for j, ax in enumerate(err_axes):
-            ax.semilogy(h["t"], np.maximum(np.abs(h["e"][:, j]), 1e-9), color=_COLORS.get(name),
-                        lw=0.8, label=name)
+            ax.semilogy(
+                h["t"],
+                np.maximum(np.abs(h["e"][:, j]), 1e-9),
+                color=_COLORS.get(name),
+                lw=0.8,
+                label=name,
+            )
     ax_path.set(xlabel="x [m]", ylabel="y [m]", title=f"{trajectory}: path (a)", aspect="equal")
     ax_path.legend()
     for j, ax in enumerate(err_axes):
@@ -55,8 +60,9 @@ def control_figure(res, name: str, trajectory: str, path: Path) -> Path:
     """Figs 5/9: control inputs tau (body frame)."""
     h = _decimate(res.history)
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for j, (ax, lab) in enumerate(zip(axes, ("tau_x [N]", "tau_y [N]", "tau_n [N m]"),
-                                      strict=True)):
+    for j, (ax, lab) in enumerate(
+        zip(axes, ("tau_x [N]", "tau_y [N]", "tau_n [N m]"), strict=True)
+    ):
         ax.plot(h["t"], h["tau"][:, j], lw=0.8)
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
@@ -112,11 +118,19 @@ def paper_figures(results: dict, out: Path) -> list[Path]:
         paths.append(tracking_figure(per_ctrl, trajectory, out / f"{trajectory}_tracking.png"))
         focus = "C4" if "C4" in per_ctrl else next(iter(per_ctrl))
         res = per_ctrl[focus]
-        paths.append(control_figure(res, focus, trajectory, out / f"{trajectory}_control_{focus}.png"))
+        paths.append(
+            control_figure(res, focus, trajectory, out / f"{trajectory}_control_{focus}.png")
+        )
         if focus in ("C3", "C4"):
-            paths.append(estimate_figure(res, focus, trajectory,
-                                         out / f"{trajectory}_observer_{focus}.png", "dob"))
+            paths.append(
+                estimate_figure(
+                    res, focus, trajectory, out / f"{trajectory}_observer_{focus}.png", "dob"
+                )
+            )
         if focus == "C4":
-            paths.append(estimate_figure(res, focus, trajectory,
-                                         out / f"{trajectory}_rbfnn_{focus}.png", "rbf"))
+            paths.append(
+                estimate_figure(
+                    res, focus, trajectory, out / f"{trajectory}_rbfnn_{focus}.png", "rbf"
+                )
+            )
     return paths

@@ -21,7 +21,7 @@ from usvjax.controllers import CONTROLLERS, PAPER_CONTROLLERS, get_controller
 from usvjax.metrics import AXES
 from usvjax.simulate import simulate
 from usvjax.trajectories import TRAJECTORIES
-from usvjax.vessel import PRESETS, vessel
+from usvjax.vessel import PRESETS, make_vessel
 
 __all__ = ["PAPER_TABLE2", "PAPER_TABLE3_PERCENT", "ReproduceConfig", "reproduce"]
 
@@ -66,7 +66,7 @@ def _fmt(v: float | None) -> str:
 
 def run_all(cfg: ReproduceConfig, quiet: bool = False):
     """Simulate every (trajectory, controller); return results with histories."""
-    plant = vessel(cfg.preset)
+    plant = make_vessel(cfg.preset)
     runs = [(tr, c) for tr in TRAJECTORIES for c in cfg.controllers]
     results: dict[str, dict[str, object]] = {tr: {} for tr in TRAJECTORIES}
     for i, (tr_name, c_name) in enumerate(runs, 1):
@@ -75,14 +75,26 @@ def run_all(cfg: ReproduceConfig, quiet: bool = False):
         if cfg.gains and c_name in cfg.gains:
             gains = controller.default_gains(**cfg.gains[c_name])
         t0 = time.perf_counter()
-        res = simulate(controller, tr_name, gains=gains, plant=plant, model=plant, dt=cfg.dt,
-                       t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts, history=True)
+        res = simulate(
+            controller,
+            tr_name,
+            gains=gains,
+            plant=plant,
+            model=plant,
+            dt=cfg.dt,
+            t_final=cfg.t_final,
+            mode=cfg.mode,
+            ts=cfg.ts,
+            history=True,
+        )
         miac = np.asarray(res.metrics.miac)
         elapsed = time.perf_counter() - t0
-        status = (f"DIVERGED at t = {float(res.metrics.t_diverged):.3f} s"
-                  if bool(res.metrics.diverged) else
-                  "MIAC " + " ".join(f"{a}={_fmt(float(v))}" for a, v in zip(AXES, miac,
-                                                                             strict=True)))
+        status = (
+            f"DIVERGED at t = {float(res.metrics.t_diverged):.3f} s"
+            if bool(res.metrics.diverged)
+            else "MIAC "
+            + " ".join(f"{a}={_fmt(float(v))}" for a, v in zip(AXES, miac, strict=True))
+        )
         _progress(f"[{i}/{len(runs)}] {tr_name} {c_name}: {status}  ({elapsed:.1f} s)", quiet)
         results[tr_name][c_name] = res
     return results
@@ -154,8 +166,7 @@ def _write_table(path_stem: Path, header, rows, title: str, notes: list[str]) ->
         w.writerow(header)
         for r in rows:
             w.writerow(["" if v is None else v for v in r])
-    lines = [f"## {title}", "", "| " + " | ".join(header) + " |",
-             "|" + "---|" * len(header)]
+    lines = [f"## {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(_cell(v) for v in r) + " |" for r in rows]
     lines += [""] + notes
     text = "\n".join(lines) + "\n"
@@ -164,20 +175,25 @@ def _write_table(path_stem: Path, header, rows, title: str, notes: list[str]) ->
 
 
 def write_tables(miac: dict, out: Path, cfg: ReproduceConfig) -> str:
-    setup = (f"Setup: preset `{cfg.preset}`, dt = {cfg.dt:g} s, mode `{cfg.mode}`"
-             + (f", Ts = {cfg.ts:g} s" if cfg.ts else "")
-             + (f", horizon truncated to {cfg.t_final:g} s" if cfg.t_final else "")
-             + "; RBFNN n = 5, c_j = (-1 + 0.5 (j-1)) * ones(12), b = 10, W_hat(0) = 0; "
-               "observer Z(0) = -H^-1 eta_dot(0). C1 arrives with issue 3.")
+    setup = (
+        f"Setup: preset `{cfg.preset}`, dt = {cfg.dt:g} s, mode `{cfg.mode}`"
+        + (f", Ts = {cfg.ts:g} s" if cfg.ts else "")
+        + (f", horizon truncated to {cfg.t_final:g} s" if cfg.t_final else "")
+        + "; RBFNN n = 5, c_j = (-1 + 0.5 (j-1)) * ones(12), b = 10, W_hat(0) = 0; "
+        "observer Z(0) = -H^-1 eta_dot(0). C1 arrives with issue 3."
+    )
     t2 = _write_table(
         out / "table2",
         ["controller", "axis", "MIAC (ours)", "MIAC (paper)", "ours / paper"],
-        _table2_rows(miac), "Table 2: MIAC on SET1, ours beside the paper's", [setup],
+        _table2_rows(miac),
+        "Table 2: MIAC on SET1, ours beside the paper's",
+        [setup],
     )
     t3 = _write_table(
         out / "table3",
         ["controller", "axis", "MIAC (ours)", "C4 as % of this (ours)", "C4 as % (paper)"],
-        _table3_rows(miac), "Table 3: MIAC on SET2 (the paper prints only C4 as % of others)",
+        _table3_rows(miac),
+        "Table 3: MIAC on SET2 (the paper prints only C4 as % of others)",
         [setup],
     )
     return t2 + "\n" + t3

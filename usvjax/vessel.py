@@ -20,7 +20,7 @@ from usvjax._validation import check_finite, check_positive
 __all__ = [
     "VesselParams",
     "PRESETS",
-    "vessel",
+    "make_vessel",
     "cybership2",
     "paper_table1",
     "with_nonlinear_damping",
@@ -112,16 +112,23 @@ def validate_vessel(params: VesselParams, name: str = "vessel") -> VesselParams:
         return params
     m_body = m_body.reshape(-1, 3, 3)
     det = np.linalg.det(m_body)
-    scale = np.prod(np.abs(np.diagonal(m_body, axis1=1, axis2=2)), axis=1)
-    if np.any(np.abs(det) <= 1e-12 * np.maximum(scale, 1e-300)):
+    scale = np.max(np.abs(m_body), axis=(1, 2)) ** 3
+    if np.any(np.abs(det) <= 1e-12 * scale):
         raise ValueError(
-            f"{name}: the inertia matrix M' (8) is singular (det = {det.min():.3g}); "
-            "check the added-mass coefficients X_udot, Y_vdot, Y_rdot, N_vdot, N_rdot"
+            f"{name}: the inertia matrix M' (8) is singular "
+            f"(det = {det[np.argmin(np.abs(det))]:.3g}); check the added-mass coefficients "
+            "X_udot, Y_vdot, Y_rdot, N_vdot, N_rdot"
+        )
+    sym_eigs = np.linalg.eigvalsh(0.5 * (m_body + np.swapaxes(m_body, 1, 2)))
+    if np.any(sym_eigs <= 0):
+        raise ValueError(
+            f"{name}: the inertia matrix M' (8) is not positive definite (smallest eigenvalue "
+            f"of its symmetric part {sym_eigs.min():.3g}); check m, Iz and the added masses"
         )
     return params
 
 
-def vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
+def make_vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
     """Build validated vessel parameters from a preset, with optional overrides.
 
     Args:
@@ -129,8 +136,8 @@ def vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
             (Table 1 as printed).
         **overrides: any :class:`VesselParams` field, e.g. ``m=25.0``.
 
-    >>> from usvjax import vessel
-    >>> float(vessel("cybership2", m=25.0).m)
+    >>> from usvjax import make_vessel
+    >>> float(make_vessel("cybership2", m=25.0).m)
     25.0
     """
     if preset not in PRESETS:
@@ -145,12 +152,12 @@ def vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
 
 def cybership2(**overrides: float) -> VesselParams:
     """The default CyberShip II preset (DESIGN.md section 2)."""
-    return vessel("cybership2", **overrides)
+    return make_vessel("cybership2", **overrides)
 
 
 def paper_table1(**overrides: float) -> VesselParams:
     """Table 1 of the paper as printed (N_vdot := Y_rdot), DESIGN.md section 2."""
-    return vessel("paper_table1", **overrides)
+    return make_vessel("paper_table1", **overrides)
 
 
 def with_nonlinear_damping(params: VesselParams) -> VesselParams:

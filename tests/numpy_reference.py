@@ -1,0 +1,270 @@
+"""An independent plain-NumPy float64 implementation of the paper's closed loop.
+
+Written from DESIGN.md sections 2-7 without importing anything from usvjax, with Python
+loops and explicit matrices, so that a shared mistake is unlikely. Used by
+``test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# CyberShip II, Skjetne et al. 2004 (DESIGN.md section 2)
+P = dict(
+    m=23.8,
+    Iz=1.76,
+    xg=0.046,
+    Xud=-2.0,
+    Yvd=-10.0,
+    Yrd=0.0,
+    Nvd=0.0,
+    Nrd=-1.0,
+    Xu=-0.72253,
+    Yv=-0.88965,
+    Yr=-7.25,
+    Nv=0.0313,
+    Nr=-1.9,
+)
+
+
+def matrices(p):
+    m11 = p["m"] - p["Xud"]
+    m22 = p["m"] - p["Yvd"]
+    m23 = p["m"] * p["xg"] - p["Yrd"]
+    m32 = p["m"] * p["xg"] - p["Nvd"]
+    m33 = p["Iz"] - p["Nrd"]
+    M = np.array([[m11, 0, 0], [0, m22, m23], [0, m32, m33]], dtype=float)
+    D = -np.array([[p["Xu"], 0, 0], [0, p["Yv"], p["Yr"]], [0, p["Nv"], p["Nr"]]], dtype=float)
+    return M, D, (m11, m22, m23)
+
+
+def Rot(psi):
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def Cor(mm, V):
+    m11, m22, m23 = mm
+    u, v, r = V
+    return np.array(
+        [[0, 0, -m22 * v - m23 * r], [0, 0, m11 * u], [m22 * v + m23 * r, -m11 * u, 0]], dtype=float
+    )
+
+
+def set1(t):
+    a = 3 * math.sqrt(2) / 2
+    return (np.array([a * t, a * t, math.pi / 4]), np.array([a, a, 0.0]), np.zeros(3))
+
+
+T = [0.0, 10.0, 10 + 5 * math.pi, 20 + 5 * math.pi, 30 + 5 * math.pi, 30 + 10 * math.pi]
+
+
+def set2(t):
+    i = 0
+    for j in range(1, 6):
+        if t > T[j]:
+            i = j
+    k = t - T[i]
+    pi = math.pi
+    if i == 0:
+        return (
+            np.array([15.0, 5 * k - 0.1 * k * k, pi / 2]),
+            np.array([0.0, 5 - 0.2 * k, 0.0]),
+            np.array([0.0, -0.2, 0.0]),
+        )
+    if i == 1:
+        c, s = math.cos(0.2 * k), math.sin(0.2 * k)
+        return (
+            np.array([15 * c, 40 + 15 * s, 0.2 * k + pi / 2]),
+            np.array([-3 * s, 3 * c, 0.2]),
+            np.array([-0.6 * c, -0.6 * s, 0.0]),
+        )
+    if i == 2:
+        return (
+            np.array([-15.0, 40 - 3 * k - 0.1 * k * k, 3 * pi / 2]),
+            np.array([0.0, -3 - 0.2 * k, 0.0]),
+            np.array([0.0, -0.2, 0.0]),
+        )
+    if i == 3:
+        return (
+            np.array([-15.0, -5 * k + 0.1 * k * k, 3 * pi / 2]),
+            np.array([0.0, -5 + 0.2 * k, 0.0]),
+            np.array([0.0, 0.2, 0.0]),
+        )
+    if i == 4:
+        c, s = math.cos(0.2 * k), math.sin(0.2 * k)
+        return (
+            np.array([-15 * c, -40 - 15 * s, 0.2 * k + 3 * pi / 2]),
+            np.array([3 * s, -3 * c, 0.2]),
+            np.array([0.6 * c, 0.6 * s, 0.0]),
+        )
+    return (
+        np.array([15.0, -40 + 3 * k + 0.1 * k * k, 5 * pi / 2]),
+        np.array([0.0, 3 + 0.2 * k, 0.0]),
+        np.array([0.0, 0.2, 0.0]),
+    )
+
+
+def dist_m(eta, eta_dot, qd, qd_dot):
+    x, y, ps = eta
+    xd_, yd_, pd_ = eta_dot
+    return np.array(
+        [
+            2 * math.cos(qd_dot[0])
+            + math.sin(qd[0])
+            + 2 * math.sin(x - qd[0])
+            + 2 * math.cos(xd_ - qd_dot[0]),
+            3 * math.cos(qd_dot[1])
+            + math.sin(qd[1])
+            + 4 * math.sin(y - qd[1])
+            + 2.5 * math.cos(yd_ - qd_dot[1]),
+            0.4 * math.cos(qd_dot[2])
+            + 0.3 * math.sin(qd[2])
+            + 4 * math.sin(ps - qd[2])
+            + 2 * math.cos(pd_ - qd_dot[2]),
+        ]
+    )
+
+
+def dist_s(t):
+    pi = math.pi
+    return np.array(
+        [
+            15 + 0.2 * math.sin(0.1 * pi * t - pi / 3) + 0.3 * math.cos(0.3 * pi * t + pi / 4),
+            17 + 0.3 * math.sin(0.2 * pi * t + pi / 4) + 0.4 * math.cos(0.1 * pi * t - pi / 6),
+            7 + 0.5 * math.sin(0.3 * pi * t + pi / 6) + 0.15 * math.cos(0.2 * pi * t - pi / 3),
+        ]
+    )
+
+
+class Sim:
+    """One closed loop; state vector = [eta(3), V(3), controller states...]."""
+
+    def __init__(self, ctrl, traj, dm=True, ds=True):
+        self.ctrl, self.traj = ctrl, set1 if traj == "SET1" else set2
+        self.M, self.D, self.mm = matrices(P)
+        self.Minv = np.linalg.inv(self.M)
+        self.dm, self.ds = dm, ds
+        self.K = np.full(3, 10.0)
+        self.Kv = np.full(3, 100.0)
+        self.xi = np.full(3, 100.0)
+        self.H = np.full(3, 0.1309)
+        self.delta, self.Delta, self.b = 0.1, 0.1, 10.0
+        self.centres = [np.full(12, -1 + 0.5 * j) for j in range(5)]
+        if traj == "SET1":
+            self.eta0 = np.array([0.0, 0.0, math.pi / 4])
+            self.eta_dot0 = np.array([3 * math.cos(math.pi / 4), 3 * math.sin(math.pi / 4), 0.0])
+        else:
+            self.eta0 = np.array([15.0, 0.0, math.pi / 2])
+            self.eta_dot0 = np.array([0.0, 5.0, 0.0])
+
+    def initial(self):
+        V0 = Rot(self.eta0[2]).T @ self.eta_dot0
+        if self.ctrl == "C2":
+            c0 = np.zeros(3)
+        else:
+            c0 = np.concatenate([-self.eta_dot0 / self.H, np.zeros(15)])
+        return np.concatenate([self.eta0, V0, c0])
+
+    def control(self, t, x):
+        """(tau, controller-state derivative, e) at time t from the state vector x."""
+        eta, V = x[0:3], x[3:6]
+        R = Rot(eta[2])
+        eta_dot = R @ V
+        qd, qd_dot, qd_ddot = self.traj(t)
+        e = eta - qd
+        e_dot = eta_dot - qd_dot
+        if self.ctrl == "C2":
+            integ = x[6:9]
+            f = 100.0 * (qd - eta) + 100.0 * (qd_dot - eta_dot) + 20.0 * integ
+            return R.T @ f, qd - eta, e
+        Z = x[6:9]
+        W = x[9:24].reshape(3, 5)
+        r = V[2]
+        S = np.array([[0, -r, 0], [r, 0, 0], [0, 0, 0]])
+        M0 = R @ self.M @ R.T
+        C0 = R @ (Cor(self.mm, V) - self.M @ S) @ R.T
+        D0 = R @ self.D @ R.T
+        s = np.zeros(3)
+        for i in range(3):
+            s[i] = self.K[i] * e[i] + e_dot[i]
+        rho = M0 @ (self.K * e_dot - qd_ddot) - C0 @ (qd_dot - self.K * e) - D0 @ eta_dot
+        ds_hat = Z + eta_dot / self.H
+        sat = np.array([max(-1.0, min(1.0, si / self.Delta)) for si in s])
+        if self.ctrl == "C4":
+            p = np.concatenate([qd_dot, e_dot, qd, e])
+            h = np.array([math.exp(-np.dot(p - c, p - c) / self.b**2) for c in self.centres])
+            dm_hat = W @ h
+            W_dot = np.outer(s, h) / self.delta
+        else:
+            dm_hat = np.zeros(3)
+            W_dot = np.zeros((3, 5))
+        Rtau = -(rho + self.Kv * s + dm_hat + self.xi * sat + ds_hat)
+        L = np.diag(1.0 / self.H) @ np.linalg.inv(M0)
+        Z_dot = L @ (C0 @ eta_dot + D0 @ eta_dot - Rtau) - L @ ds_hat
+        return R.T @ Rtau, np.concatenate([Z_dot, W_dot.ravel()]), e
+
+    def plant(self, t, eta, V, tau):
+        R = Rot(eta[2])
+        eta_dot = R @ V
+        qd, qd_dot, _ = self.traj(t)
+        d = np.zeros(3)
+        if self.dm:
+            d = d + dist_m(eta, eta_dot, qd, qd_dot)
+        if self.ds:
+            d = d + dist_s(t)
+        V_dot = self.Minv @ (tau + R.T @ d - Cor(self.mm, V) @ V - self.D @ V)
+        return eta_dot, V_dot
+
+    def rhs(self, t, x):
+        tau, cdot, e = self.control(t, x)
+        eta_dot, V_dot = self.plant(t, x[0:3], x[3:6], tau)
+        return np.concatenate([eta_dot, V_dot, cdot]), e
+
+    def run_continuous(self, dt, t_final):
+        n = int(round(t_final / dt))
+        x = self.initial()
+        abs_e = []
+        for k in range(n):
+            t = k * dt
+            k1, e = self.rhs(t, x)
+            abs_e.append(np.abs(e))
+            k2, _ = self.rhs(t + dt / 2, x + dt / 2 * k1)
+            k3, _ = self.rhs(t + dt / 2, x + dt / 2 * k2)
+            k4, _ = self.rhs(t + dt, x + dt * k3)
+            x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        abs_e.append(np.abs(self.rhs(n * dt, x)[1]))
+        return trapezoid_miac(np.array(abs_e)), x
+
+    def run_sampled(self, dt, ts, t_final):
+        n = int(round(t_final / ts))
+        sub = int(round(ts / dt))
+        x = self.initial()
+        abs_e = []
+        for k in range(n):
+            tk = k * ts
+            tau, cdot, _ = self.control(tk, x)
+            eta, V = x[0:3].copy(), x[3:6].copy()
+            for j in range(sub):
+                t = tk + j * dt
+                abs_e.append(np.abs(eta - self.traj(t)[0]))
+
+                def f(tt, eta_, V_, tau=tau):
+                    return self.plant(tt, eta_, V_, tau)
+
+                a1, b1 = f(t, eta, V)
+                a2, b2 = f(t + dt / 2, eta + dt / 2 * a1, V + dt / 2 * b1)
+                a3, b3 = f(t + dt / 2, eta + dt / 2 * a2, V + dt / 2 * b2)
+                a4, b4 = f(t + dt, eta + dt * a3, V + dt * b3)
+                eta = eta + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+                V = V + dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+            x = np.concatenate([eta, V, x[6:] + ts * cdot])
+        abs_e.append(np.abs(x[0:3] - self.traj(n * ts)[0]))
+        return trapezoid_miac(np.array(abs_e)), x
+
+
+def trapezoid_miac(abs_e):
+    n = abs_e.shape[0] - 1
+    return (abs_e.sum(axis=0) - 0.5 * (abs_e[0] + abs_e[-1])) / n

@@ -1,0 +1,117 @@
+"""Vessel model: presets, body vs earth frame, Property 1, validation."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import usvjax
+import usvjax.vessel as vm
+
+
+@pytest.fixture(params=["cybership2", "paper_table1"])
+def params(request):
+    return usvjax.make_vessel(request.param)
+
+
+def test_preset_values():
+    cs2, t1 = usvjax.cybership2(), usvjax.paper_table1()
+    M = np.asarray(vm.mass_matrix(cs2))
+    # m11 = m - X_udot, m22 = m - Y_vdot, m23 = m xg - Y_rdot, m33 = Iz - N_rdot
+    np.testing.assert_allclose(M, [[25.8, 0, 0], [0, 33.8, 1.0948], [0, 1.0948, 2.76]], rtol=1e-14)
+    Mt = np.asarray(vm.mass_matrix(t1))
+    np.testing.assert_allclose(Mt[1, 2], 23.8 * 0.046 + 0.1)
+    np.testing.assert_allclose(Mt, Mt.T)  # blank N_vdot := Y_rdot keeps M' symmetric
+    D = np.asarray(vm.damping_matrix(cs2, jnp.zeros(3)))
+    np.testing.assert_allclose(D, [[0.72253, 0, 0], [0, 0.88965, 7.25], [0, -0.0313, 1.9]])
+
+
+def test_mass_inverse_closed_form(params):
+    np.testing.assert_allclose(
+        vm.mass_matrix_inverse(params) @ vm.mass_matrix(params), np.eye(3), atol=1e-14
+    )
+
+
+def test_coriolis_skew(params):
+    V = jnp.array([1.3, -0.4, 0.7])
+    C = np.asarray(vm.coriolis_matrix(params, V))
+    np.testing.assert_allclose(C, -C.T, atol=0)
+
+
+def _random_states(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return [
+        (
+            rng.uniform(-np.pi, np.pi),
+            rng.normal(size=3) * [2, 0.5, 0.5],
+            rng.normal(size=3) * 10,
+            rng.normal(size=3) * 5,
+        )
+        for _ in range(n)
+    ]
+
+
+@pytest.mark.parametrize("nonlinear", [False, True])
+def test_body_and_earth_frames_agree(params, nonlinear):
+    """(7) and (12) give the same eta_ddot: eta_ddot = R (V_dot + S(r) V)."""
+    if nonlinear:
+        params = usvjax.with_nonlinear_damping(params)
+    for psi, V, tau, d in _random_states(20):
+        psi, V, tau, d = map(jnp.asarray, (psi, V, tau, d))
+        R = vm.rotation(psi)
+        V_dot = vm.body_acceleration(params, psi, V, tau, d)
+        eta_ddot_body = R @ (V_dot + vm.rotation_rate_skew(V[2]) @ V)
+        M0, C0, D0 = vm.earth_frame_matrices(params, psi, V)
+        eta_dot = R @ V
+        eta_ddot_earth = jnp.linalg.solve(M0, R @ tau + d - C0 @ eta_dot - D0 @ eta_dot)
+        np.testing.assert_allclose(eta_ddot_earth, eta_ddot_body, rtol=1e-12, atol=1e-12)
+
+
+def test_property1_skew_symmetry(params):
+    """Property 1: M0_dot - 2 C0 is skew-symmetric, with M0_dot = dM0/dpsi * r."""
+    for psi, V, _, _ in _random_states(20, seed=1):
+        psi, V = jnp.asarray(psi), jnp.asarray(V)
+
+        def M0_of(p, V=V):
+            return vm.earth_frame_matrices(params, p, V)[0]
+
+        M0_dot = jax.jacfwd(M0_of)(psi) * V[2]
+        C0 = vm.earth_frame_matrices(params, psi, V)[1]
+        A = np.asarray(M0_dot - 2 * C0)
+        np.testing.assert_allclose(A, -A.T, atol=1e-12)
+        assert np.max(np.abs(A)) > 1e-3  # not trivially zero
+
+
+def test_rotation_orthonormal():
+    R = np.asarray(vm.rotation(jnp.asarray(0.3)))
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
+    np.testing.assert_allclose(R[:2, 0], [np.cos(0.3), np.sin(0.3)])
+
+
+@pytest.mark.parametrize(
+    "overrides,match",
+    [
+        ({"m": 0.0}, "mass"),
+        ({"m": -1.0}, "mass"),
+        ({"Iz": -0.5}, "Iz"),
+        ({"X_u": float("nan")}, "X_u"),
+        ({"m": 0.5, "Y_vdot": 0.5}, "positive definite"),
+    ],
+)
+def test_bad_vessel_rejected(overrides, match):
+    with pytest.raises(ValueError, match=match):
+        usvjax.make_vessel("cybership2", **overrides)
+
+
+def test_singular_mass_matrix_rejected():
+    # m22 m33 = m23 m32: m22 = 33.8, m33 = 2.76, m23 = m32 = sqrt(33.8*2.76)
+    c = float(np.sqrt(33.8 * 2.76))
+    with pytest.raises(ValueError, match="singular"):
+        usvjax.make_vessel("cybership2", Y_rdot=23.8 * 0.046 - c, N_vdot=23.8 * 0.046 - c)
+
+
+def test_unknown_preset_and_field():
+    with pytest.raises(ValueError, match="preset"):
+        usvjax.make_vessel("titanic")
+    with pytest.raises(ValueError, match="unknown vessel parameter"):
+        usvjax.make_vessel("cybership2", mass=3.0)

@@ -223,18 +223,37 @@ class Sim:
         eta_dot, V_dot = self.plant(t, x[0:3], x[3:6], tau)
         return np.concatenate([eta_dot, V_dot, cdot]), e
 
+    def joint_in(self, t, dt):
+        """SET2's joint strictly inside (t, t + dt), else None: steps split there."""
+        if self.traj is set1:
+            return None
+        for b in T[1:]:
+            if t < b < t + dt:
+                return b
+        return None
+
     def run_continuous(self, dt, t_final):
         n = int(round(t_final / dt))
         x = self.initial()
         abs_e = []
+
+        def rk4(t, x, h):
+            k1, e = self.rhs(t, x)
+            k2, _ = self.rhs(t + h / 2, x + h / 2 * k1)
+            k3, _ = self.rhs(t + h / 2, x + h / 2 * k2)
+            k4, _ = self.rhs(t + h, x + h * k3)
+            return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), e
+
         for k in range(n):
             t = k * dt
-            k1, e = self.rhs(t, x)
+            b = self.joint_in(t, dt)
+            if b is None:
+                x, e = rk4(t, x, dt)
+            else:  # first part up to the joint, second part from just right of it
+                x, e = rk4(t, x, b - t)
+                b_right = np.nextafter(b, np.inf)
+                x, _ = rk4(b_right, x, t + dt - b_right)
             abs_e.append(np.abs(e))
-            k2, _ = self.rhs(t + dt / 2, x + dt / 2 * k1)
-            k3, _ = self.rhs(t + dt / 2, x + dt / 2 * k2)
-            k4, _ = self.rhs(t + dt, x + dt * k3)
-            x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         abs_e.append(np.abs(self.rhs(n * dt, x)[1]))
         return trapezoid_miac(np.array(abs_e)), x
 
@@ -251,15 +270,23 @@ class Sim:
                 t = tk + j * dt
                 abs_e.append(np.abs(eta - self.traj(t)[0]))
 
-                def f(tt, eta_, V_, tau=tau):
-                    return self.plant(tt, eta_, V_, tau)
+                def rk4(t, eta, V, h, tau=tau):
+                    a1, b1 = self.plant(t, eta, V, tau)
+                    a2, b2 = self.plant(t + h / 2, eta + h / 2 * a1, V + h / 2 * b1, tau)
+                    a3, b3 = self.plant(t + h / 2, eta + h / 2 * a2, V + h / 2 * b2, tau)
+                    a4, b4 = self.plant(t + h, eta + h * a3, V + h * b3, tau)
+                    return (
+                        eta + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4),
+                        V + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4),
+                    )
 
-                a1, b1 = f(t, eta, V)
-                a2, b2 = f(t + dt / 2, eta + dt / 2 * a1, V + dt / 2 * b1)
-                a3, b3 = f(t + dt / 2, eta + dt / 2 * a2, V + dt / 2 * b2)
-                a4, b4 = f(t + dt, eta + dt * a3, V + dt * b3)
-                eta = eta + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-                V = V + dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+                b = self.joint_in(t, dt)
+                if b is None:
+                    eta, V = rk4(t, eta, V, dt)
+                else:
+                    eta, V = rk4(t, eta, V, b - t)
+                    b_right = np.nextafter(b, np.inf)
+                    eta, V = rk4(b_right, eta, V, t + dt - b_right)
             x = np.concatenate([eta, V, x[6:] + ts * cdot])
         abs_e.append(np.abs(x[0:3] - self.traj(n * ts)[0]))
         return trapezoid_miac(np.array(abs_e)), x

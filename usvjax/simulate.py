@@ -42,7 +42,7 @@ from usvjax.vessel import VesselParams, body_acceleration, cybership2, rotation,
 
 __all__ = [
     "LoopState", "StepOutput", "History", "SimulationResult", "make_rollout", "simulate",
-    "closed_loop_rhs", "rk4_step", "grid_size", "check_step_size", "StepSizeError", "MODES",
+    "closed_loop_rhs", "rk4_step", "rk4_step_with_breaks", "grid_size", "check_step_size", "StepSizeError", "MODES",
     "closed_loop_eigenvalues", "initial_state",
 ]  # fmt: skip
 
@@ -100,6 +100,31 @@ def rk4_step(f, t, y, dt):
         lambda y0, a, b, c, d: y0 + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + d), y, k1, k2, k3, k4
     )
     return y_next, aux
+
+
+def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
+    """RK4 step that splits at a breakpoint of the right-hand side inside (t, t + dt).
+
+    SET2's reference changes its heading rate and acceleration at its joints, which fall
+    between grid points (T2 = 10 + 5 pi is irrational). Stepping across such a jump costs
+    RK4 its order; splitting there keeps MIAC converged to < 0.1 % at dt = 1e-3. The grid
+    (and so every metric) is unchanged. The second part starts just right of the joint so
+    its first stage sees the new piece. ``t`` is the same for every member of a batch, so
+    under ``vmap`` the ``lax.cond`` stays a real branch.
+    """
+    if not breakpoints:
+        return rk4_step(f, t, y, dt)
+    bps = jnp.asarray(breakpoints, dtype=jnp.result_type(t))
+    inside = (bps > t) & (bps < t + dt)
+    b = jnp.min(jnp.where(inside, bps, jnp.inf))
+
+    def split(y):
+        y_mid, aux = rk4_step(f, t, y, b - t)
+        b_right = jnp.nextafter(b, jnp.asarray(jnp.inf, b.dtype))
+        y_next, _ = rk4_step(f, b_right, y_mid, t + dt - b_right)
+        return y_next, aux
+
+    return jax.lax.cond(jnp.any(inside), split, lambda y: rk4_step(f, t, y, dt), y)
 
 
 def _plant_forces(trajectory, plant_dist, t, eta, eta_dot, ref):
@@ -294,7 +319,7 @@ def _continuous(
     def step(carry, k):
         y, acc, diverged, t_div = carry
         t = k.astype(dtype) * dt
-        y_next, out = rk4_step(f, t, y, dt)
+        y_next, out = rk4_step_with_breaks(f, t, y, dt, trajectory.breakpoints)
         acc = update_accumulator(acc, out.e, out.tau)
         y_next, diverged, t_div = _guard(y, y_next, out.e, t, t + dt, diverged, t_div, threshold)
         return (y_next, acc, diverged, t_div), (out if history else None)
@@ -359,8 +384,8 @@ def _sampled(
         def substep(inner, j):
             (eta, V), acc = inner
             t = t_k + j.astype(dtype) * dt
-            (eta_n, V_n), (ref_j, _, _, _) = rk4_step(
-                lambda tt, yy: plant_f(tt, yy, out.tau), t, (eta, V), dt
+            (eta_n, V_n), (ref_j, _, _, _) = rk4_step_with_breaks(
+                lambda tt, yy: plant_f(tt, yy, out.tau), t, (eta, V), dt, trajectory.breakpoints
             )
             acc = update_accumulator(acc, eta - ref_j.eta_d, out.tau)
             return ((eta_n, V_n), acc), None

@@ -49,6 +49,8 @@ class Trajectory:
     t_final: float
     eta0: tuple[float, float, float]
     eta_dot0: tuple[float, float, float]
+    #: times where the reference's derivatives jump; integrator steps split there.
+    breakpoints: tuple[float, ...] = ()
 
     def __call__(self, t) -> Reference:
         return self.reference(t)
@@ -117,7 +119,9 @@ SET1 = Trajectory(
     (0.0, 0.0, _PI / 4),
     (3 * math.cos(_PI / 4), 3 * math.sin(_PI / 4), 0.0),
 )
-SET2 = Trajectory("SET2", set2_reference, _SET2_T6, (15.0, 0.0, _PI / 2), (0.0, 5.0, 0.0))
+SET2 = Trajectory(
+    "SET2", set2_reference, _SET2_T6, (15.0, 0.0, _PI / 2), (0.0, 5.0, 0.0), SET2_JOINTS[1:]
+)
 
 TRAJECTORIES = {"SET1": SET1, "SET2": SET2}
 

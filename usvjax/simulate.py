@@ -42,8 +42,8 @@ from usvjax.vessel import VesselParams, body_acceleration, cybership2, rotation,
 
 __all__ = [
     "LoopState", "StepOutput", "History", "SimulationResult", "make_rollout", "simulate",
-    "closed_loop_rhs", "rk4_step", "rk4_step_with_breaks", "grid_size", "check_step_size", "StepSizeError", "MODES",
-    "closed_loop_eigenvalues", "initial_state",
+    "closed_loop_rhs", "rk4_step", "rk4_step_with_breaks", "grid_size", "check_step_size",
+    "StepSizeError", "MODES", "closed_loop_eigenvalues", "initial_state",
 ]  # fmt: skip
 
 MODES = ("continuous", "sampled")

@@ -116,15 +116,23 @@ def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
         return rk4_step(f, t, y, dt)
     bps = jnp.asarray(breakpoints, dtype=jnp.result_type(t))
     inside = (bps > t) & (bps < t + dt)
+    split = jnp.any(inside)
     b = jnp.min(jnp.where(inside, bps, jnp.inf))
+    b_right = jnp.nextafter(b, jnp.asarray(jnp.inf, b.dtype))
+    # One RK4 body in a loop of one or two parts (not a cond of two copies): the
+    # compiled program stays small.
+    starts = jnp.stack([t, jnp.where(split, b_right, t + dt)])
+    ends = jnp.stack([jnp.where(split, b, t + dt), t + dt])
+    _, aux0 = jax.eval_shape(f, t, y)
+    aux0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), aux0)
 
-    def split(y):
-        y_mid, aux = rk4_step(f, t, y, b - t)
-        b_right = jnp.nextafter(b, jnp.asarray(jnp.inf, b.dtype))
-        y_next, _ = rk4_step(f, b_right, y_mid, t + dt - b_right)
+    def part(i, carry):
+        y, aux = carry
+        y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i])
+        aux = jax.tree_util.tree_map(lambda a, b: jnp.where(i == 0, b, a), aux, aux_i)
         return y_next, aux
 
-    return jax.lax.cond(jnp.any(inside), split, lambda y: rk4_step(f, t, y, dt), y)
+    return jax.lax.fori_loop(0, jnp.where(split, 2, 1), part, (y, aux0))
 
 
 def _plant_forces(trajectory, plant_dist, t, eta, eta_dot, ref):
@@ -445,14 +453,23 @@ def closed_loop_eigenvalues(controller, trajectory, gains, model) -> np.ndarray:
     """
     controller = get_controller(controller)
     trajectory = get_trajectory(trajectory)
-    ref0 = trajectory(0.0)
-    eta0, eta_dot0 = ref0.eta_d, ref0.eta_d_dot
-    ctrl0 = controller.init(gains, model, eta0, eta_dot0)
-    y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
-    f = closed_loop_rhs(controller, trajectory, gains, model, model, disturbance(False, False))
-    flat, unravel = jax.flatten_util.ravel_pytree(y0)
-    jac = jax.jacfwd(lambda z: jax.flatten_util.ravel_pytree(f(0.0, unravel(z))[0])[0])(flat)
+    jac = _closed_loop_jacobian(controller, trajectory)(gains, model)
     return np.linalg.eigvals(np.asarray(jac, dtype=float))
+
+
+@functools.lru_cache(maxsize=32)
+def _closed_loop_jacobian(controller: Controller, trajectory: Trajectory):
+    @jax.jit
+    def jacobian(gains, model):
+        ref0 = trajectory(0.0)
+        eta0, eta_dot0 = ref0.eta_d, ref0.eta_d_dot
+        ctrl0 = controller.init(gains, model, eta0, eta_dot0)
+        y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
+        f = closed_loop_rhs(controller, trajectory, gains, model, model, disturbance(False, False))
+        flat, unravel = jax.flatten_util.ravel_pytree(y0)
+        return jax.jacfwd(lambda z: jax.flatten_util.ravel_pytree(f(0.0, unravel(z))[0])[0])(flat)
+
+    return jacobian
 
 
 def check_step_size(

@@ -1,0 +1,116 @@
+"""vmap equals a loop, jit equals no-jit, and a new gain value does not recompile."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import usvjax
+
+DT, T_FINAL = 2e-3, 0.6
+
+
+def _setup(ctrl="C4", traj="SET1"):
+    controller = usvjax.get_controller(ctrl)
+    rollout = usvjax.make_rollout(controller, traj, dt=DT, t_final=T_FINAL)
+    gains = controller.default_gains()
+    v = usvjax.cybership2()
+    eta0, eta_dot0 = usvjax.initial_state(traj)
+    return rollout, gains, v, usvjax.disturbance(), eta0, eta_dot0
+
+
+def _stack(items):
+    return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *items)
+
+
+def _check_vmap_equals_loop(rollout, args, axis_index, batch):
+    in_axes = [None] * len(args)
+    in_axes[axis_index] = 0
+    batched_args = list(args)
+    batched_args[axis_index] = _stack(batch)
+    got = jax.jit(jax.vmap(rollout, in_axes=tuple(in_axes)))(*batched_args)
+    fn = jax.jit(rollout)
+    for i, item in enumerate(batch):
+        one = list(args)
+        one[axis_index] = item
+        want = fn(*one)
+        np.testing.assert_allclose(got.miac[i], want.miac, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(got.mean_abs_tau[i], want.mean_abs_tau, rtol=1e-12)
+    assert np.unique(np.asarray(got.miac[:, 0])).size == len(batch)  # the batch really varies
+
+
+def test_vmap_over_plant_parameters():
+    rollout, g, v, d, e0, ed0 = _setup()
+    plants = [v._replace(m=v.m * s, N_r=v.N_r * (2 - s)) for s in (0.8, 1.0, 1.2)]
+    _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 1, plants)
+
+
+def test_vmap_over_gains():
+    rollout, g, v, d, e0, ed0 = _setup()
+    batch = [g._replace(Kv=g.Kv * s, delta=g.delta * s) for s in (0.5, 1.0, 2.0)]
+    _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 0, batch)
+
+
+def test_vmap_over_disturbances():
+    rollout, g, v, d, e0, ed0 = _setup("C2")
+    batch = [usvjax.disturbance(dm=s, ds=2 - s) for s in (0.0, 0.5, 1.0, 1.5)]
+    _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 3, batch)
+
+
+def test_vmap_over_initial_states():
+    rollout, g, v, d, e0, ed0 = _setup("C3", "SET2")
+    batch = [e0 + jnp.array([dx, -dx, 0.1 * dx]) for dx in (0.0, 0.2, 0.5)]
+    _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 4, batch)
+
+
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+def test_jit_equals_no_jit(mode):
+    kw = dict(mode=mode, ts=1e-2) if mode == "sampled" else {}
+    rollout = usvjax.make_rollout("C4", "SET2", dt=DT, t_final=0.1, **kw)
+    args = (
+        usvjax.smc_gains(),
+        usvjax.cybership2(),
+        usvjax.cybership2(),
+        usvjax.disturbance(),
+        *usvjax.initial_state("SET2"),
+    )
+    jitted = jax.jit(rollout)(*args)
+    with jax.disable_jit():
+        plain = rollout(*args)
+    np.testing.assert_allclose(jitted.miac, plain.miac, rtol=1e-12)
+    np.testing.assert_allclose(jitted.max_abs_e, plain.max_abs_e, rtol=1e-12)
+
+
+def test_new_gain_values_do_not_recompile():
+    rollout, g, v, d, e0, ed0 = _setup()
+    traces = []
+
+    def counted(*args):
+        traces.append(1)  # runs only while tracing
+        return rollout(*args)
+
+    fn = jax.jit(counted)
+    a = fn(g, v, v, d, e0, ed0)
+    b = fn(
+        g._replace(Kv=g.Kv * 2.0, xi=g.xi * 0.5, Delta=g.Delta * 3.0),
+        v._replace(m=v.m * 1.1),
+        v,
+        usvjax.disturbance(dm=0.3),
+        e0 + 0.1,
+        ed0,
+    )
+    assert len(traces) == 1
+    assert not np.allclose(a.miac, b.miac)
+
+
+def test_metrics_only_equals_history_trapezoid():
+    res = usvjax.simulate("C4", "SET2", dt=DT, t_final=12.0, history=True)
+    metrics_only = usvjax.simulate("C4", "SET2", dt=DT, t_final=12.0, history=False).metrics
+    hist = res.history
+    assert hist.t.shape[0] == round(12.0 / DT) + 1
+    np.testing.assert_allclose(usvjax.miac(hist.e, DT), metrics_only.miac, rtol=1e-12)
+    np.testing.assert_allclose(res.metrics.miac, metrics_only.miac, rtol=1e-14)
+    np.testing.assert_allclose(np.max(np.abs(hist.e), axis=0), metrics_only.max_abs_e, rtol=1e-14)
+    np.testing.assert_allclose(
+        usvjax.metrics.trapezoid_mean(np.abs(hist.tau), DT), metrics_only.mean_abs_tau, rtol=1e-12
+    )

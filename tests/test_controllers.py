@@ -1,0 +1,112 @@
+"""Controller laws: the closed-loop identities (39) and (35) that catch a wrong sign."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import usvjax
+import usvjax.vessel as vm
+from usvjax.controllers.smc import SMCState, saturation
+from usvjax.simulate import LoopState, closed_loop_rhs
+
+
+def _random_loop_state(rng, n_nodes=5):
+    eta = jnp.asarray(rng.normal(size=3) * [0.05, 0.05, 0.02] + [15.0, 3.0, np.pi / 2])
+    V = jnp.asarray(rng.normal(size=3) * [0.3, 0.3, 0.1] + [4.5, 0.0, 0.0])
+    ctrl = SMCState(
+        jnp.asarray(rng.normal(size=3) * 20), jnp.asarray(rng.normal(size=(3, n_nodes)))
+    )
+    return LoopState(eta, V, ctrl)
+
+
+@pytest.mark.parametrize("ctrl", ["C3", "C4"])
+def test_sliding_dynamics_eq39(ctrl):
+    """With plant = model: M0 s_dot = d_m - Kv s - d_m_hat - xi sat(s) - d_s_hat - C0 s + d_s."""
+    rng = np.random.default_rng(0)
+    controller = usvjax.get_controller(ctrl)
+    g = controller.default_gains()
+    v = usvjax.cybership2()
+    f = closed_loop_rhs(controller, usvjax.SET2, g, v, v, usvjax.disturbance())
+    for _ in range(10):
+        t = jnp.asarray(rng.uniform(0.5, 9.5))
+        y = _random_loop_state(rng)
+        dy, rec = f(t, y)
+        ref = usvjax.SET2(t)
+        R = vm.rotation(y.eta[2])
+        eta_dot = R @ y.V
+        eta_ddot = R @ (dy.V + vm.rotation_rate_skew(y.V[2]) @ y.V)
+        e, e_dot = y.eta - ref.eta_d, eta_dot - ref.eta_d_dot
+        s = g.K * e + e_dot
+        s_dot = g.K * e_dot + eta_ddot - ref.eta_d_ddot
+        M0, C0, _ = vm.earth_frame_matrices(v, y.eta[2], y.V)
+        rhs = (
+            rec.d_m
+            - g.Kv * s
+            - rec.d_m_hat
+            - g.xi * saturation(s, g.Delta)
+            - rec.d_s_hat
+            - C0 @ s
+            + rec.d_s
+        )
+        np.testing.assert_allclose(M0 @ s_dot, rhs, rtol=1e-10, atol=1e-9)
+        if ctrl == "C3":
+            np.testing.assert_allclose(rec.d_m_hat, 0.0)
+        else:
+            assert np.max(np.abs(np.asarray(rec.d_m_hat))) > 0
+
+
+def test_observer_error_dynamics_eq35():
+    """d_s_hat_dot = L (d_s + d_m - d_s_hat), L = H^-1 M0^-1: the observer tracks the lumped d."""
+    rng = np.random.default_rng(1)
+    controller = usvjax.get_controller("C4")
+    g = controller.default_gains(H=[0.1309, 0.2, 0.05])
+    v = usvjax.cybership2()
+    f = closed_loop_rhs(controller, usvjax.SET1, g, v, v, usvjax.disturbance())
+    for _ in range(10):
+        t = jnp.asarray(rng.uniform(0, 40))
+        y = _random_loop_state(rng)
+        dy, rec = f(t, y)
+        R = vm.rotation(y.eta[2])
+        eta_ddot = R @ (dy.V + vm.rotation_rate_skew(y.V[2]) @ y.V)
+        d_hat_dot = dy.ctrl.Z + eta_ddot / g.H
+        M0 = vm.earth_frame_matrices(v, y.eta[2], y.V)[0]
+        L = np.diag(1 / np.asarray(g.H)) @ np.linalg.inv(np.asarray(M0))
+        np.testing.assert_allclose(
+            d_hat_dot, L @ (rec.d_s + rec.d_m - rec.d_s_hat), rtol=1e-9, atol=1e-9
+        )
+
+
+def test_observer_starts_at_zero_and_rbf_weights_at_zero():
+    g = usvjax.smc_gains()
+    eta0, eta_dot0 = usvjax.initial_state("SET2")
+    state = usvjax.ASMC.init(g, usvjax.cybership2(), eta0, eta_dot0)
+    np.testing.assert_allclose(state.Z + eta_dot0 / g.H, 0.0, atol=1e-15)
+    assert state.W_hat.shape == (3, 5) and not np.any(np.asarray(state.W_hat))
+
+
+def test_pid_pushes_back():
+    """An error ahead in x (earth frame) gives a surge force backwards at psi = 0."""
+    ref = usvjax.Reference(jnp.zeros(3), jnp.zeros(3), jnp.zeros(3))
+    g = usvjax.pid_gains()
+    state = usvjax.PID.init(g, None, jnp.zeros(3), jnp.zeros(3))
+    out, d_state = usvjax.PID.law(g, None, state, ref, jnp.array([0.1, 0.0, 0.0]), jnp.zeros(3))
+    np.testing.assert_allclose(out.tau, [-10.0, 0.0, 0.0])
+    np.testing.assert_allclose(d_state.integral, [-0.1, 0.0, 0.0])
+    # rotated by psi = pi/2 the same earth-frame error is a sway force in the body frame
+    out, _ = usvjax.PID.law(g, None, state, ref, jnp.array([0.1, 0.0, np.pi / 2]), jnp.zeros(3))
+    np.testing.assert_allclose(out.tau[:2], [0.0, 10.0], atol=1e-12)
+
+
+def test_saturation_boundary_layer():
+    s = jnp.array([-1.0, -0.05, 0.0, 0.02, 0.5])
+    np.testing.assert_allclose(saturation(s, 0.1), [-1.0, -0.5, 0.0, 0.2, 1.0])
+
+
+def test_rbf_defaults():
+    from usvjax.controllers.rbf import default_centres, rbf_features
+
+    c = default_centres()
+    np.testing.assert_allclose(c[:, 0], [-1.0, -0.5, 0.0, 0.5, 1.0])
+    assert c.shape == (5, 12)
+    h = rbf_features(jnp.zeros(12), c, 10.0)
+    np.testing.assert_allclose(h, np.exp(-12 * np.array([1, 0.25, 0, 0.25, 1]) / 100))

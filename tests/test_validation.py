@@ -1,0 +1,128 @@
+"""Bad input is rejected at the edge with a message naming the value; divergence is data."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import usvjax
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(Delta=0.0), "Delta"),
+        (dict(Delta=-0.1), "Delta"),
+        (dict(delta=0.0), "delta"),
+        (dict(delta=-1.0), "delta"),
+        (dict(H=[0.1309, 0.0, 0.1309]), "H"),
+        (dict(Kv=float("nan")), "Kv"),
+        (dict(width=0.0), "width"),
+        (dict(centres=np.zeros((5, 3))), "centres"),
+    ],
+)
+def test_bad_smc_gains(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        usvjax.smc_gains(**kwargs)
+
+
+def test_bad_pid_gains():
+    with pytest.raises(ValueError, match="Ki"):
+        usvjax.pid_gains(Ki=float("inf"))
+
+
+def test_bad_gains_passed_to_simulate_are_checked():
+    g = usvjax.smc_gains()._replace(Delta=jnp.asarray(-1.0))
+    with pytest.raises(ValueError, match="Delta"):
+        usvjax.simulate("C4", "SET1", gains=g, t_final=0.1)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(dt=0.0), "dt"),
+        (dict(dt=-1e-3), "dt"),
+        (dict(dt=float("nan")), "dt"),
+        (dict(mode="sampled", ts=0.0015), "multiple"),
+        (dict(mode="sampled", ts=None), "sample time"),
+        (dict(mode="euler"), "mode"),
+        (dict(ts=0.01), "sampled"),
+        (dict(t_final=-1.0), "t_final"),
+        (dict(eta0=[0.0, float("nan"), 0.0]), "eta0"),
+        (dict(plant=usvjax.cybership2()._replace(m=jnp.asarray(-2.0))), "mass"),
+        (
+            dict(dist=usvjax.disturbance()._replace(ds_scale=jnp.array([1.0, jnp.nan, 1.0]))),
+            "ds_scale",
+        ),
+    ],
+)
+def test_bad_simulation_settings(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        usvjax.simulate("C4", "SET1", **({"t_final": 0.1} | kwargs))
+
+
+def test_dt_too_large_for_gains_is_refused():
+    # the section V gains put the fastest mode near 400 1/s: RK4 needs dt <= ~6.9e-3
+    with pytest.raises(usvjax.StepSizeError, match=r"dt must be <= 0\.0068"):
+        usvjax.simulate("C4", "SET1", dt=1e-2, t_final=0.5)
+    # softer gains allow the same dt
+    res = usvjax.simulate(
+        "C4", "SET1", dt=1e-2, t_final=0.5, gains=usvjax.smc_gains(Kv=10.0, xi=5.0)
+    )
+    assert not bool(res.metrics.diverged)
+
+
+def test_step_bound_tracks_the_gains():
+    model = usvjax.cybership2()
+    b1 = usvjax.check_step_size("C4", "SET1", usvjax.smc_gains(), model, 1e-3)
+    b2 = usvjax.check_step_size("C4", "SET1", usvjax.smc_gains(xi=200.0), model, 1e-3)
+    assert b2 < b1
+    eigs = usvjax.closed_loop_eigenvalues("C4", "SET1", usvjax.smc_gains(), model)
+    # the yaw s-mode: (Kv + xi/Delta)/m33 with m33 = 2.76 plus coupling -> ~400 1/s
+    assert 350 < np.max(np.abs(eigs)) < 450
+
+
+def test_sampled_mode_warns_about_chatter():
+    with pytest.warns(UserWarning, match="chattering"):
+        usvjax.simulate("C4", "SET1", mode="sampled", ts=0.01, t_final=0.2)
+
+
+def test_unknown_controller():
+    with pytest.raises(ValueError, match="unknown controller"):
+        usvjax.simulate("C9", "SET1")
+    with pytest.raises(ValueError, match="not implemented yet"):
+        usvjax.get_controller("C1")
+
+
+def test_divergence_is_flagged_not_nan():
+    # RK4 outside its stability region (check disabled on purpose) blows up quickly. The
+    # linear gain must be the culprit: an unstable sat(s) alone only chatters (it saturates).
+    res = usvjax.simulate(
+        "C4",
+        "SET1",
+        dt=1e-2,
+        t_final=5.0,
+        check_dt=False,
+        history=True,
+        gains=usvjax.smc_gains(Kv=2000.0),
+    )
+    m = res.metrics
+    assert bool(m.diverged)
+    assert 0 < float(m.t_diverged) < 5.0
+    assert np.all(np.isnan(np.asarray(m.miac)))
+    # the history after the event is frozen at the last good state, not NaN
+    assert np.all(np.isfinite(np.asarray(res.history.eta)))
+
+
+def test_unstable_gains_flag_divergence_time():
+    res = usvjax.simulate(
+        "C2", "SET1", gains=usvjax.pid_gains(Kp=-50.0), t_final=40.0, history=False
+    )
+    assert bool(res.metrics.diverged)
+    assert math.isfinite(float(res.metrics.t_diverged))
+
+
+def test_healthy_run_has_no_divergence_time():
+    m = usvjax.simulate("C2", "SET1", t_final=1.0, history=False).metrics
+    assert not bool(m.diverged) and math.isnan(float(m.t_diverged))

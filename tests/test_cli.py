@@ -19,16 +19,16 @@ def test_reproduce_end_to_end(tmp_path, capsys):
     assert printed == on_disk
     assert set(on_disk) == {"SET1", "SET2"}
     for traj in ("SET1", "SET2"):
-        assert set(on_disk[traj]) == {"C2", "C3", "C4"}
+        assert set(on_disk[traj]) == {"C1", "C2", "C3", "C4"}
         for entry in on_disk[traj].values():
             assert set(entry) == {"x", "y", "psi"}
             assert all(v > 0 for v in entry.values())
     for name in ("table2.md", "table2.csv", "table3.md", "table3.csv", "config.json"):
         assert (out / name).stat().st_size > 0
     table2 = (out / "table2.md").read_text()
-    assert "not yet" in table2 and "0.0246" in table2  # C1 pending; the paper's C2 x value
+    assert "not yet" not in table2 and "0.0246" in table2  # the paper's C2 x value
     pngs = sorted(p.name for p in out.glob("*.png"))
-    assert len(pngs) == 8, pngs
+    assert len(pngs) == 8, pngs  # per SET: tracking, C4 control, observer, RBFNN
 
 
 def test_reproduce_reports_divergence(tmp_path, capsys):

@@ -79,7 +79,7 @@ def test_observer_error_dynamics_eq35():
 def test_observer_starts_at_zero_and_rbf_weights_at_zero():
     g = usvjax.smc_gains()
     eta0, eta_dot0 = usvjax.initial_state("SET2")
-    state = usvjax.ASMC.init(g, usvjax.cybership2(), eta0, eta_dot0)
+    state = usvjax.ASMC.init(g, usvjax.cybership2(), usvjax.SET2(0.0), eta0, eta_dot0)
     np.testing.assert_allclose(state.Z + eta_dot0 / g.H, 0.0, atol=1e-15)
     assert state.W_hat.shape == (3, 5) and not np.any(np.asarray(state.W_hat))
 
@@ -88,7 +88,7 @@ def test_pid_pushes_back():
     """An error ahead in x (earth frame) gives a surge force backwards at psi = 0."""
     ref = usvjax.Reference(jnp.zeros(3), jnp.zeros(3), jnp.zeros(3))
     g = usvjax.pid_gains()
-    state = usvjax.PID.init(g, None, jnp.zeros(3), jnp.zeros(3))
+    state = usvjax.PID.init(g, None, ref, jnp.zeros(3), jnp.zeros(3))
     out, d_state = usvjax.PID.law(g, None, state, ref, jnp.array([0.1, 0.0, 0.0]), jnp.zeros(3))
     np.testing.assert_allclose(out.tau, [-10.0, 0.0, 0.0])
     np.testing.assert_allclose(d_state.integral, [-0.1, 0.0, 0.0])

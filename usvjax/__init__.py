@@ -10,12 +10,15 @@ from usvjax.controllers import (
     ASMC,
     CONTROLLERS,
     DOB_SMC,
+    LINEAR,
     PID,
     Controller,
     ControllerOutput,
+    LinearGains,
     PIDGains,
     SMCGains,
     get_controller,
+    linear_gains,
     pid_gains,
     smc_gains,
 )
@@ -25,6 +28,7 @@ from usvjax.disturbances import (
     environmental_force,
     modelling_uncertainty,
 )
+from usvjax.linearise import LinearModel, linearise
 from usvjax.metrics import AXES, Metrics, miac
 from usvjax.simulate import (
     History,
@@ -47,6 +51,7 @@ from usvjax.vessel import (
     paper_table1,
     with_nonlinear_damping,
 )
+from usvjax.waterjet import waterjet_allocation, waterjet_force
 
 __version__ = "0.1.0"
 
@@ -57,5 +62,7 @@ __all__ = [
     "VesselParams", "check_step_size", "closed_loop_eigenvalues", "cybership2", "disturbance",
     "earth_frame_matrices", "environmental_force", "get_controller", "get_trajectory",
     "initial_state", "make_rollout", "miac", "modelling_uncertainty", "paper_table1",
-    "pid_gains", "simulate", "smc_gains", "make_vessel", "with_nonlinear_damping",
+    "pid_gains", "simulate", "smc_gains", "make_vessel", "with_nonlinear_damping", "LINEAR",
+    "LinearGains", "LinearModel", "linear_gains", "linearise", "waterjet_allocation",
+    "waterjet_force",
 ]  # fmt: skip

@@ -180,7 +180,9 @@ def write_tables(miac: dict, out: Path, cfg: ReproduceConfig) -> str:
         + (f", Ts = {cfg.ts:g} s" if cfg.ts else "")
         + (f", horizon truncated to {cfg.t_final:g} s" if cfg.t_final else "")
         + "; RBFNN n = 5, c_j = (-1 + 0.5 (j-1)) * ones(12), b = 10, W_hat(0) = 0; "
-        "observer Z(0) = -H^-1 eta_dot(0). C1 arrives with issue 3."
+        "observer Z(0) = -H^-1 eta_dot(0); C1 is our documented reconstruction "
+        "(usvjax/controllers/linear.py), linearised at u0 = 3, psi0 = psi_d(0), "
+        "virtual-command limit v_max = (6, 6, 1)."
     )
     t2 = _write_table(
         out / "table2",

@@ -263,7 +263,7 @@ def make_rollout(
         eta0 = jnp.asarray(eta0, dtype=float)
         eta_dot0 = jnp.asarray(eta_dot0, dtype=float)
         dtype = eta0.dtype
-        ctrl0 = controller.init(gains, model, eta0, eta_dot0)
+        ctrl0 = controller.init(gains, model, trajectory(jnp.zeros((), dtype)), eta0, eta_dot0)
         y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
         if mode == "continuous":
             metrics, hist = _continuous(
@@ -463,7 +463,7 @@ def _closed_loop_jacobian(controller: Controller, trajectory: Trajectory):
     def jacobian(gains, model):
         ref0 = trajectory(0.0)
         eta0, eta_dot0 = ref0.eta_d, ref0.eta_d_dot
-        ctrl0 = controller.init(gains, model, eta0, eta_dot0)
+        ctrl0 = controller.init(gains, model, ref0, eta0, eta_dot0)
         y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
         f = closed_loop_rhs(controller, trajectory, gains, model, model, disturbance(False, False))
         flat, unravel = jax.flatten_util.ravel_pytree(y0)

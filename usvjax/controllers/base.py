@@ -36,7 +36,8 @@ class Controller(NamedTuple):
     Attributes:
         name: short label ("C2", "C3", "C4").
         description: one line for tables and figures.
-        init: ``init(gains, model, eta0, eta_dot0) -> state`` (a pytree).
+        init: ``init(gains, model, ref0, eta0, eta_dot0) -> state`` (a pytree); ``ref0``
+            is the reference at t = 0.
         law: ``law(gains, model, state, ref, eta, eta_dot) -> (ControllerOutput, state_dot)``
             where ``state_dot`` has the structure of ``state``.
         default_gains: ``() -> gains``, the paper's section V values.

@@ -53,7 +53,7 @@ def pid_gains(Kp=100.0, Kd=100.0, Ki=20.0) -> PIDGains:
     return PIDGains(_diag3(Kp, "Kp"), _diag3(Kd, "Kd"), _diag3(Ki, "Ki"))
 
 
-def _init(gains, model, eta0, eta_dot0) -> PIDState:
+def _init(gains, model, ref0, eta0, eta_dot0) -> PIDState:
     return PIDState(jnp.zeros_like(jnp.asarray(eta0, dtype=float)))
 
 

@@ -109,7 +109,7 @@ def smc_gains(
     return validate_smc_gains(gains)
 
 
-def _init(gains: SMCGains, model, eta0, eta_dot0) -> SMCState:
+def _init(gains: SMCGains, model, ref0, eta0, eta_dot0) -> SMCState:
     n = gains.centres.shape[-2]
     Z0 = observer_initial_state(gains.H, eta_dot0)
     return SMCState(Z0, jnp.zeros((3, n), dtype=Z0.dtype))

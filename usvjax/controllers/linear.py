@@ -1,0 +1,171 @@
+"""C1: the linear-model controller of ref. [15], as a documented reconstruction.
+
+The paper gives only C1's gains (k_v = 100, k_c1 = k_c2 = 1, d_w = 0.1, filter time
+constant 0.1, gamma_u = gamma_beta = gamma_r = 0.01) and its model (13)-(19); Shin et
+al.'s law itself is not public here. This module is **our reconstruction** (DESIGN.md
+section 6): an adaptive dynamic-surface controller every model term of which is the
+linearisation at the equilibrium (13)/(49), ``u0 = 3, v = r = 0, T0 = 10``, at
+``psi0 = psi_d(0)``, the rotation included. That frozen frame is what makes it a linear
+controller, good near the equilibrium (SET1 keeps psi = psi0) and poor away from it
+(SET2 turns the heading through 2 pi).
+
+With ``R0 = R(psi0)``, ``Kc = diag(k_c1, k_c1, k_c2)``, ``V0 = [u0, 0, 0]`` and the
+linearised hydrodynamic force ``n(V) ~ tau0 + N (V - V0)`` (``tau0``, ``N`` from
+:func:`usvjax.linearise.linearise`, i.e. ``jax.jacfwd`` of ``C'(V) V + D'(V) V``)::
+
+    z1        = R0^T (eta - eta_d)                      first surface, frozen frame
+    alpha     = clip(R0^T eta_d_dot - Kc z1, +-v_max)   virtual body-velocity command
+    alpha_f'  = (alpha - alpha_f) / tau_f               dynamic-surface filter, tau_f = 0.1
+    z2        = V - alpha_f                             second surface
+    tau       = tau0 + N (V - V0) + M' alpha_f' - k_v z2 - d_hat - d_w tanh(z2 / eps_w)
+    d_hat'    = z2 / gamma                              per channel [u, beta (sway), r]
+
+The kinematics used by the design is the frozen ``eta_dot = R0 V``; the body velocity V
+is measured (the ship's own log and gyro). Lyapunov function
+``1/2 z2' M' z2 + gamma/2 |d - d_hat|^2`` gives the adaptive law ``d_hat' = z2 / gamma``
+(the paper's convention for adaptation constants, as in its (30) with 1/delta).
+
+Choices the paper leaves open, each ours: the law above; the command limit
+``v_max = (2 u0, 2 u0, 1 rad/s)`` (without it the frozen frame's positive feedback on
+SET2's back straight, where psi = psi0 + pi, grows the error exponentially until the
+ship spins); the robust term
+``d_w tanh(z2 / eps_w)`` with ``eps_w = 0.1``; ``alpha_f(0) = alpha(0)`` (a filter started
+at zero would command a stop at t = 0); ``d_hat(0) = 0``; psi0 read from the reference
+at t = 0; the full 3-DOF tau output (through the two water-jet inputs of (11) alone no
+controller could hold the paper's constant 3-DOF d_s).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from usvjax._validation import check_finite, check_positive
+from usvjax.controllers.base import Controller, ControllerOutput
+from usvjax.linearise import hydrodynamic_force
+from usvjax.vessel import mass_matrix, rotation
+
+__all__ = ["LinearGains", "LinearState", "linear_gains", "LINEAR"]
+
+
+class LinearGains(NamedTuple):
+    """C1 gains (section V values by default) and its equilibrium.
+
+    Attributes:
+        k_v: velocity-surface gain (N per m/s).
+        k_c1, k_c2: position and heading gains of the first surface (1/s).
+        d_w: size of the robust term.
+        filter_tau: time constant of the dynamic-surface filter (s).
+        gamma: (3,) adaptation constants gamma_u, gamma_beta, gamma_r.
+        u0: equilibrium surge speed (m/s) of (13)/(49).
+        eps_w: width of the robust term's tanh (ours; not in the paper).
+        v_max: (3,) limits of the virtual body-velocity command [m/s, m/s, rad/s]
+            (ours; not in the paper): the design is valid near u0, so it never asks
+            for more than twice the equilibrium speed.
+    """
+
+    k_v: jnp.ndarray
+    k_c1: jnp.ndarray
+    k_c2: jnp.ndarray
+    d_w: jnp.ndarray
+    filter_tau: jnp.ndarray
+    gamma: jnp.ndarray
+    u0: jnp.ndarray
+    eps_w: jnp.ndarray
+    v_max: jnp.ndarray
+
+
+class LinearState(NamedTuple):
+    alpha_f: jnp.ndarray  # filtered virtual body-velocity command (3,)
+    d_hat: jnp.ndarray  # lumped constant-disturbance estimate, body frame (3,)
+    psi0: jnp.ndarray  # frozen linearisation heading (constant)
+
+
+def validate_linear_gains(g: LinearGains) -> LinearGains:
+    for field, value in g._asdict().items():
+        check_finite(value, f"C1 gain {field}")
+    check_positive(g.filter_tau, "filter_tau (C1 dynamic-surface filter time constant)")
+    check_positive(g.gamma, "gamma (C1 adaptation constants)")
+    check_positive(g.eps_w, "eps_w (C1 robust-term width)")
+    check_positive(g.v_max, "v_max (C1 virtual-command limits)")
+    return g
+
+
+def linear_gains(
+    k_v=100.0,
+    k_c1=1.0,
+    k_c2=1.0,
+    d_w=0.1,
+    filter_tau=0.1,
+    gamma=0.01,
+    u0=3.0,
+    eps_w=0.1,
+    v_max=(6.0, 6.0, 1.0),
+) -> LinearGains:
+    """C1 gains; defaults are the paper's section V values (and ``eps_w = 0.1``).
+
+    >>> from usvjax.controllers.linear import linear_gains
+    >>> linear_gains().gamma.tolist()
+    [0.01, 0.01, 0.01]
+    """
+    f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
+    gains = LinearGains(
+        f(k_v),
+        f(k_c1),
+        f(k_c2),
+        f(d_w),
+        f(filter_tau),
+        jnp.array(jnp.broadcast_to(f(gamma), (3,))),
+        f(u0),
+        f(eps_w),
+        jnp.array(jnp.broadcast_to(f(v_max), (3,))),
+    )
+    return validate_linear_gains(gains)
+
+
+def _virtual_command(g: LinearGains, psi0, ref, eta):
+    R0 = rotation(psi0)
+    z1 = R0.T @ (eta - ref.eta_d)
+    kc = jnp.stack([g.k_c1, g.k_c1, g.k_c2])
+    return jnp.clip(R0.T @ ref.eta_d_dot - kc * z1, -g.v_max, g.v_max)
+
+
+def _init(g: LinearGains, model, ref0, eta0, eta_dot0) -> LinearState:
+    psi0 = jnp.asarray(ref0.eta_d[2])
+    alpha0 = _virtual_command(g, psi0, ref0, jnp.asarray(eta0, dtype=float))
+    return LinearState(alpha0, jnp.zeros_like(alpha0), psi0)
+
+
+def _law(g: LinearGains, model, state: LinearState, ref, eta, eta_dot):
+    V = rotation(eta[2]).T @ eta_dot  # measured body velocity
+    alpha = _virtual_command(g, state.psi0, ref, eta)
+    alpha_f_dot = (alpha - state.alpha_f) / g.filter_tau
+    z2 = V - state.alpha_f
+    V0 = jnp.stack([g.u0, jnp.zeros_like(g.u0), jnp.zeros_like(g.u0)])
+    tau0, N = jax.jvp(lambda v: hydrodynamic_force(model, v), (V0,), (V - V0,))
+    # tau0 + N (V - V0): the hydrodynamic force linearised at V0, by forward-mode autodiff
+    tau = (
+        tau0
+        + N
+        + mass_matrix(model) @ alpha_f_dot
+        - g.k_v * z2
+        - state.d_hat
+        - g.d_w * jnp.tanh(z2 / g.eps_w)
+    )
+    d_hat_dot = z2 / g.gamma
+    zero = jnp.zeros_like(tau)
+    return ControllerOutput(tau, zero, zero), LinearState(
+        alpha_f_dot, d_hat_dot, jnp.zeros_like(state.psi0)
+    )
+
+
+LINEAR = Controller(
+    name="C1",
+    description="linear-model adaptive DSC [15] (reconstruction)",
+    init=_init,
+    law=_law,
+    default_gains=linear_gains,
+    validate_gains=validate_linear_gains,
+)

@@ -12,6 +12,7 @@ import json
 import math
 import sys
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -75,18 +76,22 @@ def run_all(cfg: ReproduceConfig, quiet: bool = False):
         if cfg.gains and c_name in cfg.gains:
             gains = controller.default_gains(**cfg.gains[c_name])
         t0 = time.perf_counter()
-        res = simulate(
-            controller,
-            tr_name,
-            gains=gains,
-            plant=plant,
-            model=plant,
-            dt=cfg.dt,
-            t_final=cfg.t_final,
-            mode=cfg.mode,
-            ts=cfg.ts,
-            history=True,
-        )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = simulate(
+                controller,
+                tr_name,
+                gains=gains,
+                plant=plant,
+                model=plant,
+                dt=cfg.dt,
+                t_final=cfg.t_final,
+                mode=cfg.mode,
+                ts=cfg.ts,
+                history=True,
+            )
+        for w in caught:
+            _progress(f"      warning ({tr_name} {c_name}): {w.message}", quiet)
         miac = np.asarray(res.metrics.miac)
         elapsed = time.perf_counter() - t0
         status = (

@@ -56,6 +56,47 @@ def build_parser() -> argparse.ArgumentParser:
         help='JSON of per-controller gain overrides, e.g. {"C4": {"Kv": 50}}',
     )
     rep.add_argument("--json", action="store_true", help="print miac.json to stdout")
+
+    sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over perturbed vessels")
+    sw.add_argument("--trajectory", default="SET2")
+    sw.add_argument("--controllers", default="C2,C3,C4", help="comma-separated labels")
+    sw.add_argument("--n", type=int, default=1000, help="number of sampled vessels")
+    sw.add_argument(
+        "--variation",
+        type=float,
+        default=0.2,
+        help="relative spread of every coefficient and scale, in [0, 1)",
+    )
+    sw.add_argument("--distribution", default="uniform", choices=["uniform", "normal"])
+    sw.add_argument("--seed", type=int, default=0)
+    sw.add_argument("--out", required=True, help="output folder (resumable)")
+    sw.add_argument("--chunk", type=int, default=1024, help="rollouts per chunk")
+    sw.add_argument("--dt", type=_positive_float, default=1e-3)
+    sw.add_argument("--mode", default="continuous", choices=["continuous", "sampled"])
+    sw.add_argument("--ts", type=_positive_float, default=None)
+    sw.add_argument("--t-final", type=_positive_float, default=None)
+    sw.add_argument(
+        "--nonlinear-damping",
+        action="store_true",
+        help="true plant with the 2004 nonlinear damping",
+    )
+    sw.add_argument("--no-dm", action="store_true", help="switch d_m (44)-(46) off")
+    sw.add_argument("--dm-scale", type=float, default=1.0, help="nominal d_m scale")
+    sw.add_argument("--no-figures", action="store_true")
+    sw.add_argument(
+        "--no-sensitivity",
+        action="store_true",
+        help="skip the autodiff sensitivity at the nominal point",
+    )
+    sw.add_argument("--gains", type=Path, default=None, help="per-controller gain overrides")
+    sw.add_argument("--json", action="store_true", help="print the summary JSON to stdout")
+    sw.add_argument(
+        "--coordinator",
+        default=None,
+        help="host:port of jax.distributed's coordinator (multi-process)",
+    )
+    sw.add_argument("--num-processes", type=int, default=None)
+    sw.add_argument("--process-id", type=int, default=None)
     return parser
 
 
@@ -83,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from usvjax.reproduce import ReproduceConfig, reproduce
 
+    if args.command == "sweep":
+        return _sweep(args, parser)
     if args.command == "reproduce":
         ts = args.ts
         if args.mode == "sampled" and ts is None:
@@ -107,6 +150,76 @@ def main(argv: list[str] | None = None) -> int:
         if args.json:
             print(json.dumps(miac, indent=2))
     return 0
+
+
+def _sweep(args, parser) -> int:
+    import jax
+
+    from usvjax.sweep import SweepConfig, run_sweep
+    from usvjax.variation import VariationSpec
+
+    if args.coordinator:
+        jax.distributed.initialize(args.coordinator, args.num_processes, args.process_id)
+    ts = args.ts
+    if args.mode == "sampled" and ts is None:
+        ts = 0.01
+    if args.mode == "continuous" and ts is not None:
+        parser.error("--ts needs --mode sampled")
+    try:
+        spec = VariationSpec(
+            relative=args.variation,
+            distribution=args.distribution,
+            nonlinear_damping=args.nonlinear_damping,
+            dm=not args.no_dm,
+            dm_scale=args.dm_scale,
+        )
+        cfg = SweepConfig(
+            trajectory=args.trajectory.upper(),
+            controllers=tuple(c.strip().upper() for c in args.controllers.split(",") if c.strip()),
+            n=args.n,
+            variation=spec,
+            seed=args.seed,
+            chunk=args.chunk,
+            dt=args.dt,
+            mode=args.mode,
+            ts=ts,
+            t_final=args.t_final,
+            gains=_load_gains(args.gains),
+        ).validate()
+        summary = run_sweep(
+            cfg, args.out, figures=not args.no_figures, with_sensitivity=not args.no_sensitivity
+        )
+    except ValueError as err:
+        print(f"usvjax sweep: error: {err}", file=sys.stderr)
+        return 2
+    if summary is None:  # not process 0
+        return 0
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        _print_sweep_table(summary)
+    return 0
+
+
+def _print_sweep_table(summary: dict) -> None:
+    from usvjax.metrics import AXES
+
+    print("| controller | axis | mean | p50 | p90 | p99 | max | diverged |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, entry in summary["controllers"].items():
+        for a in AXES:
+            s = entry[a]
+            cells = [
+                "n/a" if s[k] is None else f"{s[k]:.3e}"
+                for k in ("mean", "p50", "p90", "p99", "max")
+            ]
+            print(f"| {name} | {a} | " + " | ".join(cells) + f" | {entry['n_diverged']} |")
+    run = summary.get("run", {})
+    if run.get("rollout_steps_per_s"):
+        print(
+            f"\n{run['rollouts_this_run']} rollouts in {run['compute_s']:.1f} s "
+            f"({run['rollout_steps_per_s']:.3g} rollout-steps/s, {run['devices']} device(s))"
+        )
 
 
 if __name__ == "__main__":

@@ -1,0 +1,105 @@
+"""Figures of a robustness sweep: distributions, ECDFs, influence scatter, sensitivity bars."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from usvjax.metrics import AXES  # noqa: E402
+
+_COLORS = {"C1": "tab:purple", "C2": "tab:orange", "C3": "tab:green", "C4": "tab:blue"}
+
+
+def _finite(v):
+    return v[np.isfinite(v) & (v > 0)]
+
+
+def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
+    out = Path(out)
+    names = list(cfg.controllers)
+    paths = []
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for j, (ax, a) in enumerate(zip(axes, AXES, strict=True)):
+        data = [_finite(results[f"{n}.miac"][:, j]) for n in names]
+        ax.boxplot(data, tick_labels=names, showfliers=True, flierprops={"markersize": 2})
+        ax.set_yscale("log")
+        ax.set_title(f"MIAC {a}_e over {cfg.n} vessels")
+        ax.grid(alpha=0.3, which="both")
+    fig.suptitle(f"{cfg.trajectory}, variation {cfg.variation.relative:g}")
+    fig.tight_layout()
+    paths.append(out / "miac_distributions.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for j, (ax, a) in enumerate(zip(axes, AXES, strict=True)):
+        for n in names:
+            v = np.sort(_finite(results[f"{n}.miac"][:, j]))
+            if v.size:
+                ax.step(
+                    v,
+                    np.arange(1, v.size + 1) / v.size,
+                    where="post",
+                    color=_COLORS.get(n),
+                    label=n,
+                )
+        ax.set_xscale("log")
+        ax.set(title=f"ECDF of MIAC {a}_e", xlabel="MIAC", ylabel="fraction of vessels")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend()
+    fig.tight_layout()
+    paths.append(out / "miac_ecdf.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(len(names), 3, figsize=(13, 3.2 * len(names)), squeeze=False)
+    for i, n in enumerate(names):
+        for j, a in enumerate(AXES):
+            ax = axes[i, j]
+            info = summary["controllers"][n][a].get("most_influential")
+            if not info:
+                ax.set_visible(False)
+                continue
+            p = info["parameter"]
+            x = _param_values(results, p)
+            ax.scatter(x, results[f"{n}.miac"][:, j], s=3, alpha=0.4, color=_COLORS.get(n))
+            ax.set_yscale("log")
+            ax.set(xlabel=p, ylabel=f"{n} MIAC {a}", title=f"Spearman {info['spearman']:+.2f}")
+            ax.grid(alpha=0.3)
+    fig.tight_layout()
+    paths.append(out / "miac_vs_influential.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    if "sensitivity" in summary:
+        fig, axes = plt.subplots(len(names), 3, figsize=(15, 3.5 * len(names)), squeeze=False)
+        for i, n in enumerate(names):
+            for j, a in enumerate(AXES):
+                el = summary["sensitivity"][n][a]["elasticity"]
+                items = sorted(
+                    ((k, v) for k, v in el.items() if v != 0), key=lambda kv: -abs(kv[1])
+                )[:12]
+                ax = axes[i, j]
+                ax.barh(
+                    [k for k, _ in items][::-1], [v for _, v in items][::-1], color=_COLORS.get(n)
+                )
+                ax.set_title(f"{n} {a}: d log MIAC / d log theta")
+                ax.grid(alpha=0.3, axis="x")
+        fig.tight_layout()
+        paths.append(out / "sensitivity.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths
+
+
+def _param_values(results, p):
+    if "[" in p:
+        name, axis = p[:-1].split("[")
+        return results[f"dist.{name}"][:, AXES.index(axis)]
+    return results[f"plant.{p}"]

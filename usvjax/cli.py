@@ -97,6 +97,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--num-processes", type=int, default=None)
     sw.add_argument("--process-id", type=int, default=None)
+
+    tu = sub.add_parser("tune", help="tune controller gains against a differentiable MIAC loss")
+    tu.add_argument("--controller", default="C4")
+    tu.add_argument("--trajectory", default="SET1")
+    tu.add_argument("--mode", default="sampled", choices=["continuous", "sampled"])
+    tu.add_argument("--ts", type=_positive_float, default=None, help="sample time (0.01)")
+    tu.add_argument("--dt", type=_positive_float, default=2e-3)
+    tu.add_argument("--t-final", type=_positive_float, default=None)
+    tu.add_argument("--method", default="adam", choices=["adam", "cmaes", "random", "compare"])
+    tu.add_argument("--iters", type=int, default=100)
+    tu.add_argument("--batch", type=int, default=32)
+    tu.add_argument("--heldout", type=int, default=64)
+    tu.add_argument("--variation", type=float, default=0.2)
+    tu.add_argument("--seed", type=int, default=0)
+    tu.add_argument("--lr", type=_positive_float, default=0.05)
+    tu.add_argument("--effort-weight", type=float, default=1.0)
+    tu.add_argument("--cvar", type=float, default=None, help="tune the worst fraction")
+    tu.add_argument("--gains-to-tune", default=None, help="comma-separated gain names")
+    tu.add_argument("--out", required=True)
+    tu.add_argument("--no-figures", action="store_true")
+    tu.add_argument("--json", action="store_true", help="print the summary JSON")
     return parser
 
 
@@ -126,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.command == "sweep":
         return _sweep(args, parser)
+    if args.command == "tune":
+        return _tune(args, parser)
     if args.command == "reproduce":
         ts = args.ts
         if args.mode == "sampled" and ts is None:
@@ -198,6 +221,55 @@ def _sweep(args, parser) -> int:
         print(json.dumps(summary, indent=2))
     else:
         _print_sweep_table(summary)
+    return 0
+
+
+def _tune(args, parser) -> int:
+    from tuning.loss import Scenario
+    from tuning.run import print_table, tune
+    from usvjax.variation import VariationSpec
+
+    ts = args.ts
+    if args.mode == "sampled" and ts is None:
+        ts = 0.01
+    if args.mode == "continuous" and ts is not None:
+        parser.error("--ts needs --mode sampled")
+    try:
+        scenario = Scenario(
+            trajectory=args.trajectory.upper(),
+            mode=args.mode,
+            ts=ts,
+            dt=args.dt,
+            t_final=args.t_final,
+            variation=VariationSpec(args.variation),
+        )
+        tuned = (
+            None
+            if args.gains_to_tune is None
+            else tuple(g.strip() for g in args.gains_to_tune.split(",") if g.strip())
+        )
+        summary = tune(
+            args.controller.upper(),
+            scenario=scenario,
+            method=args.method,
+            iters=args.iters,
+            batch=args.batch,
+            heldout=args.heldout,
+            seed=args.seed,
+            out=args.out,
+            tuned=tuned,
+            effort_weight=args.effort_weight,
+            cvar=args.cvar,
+            lr=args.lr,
+            figures=not args.no_figures,
+        )
+    except ValueError as err:
+        print(f"usvjax tune: error: {err}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print_table(summary)
     return 0
 
 

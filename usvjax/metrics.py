@@ -27,6 +27,8 @@ class Metrics(NamedTuple):
         max_abs_e: (3,) max |e| over the grid.
         diverged: bool, the state became non-finite or |e| exceeded the threshold.
         t_diverged: time of that event, NaN if it did not happen.
+        smooth_miac: (3,) MIAC with |e| replaced by ``sqrt(e^2 + eps^2) - eps`` when the
+            rollout was built with ``abs_smoothing=eps`` (for gradients); else = miac.
     """
 
     miac: jnp.ndarray
@@ -34,27 +36,41 @@ class Metrics(NamedTuple):
     max_abs_e: jnp.ndarray
     diverged: jnp.ndarray
     t_diverged: jnp.ndarray
+    smooth_miac: jnp.ndarray
 
 
 class _Accumulator(NamedTuple):
     sum_abs_e: jnp.ndarray
     sum_abs_tau: jnp.ndarray
     max_abs_e: jnp.ndarray
+    sum_smooth_e: jnp.ndarray
 
 
 def init_accumulator(out0, dtype):
     z = jnp.zeros(3, dtype)
-    return _Accumulator(z, z, z)
+    return _Accumulator(z, z, z, z)
 
 
-def update_accumulator(acc: _Accumulator, e, tau) -> _Accumulator:
+def smooth_abs(e, eps):
+    """``sqrt(e^2 + eps^2) - eps``: differentiable at 0, never more than eps below |e|."""
+    if eps is None:
+        return jnp.abs(e)
+    eps = jnp.asarray(eps, dtype=e.dtype)
+    return jnp.sqrt(e**2 + eps**2) - eps
+
+
+def update_accumulator(acc: _Accumulator, e, tau, eps=None) -> _Accumulator:
     ae = jnp.abs(e)
+    smooth = ae if eps is None else smooth_abs(e, eps)
     return _Accumulator(
-        acc.sum_abs_e + ae, acc.sum_abs_tau + jnp.abs(tau), jnp.maximum(acc.max_abs_e, ae)
+        acc.sum_abs_e + ae,
+        acc.sum_abs_tau + jnp.abs(tau),
+        jnp.maximum(acc.max_abs_e, ae),
+        acc.sum_smooth_e + smooth,
     )
 
 
-def finish_metrics(raw, n_intervals: int) -> Metrics:
+def finish_metrics(raw, n_intervals: int, eps=None) -> Metrics:
     """Close the running sums into trapezoid means.
 
     ``acc`` holds sums over grid points 0..N-1; the trapezoid over 0..N is
@@ -66,6 +82,8 @@ def finish_metrics(raw, n_intervals: int) -> Metrics:
     miac_ = (acc.sum_abs_e + 0.5 * (en - e0)) / n_intervals
     tau_ = (acc.sum_abs_tau + 0.5 * (taun - tau0)) / n_intervals
     max_e = jnp.maximum(acc.max_abs_e, en)
+    s0, sn = smooth_abs(out0.e, eps), smooth_abs(out_n.e, eps)
+    smooth_ = (acc.sum_smooth_e + 0.5 * (sn - s0)) / n_intervals
     nan = jnp.full_like(miac_, jnp.nan)
     return Metrics(
         jnp.where(diverged, nan, miac_),
@@ -73,6 +91,7 @@ def finish_metrics(raw, n_intervals: int) -> Metrics:
         jnp.where(diverged, nan, max_e),
         diverged,
         t_div,
+        jnp.where(diverged, nan, smooth_),
     )
 
 

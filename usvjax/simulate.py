@@ -237,13 +237,17 @@ def make_rollout(
     ts: float | None = None,
     history: bool = False,
     divergence_threshold: float = DIVERGENCE_THRESHOLD,
+    abs_smoothing: tuple[float, float, float] | None = None,
+    checkpoint: bool = False,
 ):
     """Build ``rollout(gains, plant, model, disturbance, eta0, eta_dot0)``, pure and unjitted.
 
     Returns a function giving :class:`~usvjax.metrics.Metrics` (``history=False``: memory
     independent of the horizon, running trapezoid sums inside the scan) or
     ``(Metrics, History)``. Every argument of the returned function is an array pytree,
-    so compose ``jax.jit``/``jax.vmap`` freely.
+    so compose ``jax.jit``/``jax.vmap`` freely. ``abs_smoothing`` (per-axis eps) fills
+    ``Metrics.smooth_miac`` with a differentiable |e|; ``checkpoint`` wraps each step in
+    ``jax.checkpoint`` so reverse mode stores one carry per step, not every RK4 stage.
 
     >>> import jax, usvjax
     >>> rollout = usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0)
@@ -258,6 +262,9 @@ def make_rollout(
     _validate_static(dt, t_final, mode, ts)
     n_steps, substeps = grid_size(t_final, dt, mode, ts)
     n_fine = n_steps * substeps
+    eps = None if abs_smoothing is None else tuple(float(x) for x in abs_smoothing)
+    if eps is not None and (len(eps) != 3 or not all(x > 0 for x in eps)):
+        raise ValueError(f"abs_smoothing must be three positive numbers, got {abs_smoothing!r}")
 
     def rollout(gains, plant, model, dist, eta0, eta_dot0):
         eta0 = jnp.asarray(eta0, dtype=float)
@@ -265,39 +272,24 @@ def make_rollout(
         dtype = eta0.dtype
         ctrl0 = controller.init(gains, model, trajectory(jnp.zeros((), dtype)), eta0, eta_dot0)
         y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
+        common = (controller, trajectory, gains, plant, model, dist, y0, dt)
         if mode == "continuous":
             metrics, hist = _continuous(
-                controller,
-                trajectory,
-                gains,
-                plant,
-                model,
-                dist,
-                y0,
-                dt,
-                n_steps,
-                dtype,
-                history,
-                divergence_threshold,
+                *common, n_steps, dtype, history, divergence_threshold, eps, checkpoint
             )
         else:
             metrics, hist = _sampled(
-                controller,
-                trajectory,
-                gains,
-                plant,
-                model,
-                dist,
-                y0,
-                dt,
+                *common,
                 ts,
                 n_steps,
                 substeps,
                 dtype,
                 history,
                 divergence_threshold,
+                eps,
+                checkpoint,
             )
-        metrics = finish_metrics(metrics, n_fine)
+        metrics = finish_metrics(metrics, n_fine, eps)
         return (metrics, hist) if history else metrics
 
     rollout.n_steps = n_steps  # type: ignore[attr-defined]
@@ -318,7 +310,20 @@ def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold):
 
 
 def _continuous(
-    controller, trajectory, gains, plant, model, dist, y0, dt, n_steps, dtype, history, threshold
+    controller,
+    trajectory,
+    gains,
+    plant,
+    model,
+    dist,
+    y0,
+    dt,
+    n_steps,
+    dtype,
+    history,
+    threshold,
+    eps=None,
+    checkpoint=False,
 ):
     f = closed_loop_rhs(controller, trajectory, gains, plant, model, dist)
     _, out0 = f(jnp.zeros((), dtype), y0)
@@ -328,10 +333,12 @@ def _continuous(
         y, acc, diverged, t_div = carry
         t = k.astype(dtype) * dt
         y_next, out = rk4_step_with_breaks(f, t, y, dt, trajectory.breakpoints)
-        acc = update_accumulator(acc, out.e, out.tau)
+        acc = update_accumulator(acc, out.e, out.tau, eps)
         y_next, diverged, t_div = _guard(y, y_next, out.e, t, t + dt, diverged, t_div, threshold)
         return (y_next, acc, diverged, t_div), (out if history else None)
 
+    if checkpoint:
+        step = jax.checkpoint(step)
     carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, dtype))
     (y_n, acc, diverged, t_div), outs = jax.lax.scan(step, carry0, jnp.arange(n_steps))
     _, out_n = f(jnp.asarray(n_steps, dtype) * dt, y_n)
@@ -355,6 +362,8 @@ def _sampled(
     dtype,
     history,
     threshold,
+    eps=None,
+    checkpoint=False,
 ):
     plant_f = _plant_rhs(trajectory, plant, dist)
 
@@ -395,7 +404,7 @@ def _sampled(
             (eta_n, V_n), (ref_j, _, _, _) = rk4_step_with_breaks(
                 lambda tt, yy: plant_f(tt, yy, out.tau), t, (eta, V), dt, trajectory.breakpoints
             )
-            acc = update_accumulator(acc, eta - ref_j.eta_d, out.tau)
+            acc = update_accumulator(acc, eta - ref_j.eta_d, out.tau, eps)
             return ((eta_n, V_n), acc), None
 
         ((eta_n, V_n), acc), _ = jax.lax.scan(substep, ((y.eta, y.V), acc), jnp.arange(substeps))
@@ -408,6 +417,8 @@ def _sampled(
         return (y_next, acc, diverged, t_div), rec
 
     carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, dtype))
+    if checkpoint:
+        period = jax.checkpoint(period)
     (y_n, acc, diverged, t_div), outs = jax.lax.scan(period, carry0, jnp.arange(n_periods))
     t_n = jnp.asarray(n_periods, dtype) * ts
     out_nc, _, ref_n, eta_dot_n = sample(t_n, y_n)

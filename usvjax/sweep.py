@@ -171,12 +171,15 @@ def _build(cfg: SweepConfig, mesh: Mesh):
         # one chunk, so results are bitwise independent of the device count.
         P = PartitionSpec
         per_device = jax.shard_map(
-            batched, mesh=mesh, in_specs=(P(), P("batch"), P(), P("batch"), P("batch"),
-                                          P("batch")),
-            out_specs=P("batch"), check_vma=False,
+            batched,
+            mesh=mesh,
+            in_specs=(P(), P("batch"), P(), P("batch"), P("batch"), P("batch")),
+            out_specs=P("batch"),
+            check_vma=False,
         )
-        fn = jax.jit(per_device, in_shardings=(repl, batch, repl, batch, batch, batch),
-                     out_shardings=batch)
+        fn = jax.jit(
+            per_device, in_shardings=(repl, batch, repl, batch, batch, batch), out_shardings=batch
+        )
         runners[name] = (fn, gains, rollout.n_steps * rollout.substeps)
     return draw, runners, nominal, batch
 
@@ -206,15 +209,19 @@ def run_sweep(
     if todo:
         draw, runners, nominal, batch = _build(cfg, mesh)
         if progress:
-            print(f"sweep: {cfg.n} samples x {len(cfg.controllers)} controllers on "
-                  f"{cfg.trajectory}, {n_chunks} chunks of {cfg.chunk} "
-                  f"({len(mine) - len(todo)} already done), {n_dev} device(s), "
-                  f"process {pid}/{nproc}", file=sys.stderr, flush=True)
+            print(
+                f"sweep: {cfg.n} samples x {len(cfg.controllers)} controllers on "
+                f"{cfg.trajectory}, {n_chunks} chunks of {cfg.chunk} "
+                f"({len(mine) - len(todo)} already done), {n_dev} device(s), "
+                f"process {pid}/{nproc}",
+                file=sys.stderr,
+                flush=True,
+            )
         done = 0
         # Each device runs exactly one whole chunk per step: the per-device program (and so
         # every bit of every result) is the same whatever the number of devices.
         for g in range(0, len(todo), n_dev):
-            group = todo[g:g + n_dev]
+            group = todo[g : g + n_dev]
             slots = group + [group[-1]] * (n_dev - len(group))  # pad the last group
             indices = np.concatenate([c * cfg.chunk + np.arange(cfg.chunk) for c in slots])
             s = jax.device_put(draw(jnp.asarray(indices, jnp.int32)), batch)
@@ -234,8 +241,12 @@ def run_sweep(
                 _atomic_write_bytes(_chunk_path(out, c), lambda fh, r=record: np.savez(fh, **r))
                 done += 1
             if progress:
-                print(_progress_line(done, len(todo), rollouts, time.perf_counter() - t_start),
-                      end="", file=sys.stderr, flush=True)
+                print(
+                    _progress_line(done, len(todo), rollouts, time.perf_counter() - t_start),
+                    end="",
+                    file=sys.stderr,
+                    flush=True,
+                )
         if progress:
             print(file=sys.stderr)
     compute_s = time.perf_counter() - t_start

@@ -1,0 +1,160 @@
+"""The differentiable tuning loss: smoothed, normalised MIAC plus control effort.
+
+For a batch of perturbed vessels (the sweep's variation model), per sample::
+
+    L_i = sum_j w_j MIAC~_ij / MIAC0_j  +  lambda * (1/3) sum_j |tau|_ij / |tau|0_j
+
+MIAC~ uses ``sqrt(e^2 + eps_j^2) - eps_j`` for |e| with ``eps_j = smoothing * MIAC0_j``:
+smoothing scaled to the errors themselves (the sliding-mode errors are ~1e-4 m, so a
+fixed 1e-4 floor would be as large as the signal). It differs from |e| by at most
+eps_j. With the default smoothing = 0.5 % of the batch-mean MIAC, every sample's smoothed
+MIAC stays within 1 % of its exact MIAC unless it is below half the batch mean (tested).
+MIAC0 and |tau|0 are the batch means at the initial gains, so every term starts at 1.
+The effort term keeps the optimum finite: without it, higher gains always lower the
+continuous-time MIAC. The batch loss is the mean of L_i, or with ``cvar=alpha`` the
+mean of the worst ``ceil(alpha * batch)`` samples (conditional value at risk).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from tuning.space import GainSpace
+from usvjax.simulate import make_rollout
+from usvjax.trajectories import get_trajectory
+from usvjax.variation import Samples, VariationSpec, sample
+from usvjax.vessel import make_vessel
+
+__all__ = ["Scenario", "LossParts", "make_loss", "draw_batch"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Where the gains are tuned: the default is sampled control at Ts = 0.01 s on SET1."""
+
+    trajectory: str = "SET1"
+    mode: str = "sampled"
+    ts: float | None = 0.01
+    dt: float = 2e-3
+    t_final: float | None = None
+    preset: str = "cybership2"
+    variation: VariationSpec = VariationSpec(0.2)
+
+
+class LossParts(NamedTuple):
+    loss: jnp.ndarray
+    per_sample: jnp.ndarray
+    miac: jnp.ndarray  # (batch, 3) exact
+    smooth_miac: jnp.ndarray  # (batch, 3)
+    effort: jnp.ndarray  # (batch, 3) mean |tau|
+    diverged: jnp.ndarray
+
+
+def draw_batch(scenario: Scenario, seed: int, size: int) -> Samples:
+    """``size`` perturbed scenarios from the variation model (reproducible by seed)."""
+    traj = get_trajectory(scenario.trajectory)
+    return sample(
+        scenario.variation,
+        make_vessel(scenario.preset),
+        traj.eta0,
+        traj.eta_dot0,
+        seed,
+        jnp.arange(size),
+    )
+
+
+def _batched_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool):
+    rollout = make_rollout(
+        space.controller,
+        scenario.trajectory,
+        dt=scenario.dt,
+        t_final=scenario.t_final,
+        mode=scenario.mode,
+        ts=scenario.ts,
+        abs_smoothing=eps,
+        checkpoint=checkpoint,
+    )
+    return jax.vmap(rollout, in_axes=(None, 0, None, 0, 0, 0))
+
+
+def make_loss(
+    space: GainSpace,
+    scenario: Scenario,
+    batch: Samples,
+    *,
+    weights=(1.0, 1.0, 1.0),
+    effort_weight: float = 1.0,
+    smoothing: float = 0.005,
+    cvar: float | None = None,
+    checkpoint: bool = True,
+):
+    """Return ``(loss_fn, info)``: ``loss_fn(theta) -> (loss, LossParts)``, pure and unjitted.
+
+    ``info`` holds the normalisers (MIAC0, |tau|0, eps) measured at the initial gains.
+    """
+    if not (smoothing > 0):
+        raise ValueError(f"smoothing must be > 0, got {smoothing}")
+    if cvar is not None and not (0 < cvar <= 1):
+        raise ValueError(f"cvar must be in (0, 1], got {cvar}")
+    model = make_vessel(scenario.preset)
+    exact = jax.jit(_batched_rollout(space, scenario, None, False))
+    m0 = exact(space.base, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
+    if bool(np.any(np.asarray(m0.diverged))):
+        raise ValueError("the initial gains diverge on part of the training batch")
+    miac0 = np.mean(np.asarray(m0.miac), axis=0)
+    tau0 = np.mean(np.asarray(m0.mean_abs_tau), axis=0)
+    eps = tuple(float(smoothing * x) for x in miac0)
+    rollout = _batched_rollout(space, scenario, eps, checkpoint)
+    w = jnp.asarray(weights, dtype=float)
+    n_worst = (
+        batch.index.shape[0] if cvar is None else max(1, math.ceil(cvar * batch.index.shape[0]))
+    )
+
+    def loss_fn(theta):
+        gains = space.to_gains(theta)
+        m = rollout(gains, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
+        tracking = jnp.sum(w * m.smooth_miac / miac0, axis=1)
+        effort = jnp.mean(m.mean_abs_tau / tau0, axis=1)
+        per_sample = tracking + effort_weight * effort
+        worst = jnp.sort(per_sample)[-n_worst:]
+        loss = jnp.mean(worst)
+        return loss, LossParts(loss, per_sample, m.miac, m.smooth_miac, m.mean_abs_tau, m.diverged)
+
+    info = {
+        "miac0": miac0.tolist(),
+        "effort0": tau0.tolist(),
+        "eps": list(eps),
+        "weights": list(map(float, weights)),
+        "effort_weight": effort_weight,
+        "smoothing": smoothing,
+        "cvar": cvar,
+        "batch": int(batch.index.shape[0]),
+    }
+    return loss_fn, info
+
+
+def evaluate(space: GainSpace, scenario: Scenario, batch: Samples, theta) -> dict:
+    """Exact (non-smoothed) MIAC and effort per axis, batch means, for gains ``theta``."""
+    model = make_vessel(scenario.preset)
+    fn = jax.jit(_batched_rollout(space, scenario, None, False))
+    m = fn(
+        space.to_gains(jnp.asarray(theta)),
+        batch.plant,
+        model,
+        batch.dist,
+        batch.eta0,
+        batch.eta_dot0,
+    )
+    ok = ~np.asarray(m.diverged)
+    return {
+        "miac": np.nanmean(np.asarray(m.miac)[ok], axis=0).tolist(),
+        "effort": np.nanmean(np.asarray(m.mean_abs_tau)[ok], axis=0).tolist(),
+        "n_diverged": int((~ok).sum()),
+        "n": int(ok.size),
+    }

@@ -1,0 +1,248 @@
+"""Optimisers over a GainSpace: optax Adam on the gradient, CMA-ES and random search without.
+
+Every method sees the same batched loss (:func:`tuning.loss.make_loss`) and records a
+history of (iteration, wall time, cumulative rollouts, loss, best loss) so that they can
+be compared at equal wall-clock budget.
+
+CMA-ES comes from ``cma`` (pycma, N. Hansen's reference implementation): maintained,
+NumPy-only and independent of the JAX version, so its ask/tell loop wraps our jitted,
+vmapped population loss without coupling the two libraries' release cycles (evosax
+would run inside JAX but pins JAX versions).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+# optax >= 0.2.5 has optax.tree.norm; global_norm is its deprecated older name
+_tree_norm = getattr(getattr(optax, "tree", None), "norm", None) or optax.global_norm
+
+__all__ = ["AdamConfig", "TuneHistory", "adam_tune", "cmaes_tune", "random_search"]
+
+
+@dataclass
+class TuneHistory:
+    method: str
+    iteration: list = field(default_factory=list)
+    wall_s: list = field(default_factory=list)
+    rollouts: list = field(default_factory=list)
+    loss: list = field(default_factory=list)
+    best_loss: list = field(default_factory=list)
+    grad_norm: list = field(default_factory=list)
+    rejected: int = 0
+    best_theta: list | None = None
+
+    def record(self, it, wall, rollouts, loss, theta, grad_norm=None):
+        best = self.best_loss[-1] if self.best_loss else math.inf
+        if math.isfinite(loss) and loss < best:
+            best, self.best_theta = loss, np.asarray(theta).tolist()
+        self.iteration.append(it)
+        self.wall_s.append(wall)
+        self.rollouts.append(rollouts)
+        self.loss.append(loss)
+        self.best_loss.append(best)
+        self.grad_norm.append(grad_norm)
+
+    def to_dict(self):
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class AdamConfig:
+    iters: int = 100
+    lr: float = 0.05
+    final_lr_fraction: float = 0.1  # cosine decay to this fraction of lr
+    clip_norm: float = 1.0
+    checkpoint_every: int = 5
+
+    def validate(self):
+        if not (isinstance(self.iters, int) and self.iters > 0):
+            raise ValueError(f"iters must be a positive integer, got {self.iters!r}")
+        if not (self.lr > 0 and self.clip_norm > 0):
+            raise ValueError("lr and clip_norm must be > 0")
+        return self
+
+
+def _bar(it, total, loss, gnorm, wall, width=24):
+    frac = it / total
+    filled = int(frac * width)
+    g = "" if gnorm is None else f"  |grad| {gnorm:.3g}"
+    return (
+        f"\r[{'#' * filled}{'-' * (width - filled)}] {it}/{total}  loss {loss:.5g}{g}  {wall:.0f} s"
+    )
+
+
+def _save_state(path: Path, state: dict) -> None:
+    tmp = path.with_name(path.name + f".tmp-{os.getpid()}")
+    with open(tmp, "wb") as fh:
+        pickle.dump(state, fh)
+    os.replace(tmp, path)
+
+
+def adam_tune(
+    loss_fn,
+    theta0,
+    cfg: AdamConfig,
+    batch_size: int,
+    *,
+    state_path=None,
+    progress: bool = True,
+    stop_after: int | None = None,
+) -> TuneHistory:
+    """Adam (optax) with cosine decay and global-norm clipping; resumable.
+
+    A step whose loss or gradient is non-finite is rejected: the gains stay where they
+    were and the step is counted in ``history.rejected``. With ``state_path`` the tuner
+    state is saved every ``checkpoint_every`` iterations and a later call resumes from it
+    along the same trajectory of iterates. ``stop_after`` ends early (to test resuming).
+    """
+    cfg.validate()
+    schedule = optax.cosine_decay_schedule(cfg.lr, cfg.iters, alpha=cfg.final_lr_fraction)
+    opt = optax.chain(optax.clip_by_global_norm(cfg.clip_norm), optax.adam(schedule))
+    value_and_grad = jax.jit(jax.value_and_grad(loss_fn, has_aux=True))
+    theta = jnp.asarray(theta0)
+    opt_state = opt.init(theta)
+    history = TuneHistory("adam")
+    start, wall0 = 0, 0.0
+    state_path = None if state_path is None else Path(state_path)
+    if state_path is not None and state_path.exists():
+        with open(state_path, "rb") as fh:
+            saved = pickle.load(fh)
+        theta = jnp.asarray(saved["theta"])
+        opt_state = jax.tree_util.tree_map(jnp.asarray, saved["opt_state"])
+        history, start, wall0 = saved["history"], saved["iteration"], saved["wall_s"]
+    t0 = time.perf_counter()
+    for it in range(start, cfg.iters):
+        if stop_after is not None and it >= stop_after:
+            break
+        (loss, _), grad = value_and_grad(theta)
+        loss = float(loss)
+        gnorm = float(_tree_norm(grad))
+        wall = wall0 + time.perf_counter() - t0
+        history.record(it, wall, (it + 1) * batch_size, loss, theta, gnorm)
+        if math.isfinite(loss) and math.isfinite(gnorm):
+            updates, opt_state = opt.update(grad, opt_state, theta)
+            theta = optax.apply_updates(theta, updates)
+        else:
+            history.rejected += 1
+        if progress:
+            print(_bar(it + 1, cfg.iters, loss, gnorm, wall), end="", file=sys.stderr, flush=True)
+        if state_path is not None and ((it + 1) % cfg.checkpoint_every == 0 or it + 1 == cfg.iters):
+            _save_state(
+                state_path,
+                {
+                    "theta": np.asarray(theta),
+                    "iteration": it + 1,
+                    "opt_state": jax.tree_util.tree_map(np.asarray, opt_state),
+                    "history": history,
+                    "wall_s": wall0 + time.perf_counter() - t0,
+                },
+            )
+    if progress:
+        print(file=sys.stderr)
+    history.final_theta = np.asarray(theta).tolist()
+    return history
+
+
+def _population_loss(loss_fn):
+    batched = jax.jit(jax.vmap(lambda th: loss_fn(th)[0]))
+
+    def evaluate(thetas):
+        values = np.asarray(batched(jnp.asarray(np.stack(thetas))))
+        return np.where(np.isfinite(values), values, 1e6)  # a diverged candidate is just bad
+
+    return evaluate
+
+
+def cmaes_tune(
+    loss_fn,
+    theta0,
+    wall_budget_s: float,
+    batch_size: int,
+    *,
+    sigma0: float = 0.3,
+    popsize: int | None = None,
+    seed: int = 0,
+    max_iters: int = 10_000,
+    progress: bool = True,
+) -> TuneHistory:
+    """CMA-ES (pycma) in log-gain space, run until ``wall_budget_s`` is spent."""
+    import cma
+
+    evaluate = _population_loss(loss_fn)
+    opts = {"seed": seed + 1, "verbose": -9}
+    if popsize:
+        opts["popsize"] = popsize
+    es = cma.CMAEvolutionStrategy(np.asarray(theta0, float), sigma0, opts)
+    history = TuneHistory("cmaes")
+    t0, rollouts = time.perf_counter(), 0
+    for it in range(max_iters):
+        xs = es.ask()
+        values = evaluate(xs)
+        es.tell(xs, values.tolist())
+        rollouts += len(xs) * batch_size
+        wall = time.perf_counter() - t0
+        best = int(np.argmin(values))
+        history.record(it, wall, rollouts, float(values[best]), xs[best])
+        if progress:
+            print(
+                f"\rCMA-ES gen {it + 1}  best {history.best_loss[-1]:.5g}  {wall:.0f} s",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
+        if wall >= wall_budget_s:
+            break
+    if progress:
+        print(file=sys.stderr)
+    return history
+
+
+def random_search(
+    loss_fn,
+    theta0,
+    wall_budget_s: float,
+    batch_size: int,
+    *,
+    spread: float = math.log(4.0),
+    popsize: int = 12,
+    seed: int = 0,
+    max_iters: int = 10_000,
+    progress: bool = True,
+) -> TuneHistory:
+    """Log-uniform candidates within a factor e^spread (4x) of the initial gains."""
+    evaluate = _population_loss(loss_fn)
+    rng = np.random.default_rng(seed)
+    theta0 = np.asarray(theta0, float)
+    history = TuneHistory("random")
+    t0, rollouts = time.perf_counter(), 0
+    for it in range(max_iters):
+        xs = [theta0 + rng.uniform(-spread, spread, theta0.shape) for _ in range(popsize)]
+        values = evaluate(xs)
+        rollouts += popsize * batch_size
+        wall = time.perf_counter() - t0
+        best = int(np.argmin(values))
+        history.record(it, wall, rollouts, float(values[best]), xs[best])
+        if progress:
+            print(
+                f"\rrandom batch {it + 1}  best {history.best_loss[-1]:.5g}  {wall:.0f} s",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
+        if wall >= wall_budget_s:
+            break
+    if progress:
+        print(file=sys.stderr)
+    return history

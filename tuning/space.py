@@ -1,0 +1,125 @@
+"""Gains as unconstrained variables: log (or log-box) maps, bounds, frozen subsets."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from usvjax.controllers import Controller, get_controller
+
+__all__ = ["GainSpace", "DEFAULT_TUNED"]
+
+#: The gains tuned by default, per controller (everything else stays at the paper's value).
+DEFAULT_TUNED = {
+    "C1": ("k_v", "k_c1", "k_c2", "gamma"),
+    "C2": ("Kp", "Kd", "Ki"),
+    "C3": ("K", "Kv", "xi", "H"),
+    "C4": ("K", "Kv", "xi", "H", "delta"),
+}
+
+
+@dataclass(frozen=True)
+class GainSpace:
+    """Maps a flat unconstrained vector ``theta`` to a controller's gain pytree.
+
+    Each tuned gain g (a scalar or a per-axis 3-vector) is positive: ``g = exp(theta)``,
+    or with box bounds ``(lo, hi)``: ``g = exp(log lo + (log hi - log lo) sigmoid(theta))``.
+    Gains not in ``tuned`` keep their value in ``base``.
+
+    >>> from tuning.space import GainSpace
+    >>> space = GainSpace.create("C4")
+    >>> gains = space.to_gains(space.initial())
+    >>> float(gains.Kv[0])
+    100.0
+    """
+
+    controller: Controller
+    base: object
+    tuned: tuple[str, ...]
+    bounds: dict = field(default_factory=dict)
+
+    @classmethod
+    def create(cls, controller, tuned=None, bounds=None, base=None) -> GainSpace:
+        controller = get_controller(controller)
+        base = controller.default_gains() if base is None else controller.validate_gains(base)
+        tuned = tuple(DEFAULT_TUNED.get(controller.name, ()) if tuned is None else tuned)
+        bounds = dict(bounds or {})
+        fields = base._fields
+        if not tuned:
+            raise ValueError("nothing to tune: give at least one gain name")
+        unknown = [n for n in (*tuned, *bounds) if n not in fields]
+        if unknown:
+            raise ValueError(
+                f"unknown gain name(s) {unknown} for {controller.name}; "
+                f"its gains are {list(fields)}"
+            )
+        for name in tuned:
+            value = np.asarray(getattr(base, name))
+            if value.ndim > 1:
+                raise ValueError(f"gain {name} is not a scalar or per-axis vector")
+            if np.any(value <= 0):
+                raise ValueError(f"gain {name} = {value} must be positive to be tuned in log space")
+        for name, b in bounds.items():
+            lo, hi = (float(x) for x in b)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+                raise ValueError(f"bounds of {name} must satisfy 0 < lo < hi, got {b!r}")
+            value = np.asarray(getattr(base, name))
+            if np.any(value <= lo) or np.any(value >= hi):
+                raise ValueError(f"initial {name} = {value} lies outside its bounds ({lo}, {hi})")
+        return cls(controller, base, tuned, bounds)
+
+    def _sizes(self):
+        return [int(np.size(getattr(self.base, n))) for n in self.tuned]
+
+    @property
+    def size(self) -> int:
+        return sum(self._sizes())
+
+    def labels(self) -> list[str]:
+        out = []
+        for name, size in zip(self.tuned, self._sizes(), strict=True):
+            out += [name] if size == 1 else [f"{name}[{a}]" for a in ("x", "y", "psi")[:size]]
+        return out
+
+    def _to_theta(self, name, value):
+        if name in self.bounds:
+            lo, hi = (math.log(x) for x in self.bounds[name])
+            z = (jnp.log(value) - lo) / (hi - lo)
+            return jnp.log(z) - jnp.log1p(-z)
+        return jnp.log(value)
+
+    def _from_theta(self, name, theta):
+        if name in self.bounds:
+            lo, hi = (math.log(x) for x in self.bounds[name])
+            return jnp.exp(lo + (hi - lo) * jax.nn.sigmoid(theta))
+        return jnp.exp(theta)
+
+    def to_vector(self, gains) -> jnp.ndarray:
+        parts = [jnp.ravel(self._to_theta(n, jnp.asarray(getattr(gains, n)))) for n in self.tuned]
+        return jnp.concatenate(parts)
+
+    def initial(self) -> jnp.ndarray:
+        return self.to_vector(self.base)
+
+    def to_gains(self, theta):
+        updates, i = {}, 0
+        for name, size in zip(self.tuned, self._sizes(), strict=True):
+            shape = np.shape(getattr(self.base, name))
+            updates[name] = self._from_theta(name, theta[i : i + size]).reshape(shape)
+            i += size
+        return self.base._replace(**updates)
+
+    def to_json(self, theta) -> dict:
+        """The full gain set as plain numbers (loadable by ``usvjax reproduce --gains``)."""
+        gains = self.to_gains(jnp.asarray(theta))
+        out = {}
+        for name in gains._fields:
+            value = np.asarray(getattr(gains, name))
+            if name == "centres":
+                continue  # configuration, not a gain; the default is rebuilt on load
+            out[name] = value.tolist()
+        return out

@@ -1,7 +1,17 @@
-"""Gradient-based gain tuning for usvjax (issue 5).
+"""Gradient-based gain tuning for usvjax: a differentiable MIAC loss, optax, and baselines.
 
-Not implemented yet: this package will hold the differentiable MIAC loss, the optax
-tuner and the gradient-free baselines. Importing it is harmless; it exports nothing.
+>>> from tuning import GainSpace
+>>> GainSpace.create("C4").labels()[:3]
+['K[x]', 'K[y]', 'K[psi]']
 """
 
-__all__: list[str] = []
+from tuning.loss import LossParts, Scenario, draw_batch, evaluate, make_loss
+from tuning.optimise import AdamConfig, TuneHistory, adam_tune, cmaes_tune, random_search
+from tuning.run import print_table, tune
+from tuning.space import DEFAULT_TUNED, GainSpace
+
+__all__ = [
+    "AdamConfig", "DEFAULT_TUNED", "GainSpace", "LossParts", "Scenario", "TuneHistory",
+    "adam_tune", "cmaes_tune", "draw_batch", "evaluate", "make_loss", "print_table",
+    "random_search", "tune",
+]  # fmt: skip

@@ -41,7 +41,9 @@ from usvjax.simulate import (
     make_rollout,
     simulate,
 )
+from usvjax.sweep import SweepConfig, run_sweep, sensitivity
 from usvjax.trajectories import SET1, SET2, TRAJECTORIES, Reference, Trajectory, get_trajectory
+from usvjax.variation import VariationSpec, sample
 from usvjax.vessel import (
     PRESETS,
     VesselParams,
@@ -64,5 +66,5 @@ __all__ = [
     "initial_state", "make_rollout", "miac", "modelling_uncertainty", "paper_table1",
     "pid_gains", "simulate", "smc_gains", "make_vessel", "with_nonlinear_damping", "LINEAR",
     "LinearGains", "LinearModel", "linear_gains", "linearise", "waterjet_allocation",
-    "waterjet_force",
+    "waterjet_force", "SweepConfig", "run_sweep", "sensitivity", "VariationSpec", "sample",
 ]  # fmt: skip

@@ -11,7 +11,7 @@ Per sample (DESIGN.md section 3, "unknown parts" Delta M', Delta C', Delta D'):
   ``1 + delta`` with ``delta ~ U(-r, r)`` or ``r * N(0, 1)`` truncated at +-2 sigma;
   the factor is floored at 0.05 so a mass never turns negative. A coefficient that is
   zero in the nominal vessel stays zero (a relative perturbation of nothing);
-- d_s (47): per-axis amplitude scale ``1 + delta`` and, unless the variation is zero,
+- d_s (47): per-axis amplitude scale ``ds_scale * (1 + delta)`` and, unless the variation is zero,
   random phases ``U(-pi, pi)`` on both harmonics of every axis;
 - d_m (44)-(46): on or off, per-axis scale ``dm_scale * (1 + delta)``;
 - initial pose and velocity offsets ``U(-a, a)`` per component (default zero).
@@ -47,6 +47,7 @@ class VariationSpec:
         distribution: ``"uniform"`` (U(-r, r)) or ``"normal"`` (r N(0,1), +-2 sigma).
         per_coefficient: overrides of r for named fields, e.g. ``{"m": 0.05}``.
         nonlinear_damping: give the true plant the 2004 nonlinear damping (perturbed too).
+        ds_scale: nominal d_s amplitude multiplier (2.0 doubles the disturbance).
         ds_scale_spread: relative spread of the d_s amplitude scales (default r).
         random_phase: random d_s phases (default: whenever r > 0).
         dm: d_m on or off; dm_scale: its nominal scale; dm_scale_spread: its spread (r).
@@ -57,6 +58,7 @@ class VariationSpec:
     distribution: str = "uniform"
     per_coefficient: dict = field(default_factory=dict)
     nonlinear_damping: bool = False
+    ds_scale: float = 1.0
     ds_scale_spread: float | None = None
     random_phase: bool | None = None
     dm: bool = True
@@ -127,7 +129,7 @@ def _one_sample(spec: VariationSpec, nominal: VesselParams, eta0, eta_dot0, key)
     ds_spread = spec.relative if spec.ds_scale_spread is None else spec.ds_scale_spread
     dm_spread = spec.relative if spec.dm_scale_spread is None else spec.dm_scale_spread
     random_phase = spec.relative > 0 if spec.random_phase is None else spec.random_phase
-    ds_scale = _relative_draw(k_ds, ds_spread, spec.distribution, (3,))
+    ds_scale = spec.ds_scale * _relative_draw(k_ds, ds_spread, spec.distribution, (3,))
     phase = (
         jax.random.uniform(k_phase, (3, 2), minval=-jnp.pi, maxval=jnp.pi)
         if random_phase

@@ -1,0 +1,41 @@
+"""Every notebook runs top to bottom (small sizes), is stored clean and uses the public API."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
+
+
+def test_three_notebooks_exist():
+    assert [p.name for p in NOTEBOOKS] == [
+        "01_reproduce_paper.ipynb",
+        "02_robustness_sweep.ipynb",
+        "03_gain_tuning.ipynb",
+    ]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_stored_clean_and_public(path):
+    nb = json.loads(path.read_text())
+    code = [c for c in nb["cells"] if c["cell_type"] == "code"]
+    assert all(not c.get("outputs") and c.get("execution_count") is None for c in code)
+    source = "\n".join("".join(c["source"]) for c in code)
+    assert not re.search(r"(from|import)\s+(usvjax|tuning)[\w.]*\._", source), "private import"
+    assert nb["cells"][0]["cell_type"] == "markdown"  # opens with what it shows
+
+
+@pytest.mark.slow  # ~80 s each, mostly compilation; CI runs the slow set
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_executes(path, tmp_path, monkeypatch):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    monkeypatch.setenv("USVJAX_NOTEBOOK_SMALL", "1")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(
+        nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    )
+    client.execute()  # raises CellExecutionError on any failing cell

@@ -126,3 +126,36 @@ def test_unstable_gains_flag_divergence_time():
 def test_healthy_run_has_no_divergence_time():
     m = usvjax.simulate("C2", "SET1", t_final=1.0, history=False).metrics
     assert not bool(m.diverged) and math.isnan(float(m.t_diverged))
+
+
+_FLOAT32_SCRIPT = """
+import json, sys, numpy as np, usvjax
+out = {}
+for c in ("C1", "C2"):
+    out[c] = np.asarray(usvjax.simulate(c, "SET2", history=False).metrics.miac).tolist()
+try:
+    usvjax.simulate("C4", "SET1", t_final=0.1)
+    out["C4"] = "ran"
+except ValueError as err:
+    out["C4"] = str(err)
+print(json.dumps(out))
+"""
+
+
+def test_float32_refused_where_wrong_and_accurate_where_allowed():
+    """float32 (x64 off, in a fresh process): C1/C2 within 1 % of float64, C4 refused."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
+    proc = subprocess.run(
+        [sys.executable, "-c", _FLOAT32_SCRIPT], capture_output=True, text=True, env=env, check=True
+    )
+    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert "float32 is refused for C4" in got["C4"]
+    for c in ("C1", "C2"):
+        f64 = np.asarray(usvjax.simulate(c, "SET2", history=False).metrics.miac)
+        np.testing.assert_allclose(got[c], f64, rtol=1e-2)
+        assert np.asarray(got[c]).dtype == np.float64  # JSON floats; values came from float32

@@ -557,11 +557,14 @@ def simulate(
     ts: float | None = None,
     history: bool = True,
     check_dt: bool = True,
+    allow_float32: bool = False,
 ) -> SimulationResult:
     """Validate the inputs, then run one jitted rollout.
 
     Defaults: the paper's section V gains, the ``cybership2`` preset for both the plant
     and the controller's model, both disturbances on, the paper's initial state.
+    Without ``jax_enable_x64``, controllers whose float32 results are wrong (C3, C4:
+    ``Controller.float32_ok``) are refused unless ``allow_float32=True``.
 
     >>> import usvjax
     >>> res = usvjax.simulate("C2", "SET1", dt=1e-2, t_final=2.0)
@@ -570,11 +573,12 @@ def simulate(
     """
     controller = get_controller(controller)
     trajectory = get_trajectory(trajectory)
-    if not jax.config.jax_enable_x64:
-        warnings.warn(
-            "float32: the sliding-mode errors (~1e-4 m) are below float32's resolution "
-            "at these positions; enable jax_enable_x64 for trustworthy MIAC",
-            stacklevel=2,
+    if not jax.config.jax_enable_x64 and not controller.float32_ok and not allow_float32:
+        raise ValueError(
+            f"float32 is refused for {controller.name}: its tracking errors (~1e-4 m) are below "
+            "float32's resolution at positions of tens of metres, so MIAC would be wrong by up "
+            "to 85 %; enable jax_enable_x64 (jax.config.update('jax_enable_x64', True)) or "
+            "pass allow_float32=True to accept that"
         )
     gains = controller.default_gains() if gains is None else controller.validate_gains(gains)
     plant = cybership2() if plant is None else validate_vessel(plant, "plant")

@@ -387,8 +387,9 @@ def sensitivity(cfg: SweepConfig) -> dict:
     eta0, eta_dot0 = jnp.asarray(traj.eta0, float), jnp.asarray(traj.eta_dot0, float)
     from usvjax.disturbances import disturbance
 
-    dist0 = disturbance(dm=cfg.variation.dm_scale if cfg.variation.dm else 0.0,
-                        ds=cfg.variation.ds_scale)
+    dist0 = disturbance(
+        dm=cfg.variation.dm_scale if cfg.variation.dm else 0.0, ds=cfg.variation.ds_scale
+    )
     out = {}
     for name in cfg.controllers:
         controller = get_controller(name)

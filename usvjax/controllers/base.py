@@ -42,6 +42,8 @@ class Controller(NamedTuple):
             where ``state_dot`` has the structure of ``state``.
         default_gains: ``() -> gains``, the paper's section V values.
         validate_gains: ``(gains) -> gains``, raising ``ValueError`` on bad values.
+        float32_ok: whether float32 reproduces float64 MIAC within 1 % on SET1/SET2;
+            :func:`usvjax.simulate` refuses float32 where it does not.
     """
 
     name: str
@@ -50,6 +52,7 @@ class Controller(NamedTuple):
     law: Callable[..., tuple[ControllerOutput, Any]]
     default_gains: Callable[[], Any]
     validate_gains: Callable[[Any], Any]
+    float32_ok: bool = True
 
 
 def tracking_errors(ref: Reference, eta: jnp.ndarray, eta_dot: jnp.ndarray):

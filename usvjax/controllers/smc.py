@@ -151,6 +151,8 @@ DOB_SMC = Controller(
     law=_make_law(use_rbf=False),
     default_gains=smc_gains,
     validate_gains=validate_smc_gains,
+    # errors of ~1e-4 m at positions of tens of metres: float32 MIAC is off by up to 85 %
+    float32_ok=False,
 )
 
 ASMC = Controller(
@@ -160,4 +162,6 @@ ASMC = Controller(
     law=_make_law(use_rbf=True),
     default_gains=smc_gains,
     validate_gains=validate_smc_gains,
+    # errors of ~1e-4 m at positions of tens of metres: float32 MIAC is off by up to 85 %
+    float32_ok=False,
 )

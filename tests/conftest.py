@@ -1,4 +1,5 @@
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(__file__))  # for numpy_reference
+# the independent NumPy loop lives in benchmarks/ (it is also the benchmark's baseline)
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))

@@ -1,11 +1,11 @@
-"""The JAX rollouts against the independent NumPy loop in numpy_reference.py.
+"""The JAX rollouts against the independent NumPy loop in benchmarks/numpy_loop.py.
 
 Tolerance: 1e-8 relative on MIAC per axis, at the same dt (observed: ~1e-13).
 """
 
 import numpy as np
 import pytest
-from numpy_reference import Sim
+from numpy_loop import Sim
 
 import usvjax
 

@@ -118,6 +118,10 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--out", required=True)
     tu.add_argument("--no-figures", action="store_true")
     tu.add_argument("--json", action="store_true", help="print the summary JSON")
+
+    be = sub.add_parser("bench", help="run benchmarks/bench.py (from a source checkout)")
+    be.add_argument("--json", action="store_true")
+    be.add_argument("--quick", action="store_true")
     return parser
 
 
@@ -149,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
         return _sweep(args, parser)
     if args.command == "tune":
         return _tune(args, parser)
+    if args.command == "bench":
+        return _bench(args)
     if args.command == "reproduce":
         ts = args.ts
         if args.mode == "sampled" and ts is None:
@@ -221,6 +227,22 @@ def _sweep(args, parser) -> int:
         print(json.dumps(summary, indent=2))
     else:
         _print_sweep_table(summary)
+    return 0
+
+
+def _bench(args) -> int:
+    import runpy
+
+    script = Path(__file__).resolve().parent.parent / "benchmarks" / "bench.py"
+    if not script.exists():
+        print(
+            "usvjax bench: error: benchmarks/bench.py not found (it ships with the source "
+            "checkout; install with pip install -e .)",
+            file=sys.stderr,
+        )
+        return 2
+    bench = runpy.run_path(str(script), run_name="usvjax_bench")
+    bench["main"](["--json"] * args.json + ["--quick"] * args.quick)
     return 0
 
 

@@ -2,7 +2,8 @@
 
 Written from DESIGN.md sections 2-7 without importing anything from usvjax, with Python
 loops and explicit matrices, so that a shared mistake is unlikely. Used by
-``test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative.
+``tests/test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative, and by
+``benchmarks/bench.py`` as the hand-written-loop baseline.
 """
 
 from __future__ import annotations

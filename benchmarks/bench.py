@@ -1,0 +1,258 @@
+"""usvjax benchmark: throughput, the NumPy baseline, XLA cost analysis, gradients, reproduce.
+
+    python benchmarks/bench.py [--json] [--quick]      (also: usvjax bench)
+
+Reports, on the current machine, in one run:
+- rollout-steps/s of the metrics-only rollout for C2 and C4 on SET1 at several batch
+  sizes, float64 and float32, on 1 and 2 forced host CPU devices (one child process per
+  precision and device count, since both are fixed at JAX start-up), compile separately;
+- the same closed loop as a plain NumPy float64 loop (benchmarks/numpy_loop.py, one
+  rollout) and the ratio, measured in the same run;
+- FLOPs and transcendentals per rollout-step from XLA's cost analysis of the compiled
+  single-rollout program (XLA counts a scan body once, so these are per step), and the
+  achieved fraction of a nominal CPU peak (cores x GHz x 16 double FLOP/cycle, AVX2 FMA);
+- value-and-grad time and temp memory of the tuning loss on 64 SET1 rollouts, with and
+  without jax.checkpoint;
+- the wall time of ``usvjax reproduce``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+_CHILD = r"""
+import json, sys, time, warnings
+warnings.simplefilter("ignore")
+import jax, jax.numpy as jnp
+cfg = json.loads(sys.argv[1])
+jax.config.update("jax_enable_x64", cfg["x64"])
+from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+import numpy as np
+import usvjax
+rows = []
+devices = jax.devices()
+mesh = Mesh(np.array(devices), ("batch",))
+shard = NamedSharding(mesh, P("batch"))
+for ctrl in cfg["controllers"]:
+    c = usvjax.get_controller(ctrl)
+    roll = usvjax.make_rollout(c, "SET1", dt=cfg["dt"], t_final=cfg["t_final"])
+    v = usvjax.cybership2()
+    e0, ed0 = usvjax.initial_state("SET1")
+    for B in cfg["batches"]:
+        if B % len(devices):
+            continue
+        plants = jax.tree_util.tree_map(lambda x: x * jnp.linspace(0.9, 1.1, B), v)
+        plants = jax.device_put(plants, shard)
+        fn = jax.jit(jax.vmap(roll, in_axes=(None, 0, None, None, None, None)))
+        args = (c.default_gains(), plants, v, usvjax.disturbance(), e0, ed0)
+        t = time.perf_counter(); comp = fn.lower(*args).compile(); tc = time.perf_counter() - t
+        jax.block_until_ready(comp(*args))
+        reps = []
+        for _ in range(cfg["repeats"]):
+            t = time.perf_counter(); jax.block_until_ready(comp(*args))
+            reps.append(time.perf_counter() - t)
+        best = min(reps)
+        rows.append({"controller": ctrl, "batch": B, "devices": len(devices),
+                     "dtype": "float64" if cfg["x64"] else "float32", "compile_s": tc,
+                     "run_s": best, "rollout_steps_per_s": B * roll.n_steps / best})
+print(json.dumps(rows))
+"""
+
+
+def throughput(x64: bool, devices: int, controllers, batches, dt, t_final, repeats):
+    env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={devices}")
+    env.pop("JAX_ENABLE_X64", None)
+    cfg = {
+        "x64": x64,
+        "controllers": controllers,
+        "batches": batches,
+        "dt": dt,
+        "t_final": t_final,
+        "repeats": repeats,
+    }
+    proc = subprocess.run(
+        [sys.executable, "-c", _CHILD, json.dumps(cfg)], env=env, capture_output=True, text=True
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(proc.stderr[-2000:])
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def numpy_baseline(controller: str, dt: float, t_final: float):
+    sys.path.insert(0, str(HERE))
+    from numpy_loop import Sim
+
+    sim = Sim(controller, "SET1")
+    t = time.perf_counter()
+    sim.run_continuous(dt, t_final)
+    wall = time.perf_counter() - t
+    return {"controller": controller, "rollout_steps_per_s": round(t_final / dt) / wall}
+
+
+def cost_per_step(controller: str, dt: float):
+    import jax
+
+    import usvjax
+
+    roll = usvjax.make_rollout(controller, "SET1", dt=dt, t_final=1.0)
+    v = usvjax.cybership2()
+    args = (
+        usvjax.get_controller(controller).default_gains(),
+        v,
+        v,
+        usvjax.disturbance(),
+        *usvjax.initial_state("SET1"),
+    )
+    ca = jax.jit(roll).lower(*args).compile().cost_analysis()
+    ca = ca[0] if isinstance(ca, list) else ca
+    return {
+        "controller": controller,
+        "flops_per_step": ca.get("flops"),
+        "transcendentals_per_step": ca.get("transcendentals"),
+    }
+
+
+def nominal_peak_flops():
+    cores = os.cpu_count() or 1
+    ghz = None
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("cpu MHz"):
+                ghz = float(line.split(":")[1]) / 1000
+                break
+    except OSError:
+        pass
+    ghz = ghz or 2.5
+    return {"cores": cores, "ghz": ghz, "peak_flops": cores * ghz * 1e9 * 16}
+
+
+def grad_cost(batch: int = 64):
+    import jax
+
+    from tuning.loss import Scenario, draw_batch, make_loss
+    from tuning.space import GainSpace
+
+    sc = Scenario(trajectory="SET1", mode="continuous", ts=None, dt=2e-3)
+    space = GainSpace.create("C4")
+    samples = draw_batch(sc, 0, batch)
+    rows = []
+    for ckpt in (False, True):
+        loss_fn, _ = make_loss(space, sc, samples, checkpoint=ckpt)
+        th = space.initial()
+        fwd = jax.jit(lambda t, f=loss_fn: f(t)[0])
+        vg = jax.jit(jax.value_and_grad(lambda t, f=loss_fn: f(t)[0]))
+        out = {}
+        for name, fn in (("forward", fwd), ("value_and_grad", vg)):
+            comp = fn.lower(th).compile()
+            mem = comp.memory_analysis()
+            jax.block_until_ready(comp(th))
+            t = time.perf_counter()
+            jax.block_until_ready(comp(th))
+            out[name] = {
+                "s": time.perf_counter() - t,
+                "temp_gib": getattr(mem, "temp_size_in_bytes", 0) / 2**30,
+            }
+        rows.append(
+            {
+                "checkpoint": ckpt,
+                "batch": batch,
+                "steps": 20000,
+                **out,
+                "grad_over_forward": out["value_and_grad"]["s"] / out["forward"]["s"],
+            }
+        )
+    return rows
+
+
+def reproduce_wall():
+    out = tempfile.mkdtemp(prefix="usvjax-bench-rep-")
+    t = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "usvjax", "reproduce", "--out", out], check=True, capture_output=True
+    )
+    return time.perf_counter() - t
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="short horizon, fewer batch sizes")
+    args = ap.parse_args(argv)
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    t_final = 2.0 if args.quick else 10.0
+    batches = [1, 16, 256] if args.quick else [1, 16, 256, 1024, 4096]
+    dt = 1e-3
+    report = {"machine": {"platform": sys.platform, **nominal_peak_flops()}}
+    thr = []
+    for x64 in (True, False):
+        for devices in (1, 2):
+            thr += throughput(
+                x64, devices, ["C2", "C4"], batches, dt, t_final, 1 if args.quick else 2
+            )
+    report["throughput"] = thr
+    report["numpy"] = [numpy_baseline(c, dt, 2.0) for c in ("C2", "C4")]
+    for c in report["numpy"]:
+        best = max(
+            r["rollout_steps_per_s"]
+            for r in thr
+            if r["controller"] == c["controller"] and r["dtype"] == "float64"
+        )
+        c["best_jax_float64_steps_per_s"] = best
+        c["ratio"] = best / c["rollout_steps_per_s"]
+    report["cost"] = [cost_per_step(c, dt) for c in ("C2", "C4")]
+    for c in report["cost"]:
+        best = max(
+            r["rollout_steps_per_s"]
+            for r in thr
+            if r["controller"] == c["controller"] and r["dtype"] == "float64"
+        )
+        c["achieved_flops"] = best * c["flops_per_step"]
+        c["fraction_of_peak"] = c["achieved_flops"] / report["machine"]["peak_flops"]
+    report["grad"] = [] if args.quick else grad_cost()
+    report["reproduce_wall_s"] = None if args.quick else reproduce_wall()
+
+    print("rollout-steps/s (metrics-only, SET1, dt = 1e-3):")
+    print("| controller | dtype | devices | batch | compile s | steps/s |")
+    print("|---|---|---|---|---|---|")
+    for r in thr:
+        print(
+            f"| {r['controller']} | {r['dtype']} | {r['devices']} | {r['batch']} | "
+            f"{r['compile_s']:.1f} | {r['rollout_steps_per_s']:.3g} |"
+        )
+    for c in report["numpy"]:
+        print(
+            f"NumPy loop {c['controller']}: {c['rollout_steps_per_s']:.3g} steps/s; best JAX "
+            f"float64 {c['best_jax_float64_steps_per_s']:.3g} -> {c['ratio']:.0f}x"
+        )
+    for c in report["cost"]:
+        print(
+            f"XLA cost {c['controller']}: {c['flops_per_step']:.0f} FLOP and "
+            f"{c['transcendentals_per_step']:.0f} transcendentals per step; "
+            f"{c['fraction_of_peak'] * 100:.1f} % of nominal peak"
+        )
+    for g in report["grad"]:
+        print(
+            f"value_and_grad, 64 SET1 rollouts, checkpoint={g['checkpoint']}: "
+            f"{g['value_and_grad']['s']:.2f} s ({g['grad_over_forward']:.1f}x forward), "
+            f"temp {g['value_and_grad']['temp_gib']:.2f} GiB"
+        )
+    if report["reproduce_wall_s"]:
+        print(f"usvjax reproduce: {report['reproduce_wall_s']:.1f} s wall")
+    if args.json:
+        print(json.dumps(report, indent=2))
+    return report
+
+
+if __name__ == "__main__":
+    main()

@@ -190,7 +190,7 @@ def main(argv=None):
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    t_final = 2.0 if args.quick else 10.0
+    t_final = 0.5 if args.quick else 2.0  # steps per rollout: 500 or 2000
     batches = [1, 16, 256] if args.quick else [1, 16, 256, 1024, 4096]
     dt = 1e-3
     report = {"machine": {"platform": sys.platform, **nominal_peak_flops()}}

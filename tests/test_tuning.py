@@ -167,3 +167,17 @@ def test_evaluate_exact_metrics(small_loss):
     space, batch, _, _ = small_loss
     ev = evaluate(space, SMALL, batch, space.initial())
     assert ev["n"] == 3 and ev["n_diverged"] == 0 and len(ev["effort"]) == 3
+
+
+def test_gradient_free_baselines_improve_a_quadratic():
+    from tuning.optimise import cmaes_tune, random_search
+
+    def loss_fn(theta):
+        return jnp.sum((theta - 0.5) ** 2), None
+
+    theta0 = jnp.zeros(3)
+    for run in (cmaes_tune, random_search):
+        hist = run(loss_fn, theta0, 1e9, 1, max_iters=15, progress=False)
+        assert hist.best_loss[-1] < 0.5 * float(loss_fn(theta0)[0])
+        assert hist.rollouts == sorted(hist.rollouts) and hist.rollouts[0] > 0
+        assert len(hist.loss) == 15

@@ -91,8 +91,7 @@ def test_sampled_mode_warns_about_chatter():
 def test_unknown_controller():
     with pytest.raises(ValueError, match="unknown controller"):
         usvjax.simulate("C9", "SET1")
-    with pytest.raises(ValueError, match="not implemented yet"):
-        usvjax.get_controller("C1")
+    assert usvjax.get_controller("c1") is usvjax.LINEAR  # labels are case-insensitive
 
 
 def test_divergence_is_flagged_not_nan():

@@ -165,6 +165,32 @@ def _population_loss(loss_fn):
     return evaluate
 
 
+def _population_loop(name, evaluate, propose, tell, wall_budget_s, batch_size, max_iters, progress):
+    """Propose candidates, evaluate them in one batched call, until the budget is spent."""
+    history = TuneHistory(name)
+    t0, rollouts = time.perf_counter(), 0
+    for it in range(max_iters):
+        xs = propose()
+        values = evaluate(xs)
+        tell(xs, values)
+        rollouts += len(xs) * batch_size
+        wall = time.perf_counter() - t0
+        best = int(np.argmin(values))
+        history.record(it, wall, rollouts, float(values[best]), xs[best])
+        if progress:
+            print(
+                f"\r{name} generation {it + 1}  best {history.best_loss[-1]:.5g}  {wall:.0f} s",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
+        if wall >= wall_budget_s:
+            break
+    if progress:
+        print(file=sys.stderr)
+    return history
+
+
 def cmaes_tune(
     loss_fn,
     theta0,
@@ -180,33 +206,20 @@ def cmaes_tune(
     """CMA-ES (pycma) in log-gain space, run until ``wall_budget_s`` is spent."""
     import cma
 
-    evaluate = _population_loss(loss_fn)
     opts = {"seed": seed + 1, "verbose": -9}
     if popsize:
         opts["popsize"] = popsize
     es = cma.CMAEvolutionStrategy(np.asarray(theta0, float), sigma0, opts)
-    history = TuneHistory("cmaes")
-    t0, rollouts = time.perf_counter(), 0
-    for it in range(max_iters):
-        xs = es.ask()
-        values = evaluate(xs)
-        es.tell(xs, values.tolist())
-        rollouts += len(xs) * batch_size
-        wall = time.perf_counter() - t0
-        best = int(np.argmin(values))
-        history.record(it, wall, rollouts, float(values[best]), xs[best])
-        if progress:
-            print(
-                f"\rCMA-ES gen {it + 1}  best {history.best_loss[-1]:.5g}  {wall:.0f} s",
-                end="",
-                file=sys.stderr,
-                flush=True,
-            )
-        if wall >= wall_budget_s:
-            break
-    if progress:
-        print(file=sys.stderr)
-    return history
+    return _population_loop(
+        "cmaes",
+        _population_loss(loss_fn),
+        es.ask,
+        lambda xs, values: es.tell(xs, values.tolist()),
+        wall_budget_s,
+        batch_size,
+        max_iters,
+        progress,
+    )
 
 
 def random_search(
@@ -222,27 +235,19 @@ def random_search(
     progress: bool = True,
 ) -> TuneHistory:
     """Log-uniform candidates within a factor e^spread (4x) of the initial gains."""
-    evaluate = _population_loss(loss_fn)
     rng = np.random.default_rng(seed)
     theta0 = np.asarray(theta0, float)
-    history = TuneHistory("random")
-    t0, rollouts = time.perf_counter(), 0
-    for it in range(max_iters):
-        xs = [theta0 + rng.uniform(-spread, spread, theta0.shape) for _ in range(popsize)]
-        values = evaluate(xs)
-        rollouts += popsize * batch_size
-        wall = time.perf_counter() - t0
-        best = int(np.argmin(values))
-        history.record(it, wall, rollouts, float(values[best]), xs[best])
-        if progress:
-            print(
-                f"\rrandom batch {it + 1}  best {history.best_loss[-1]:.5g}  {wall:.0f} s",
-                end="",
-                file=sys.stderr,
-                flush=True,
-            )
-        if wall >= wall_budget_s:
-            break
-    if progress:
-        print(file=sys.stderr)
-    return history
+
+    def propose():
+        return [theta0 + rng.uniform(-spread, spread, theta0.shape) for _ in range(popsize)]
+
+    return _population_loop(
+        "random",
+        _population_loss(loss_fn),
+        propose,
+        lambda xs, v: None,
+        wall_budget_s,
+        batch_size,
+        max_iters,
+        progress,
+    )

@@ -141,6 +141,12 @@ def _plant_forces(trajectory, plant_dist, t, eta, eta_dot, ref):
     return d_m, d_s
 
 
+def _step_record(t, y, eta_dot, ref, out, d_m, d_s) -> StepOutput:
+    return StepOutput(
+        t, y.eta, eta_dot, ref.eta_d, y.eta - ref.eta_d, out.tau, d_s, out.d_s_hat, d_m, out.d_m_hat
+    )
+
+
 def closed_loop_rhs(
     controller: Controller,
     trajectory: Trajectory,
@@ -162,19 +168,7 @@ def closed_loop_rhs(
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
         d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
         V_dot = body_acceleration(plant, y.eta[2], y.V, out.tau, d_m + d_s)
-        record = StepOutput(
-            t,
-            y.eta,
-            eta_dot,
-            ref.eta_d,
-            y.eta - ref.eta_d,
-            out.tau,
-            d_s,
-            out.d_s_hat,
-            d_m,
-            out.d_m_hat,
-        )
-        return LoopState(eta_dot, V_dot, ctrl_dot), record
+        return LoopState(eta_dot, V_dot, ctrl_dot), _step_record(t, y, eta_dot, ref, out, d_m, d_s)
 
     return f
 
@@ -375,18 +369,7 @@ def _sampled(
 
     def record(t, y, out, ref, eta_dot):
         d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
-        return StepOutput(
-            t,
-            y.eta,
-            eta_dot,
-            ref.eta_d,
-            y.eta - ref.eta_d,
-            out.tau,
-            d_s,
-            out.d_s_hat,
-            d_m,
-            out.d_m_hat,
-        )
+        return _step_record(t, y, eta_dot, ref, out, d_m, d_s)
 
     zero_t = jnp.zeros((), dtype)
     out0_c, _, ref0, eta_dot0 = sample(zero_t, y0)

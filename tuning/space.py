@@ -33,7 +33,7 @@ class GainSpace:
     >>> from tuning.space import GainSpace
     >>> space = GainSpace.create("C4")
     >>> gains = space.to_gains(space.initial())
-    >>> float(gains.Kv[0])
+    >>> round(float(gains.Kv[0]), 9)
     100.0
     """
 

@@ -125,6 +125,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _sample_time(args, parser) -> float | None:
+    """--ts, defaulting to the paper's 0.01 s in sampled mode; refused in continuous mode."""
+    if args.mode == "continuous" and args.ts is not None:
+        parser.error("--ts needs --mode sampled")
+    if args.mode == "sampled" and args.ts is None:
+        return 0.01
+    return args.ts
+
+
 def _load_gains(path: Path | None):
     if path is None:
         return None
@@ -156,11 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "bench":
         return _bench(args)
     if args.command == "reproduce":
-        ts = args.ts
-        if args.mode == "sampled" and ts is None:
-            ts = 0.01
-        if args.mode == "continuous" and ts is not None:
-            parser.error("--ts needs --mode sampled")
+        ts = _sample_time(args, parser)
         try:
             cfg = ReproduceConfig(
                 out=str(args.out),
@@ -189,11 +194,7 @@ def _sweep(args, parser) -> int:
 
     if args.coordinator:
         jax.distributed.initialize(args.coordinator, args.num_processes, args.process_id)
-    ts = args.ts
-    if args.mode == "sampled" and ts is None:
-        ts = 0.01
-    if args.mode == "continuous" and ts is not None:
-        parser.error("--ts needs --mode sampled")
+    ts = _sample_time(args, parser)
     try:
         spec = VariationSpec(
             relative=args.variation,
@@ -251,11 +252,7 @@ def _tune(args, parser) -> int:
     from tuning.run import print_table, tune
     from usvjax.variation import VariationSpec
 
-    ts = args.ts
-    if args.mode == "sampled" and ts is None:
-        ts = 0.01
-    if args.mode == "continuous" and ts is not None:
-        parser.error("--ts needs --mode sampled")
+    ts = _sample_time(args, parser)
     try:
         scenario = Scenario(
             trajectory=args.trajectory.upper(),

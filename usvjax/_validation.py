@@ -35,3 +35,9 @@ def check_positive(value, name: str) -> None:
     check_finite(arr, name)
     if not np.all(arr > 0):
         raise ValueError(f"{name} must be > 0, got {arr if arr.size <= 12 else arr.min()}")
+
+
+def check_fields_finite(params, prefix: str) -> None:
+    """check_finite on every field of a NamedTuple, naming it as ``prefix + field``."""
+    for field, value in params._asdict().items():
+        check_finite(value, f"{prefix}{field}")

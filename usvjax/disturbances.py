@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax._validation import check_finite
+from usvjax._validation import check_fields_finite
 from usvjax.trajectories import Reference
 
 __all__ = ["DisturbanceParams", "disturbance", "modelling_uncertainty", "environmental_force"]
@@ -49,8 +49,7 @@ def disturbance(
     if phase.shape != (3, 2):
         raise ValueError(f"ds_phase must have shape (3, 2), got {phase.shape}")
     params = DisturbanceParams(jnp.array(dm_scale), jnp.array(ds_scale), phase)
-    for field, value in params._asdict().items():
-        check_finite(value, f"disturbance.{field}")
+    check_fields_finite(params, "disturbance.")
     return params
 
 

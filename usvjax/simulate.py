@@ -28,7 +28,7 @@ import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax._validation import check_finite
+from usvjax._validation import check_fields_finite, check_finite
 from usvjax.controllers import Controller, get_controller
 from usvjax.disturbances import (
     DisturbanceParams,
@@ -567,8 +567,7 @@ def simulate(
     plant = cybership2() if plant is None else validate_vessel(plant, "plant")
     model = plant if model is None else validate_vessel(model, "model")
     dist = disturbance() if dist is None else dist
-    for field, value in dist._asdict().items():
-        check_finite(value, f"disturbance.{field}")
+    check_fields_finite(dist, "disturbance.")
     d_eta0, d_eta_dot0 = initial_state(trajectory)
     eta0 = d_eta0 if eta0 is None else jnp.asarray(eta0, dtype=float)
     eta_dot0 = d_eta_dot0 if eta_dot0 is None else jnp.asarray(eta_dot0, dtype=float)

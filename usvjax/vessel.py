@@ -15,7 +15,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax._validation import check_finite, check_positive
+from usvjax._validation import check_fields_finite, check_positive
 
 __all__ = [
     "VesselParams",
@@ -102,8 +102,7 @@ def validate_vessel(params: VesselParams, name: str = "vessel") -> VesselParams:
     Works on a single vessel or a batch (every leaf with a leading batch axis).
     Traced values are skipped: validation happens at the edge, on concrete numbers.
     """
-    for field, value in params._asdict().items():
-        check_finite(value, f"{name}.{field}")
+    check_fields_finite(params, f"{name}.")
     check_positive(params.m, f"{name}.m (mass)")
     check_positive(params.Iz, f"{name}.Iz (yaw inertia)")
     try:

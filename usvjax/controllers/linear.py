@@ -42,7 +42,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from usvjax._validation import check_finite, check_positive
+from usvjax._validation import check_fields_finite, check_positive
 from usvjax.controllers.base import Controller, ControllerOutput
 from usvjax.linearise import hydrodynamic_force
 from usvjax.vessel import mass_matrix, rotation
@@ -84,8 +84,7 @@ class LinearState(NamedTuple):
 
 
 def validate_linear_gains(g: LinearGains) -> LinearGains:
-    for field, value in g._asdict().items():
-        check_finite(value, f"C1 gain {field}")
+    check_fields_finite(g, "C1 gain ")
     check_positive(g.filter_tau, "filter_tau (C1 dynamic-surface filter time constant)")
     check_positive(g.gamma, "gamma (C1 adaptation constants)")
     check_positive(g.eps_w, "eps_w (C1 robust-term width)")

@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax._validation import check_finite
+from usvjax._validation import check_fields_finite, check_finite
 from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
 from usvjax.vessel import rotation
 
@@ -38,8 +38,7 @@ def _diag3(value, name):
 
 
 def validate_pid_gains(gains: PIDGains) -> PIDGains:
-    for field, value in gains._asdict().items():
-        check_finite(value, f"PID gain {field}")
+    check_fields_finite(gains, "PID gain ")
     return gains
 
 

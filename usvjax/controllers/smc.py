@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax._validation import check_finite, check_positive
+from usvjax._validation import check_fields_finite, check_positive
 from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
 from usvjax.controllers.observer import (
     observer_derivative,
@@ -67,8 +67,7 @@ def saturation(s: jnp.ndarray, Delta: jnp.ndarray) -> jnp.ndarray:
 
 
 def validate_smc_gains(g: SMCGains) -> SMCGains:
-    for field, value in g._asdict().items():
-        check_finite(value, f"SMC gain {field}")
+    check_fields_finite(g, "SMC gain ")
     check_positive(g.Delta, "Delta (boundary layer of sat (23))")
     check_positive(g.delta, "delta (RBFNN adaptation constant (30))")
     check_positive(g.width, "width (RBF width b (26))")

@@ -52,7 +52,11 @@ for ctrl in cfg["controllers"]:
             continue
         plants = jax.tree_util.tree_map(lambda x: x * jnp.linspace(0.9, 1.1, B), v)
         plants = jax.device_put(plants, shard)
-        fn = jax.jit(jax.vmap(roll, in_axes=(None, 0, None, None, None, None)))
+        # as usvjax.sweep runs them: one shard per device, L2-sized blocks within it
+        per_device = usvjax.batch_rollouts(roll, in_axes=(None, 0, None, None, None, None))
+        fn = jax.jit(jax.shard_map(per_device, mesh=mesh,
+                                   in_specs=(P(), P("batch"), P(), P(), P(), P()),
+                                   out_specs=P("batch"), check_vma=False))
         args = (c.default_gains(), plants, v, usvjax.disturbance(), e0, ed0)
         t = time.perf_counter(); comp = fn.lower(*args).compile(); tc = time.perf_counter() - t
         jax.block_until_ready(comp(*args))

@@ -114,3 +114,32 @@ def test_metrics_only_equals_history_trapezoid():
     np.testing.assert_allclose(
         usvjax.metrics.trapezoid_mean(np.abs(hist.tau), DT), metrics_only.mean_abs_tau, rtol=1e-12
     )
+
+
+@pytest.mark.parametrize("n", [5, 8])
+def test_batch_rollouts_in_blocks_equals_vmap(n):
+    """Blocks of 4 (with padding when n is not a multiple) give the plain vmap's numbers."""
+    rollout, gains, v, dist, eta0, eta_dot0 = _setup("C4", "SET2")
+    plants = [v._replace(m=v.m * (0.9 + 0.05 * i)) for i in range(n)]
+    stacked = _stack(plants)
+    in_axes = (None, 0, None, None, None, None)
+    args = (gains, stacked, v, dist, eta0, eta_dot0)
+    plain = jax.jit(jax.vmap(rollout, in_axes=in_axes))(*args)
+    blocked = jax.jit(usvjax.batch_rollouts(rollout, in_axes, block_size=4))(*args)
+    for a, b in zip(plain, blocked, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=0)
+    with pytest.raises(ValueError, match="block_size"):
+        usvjax.batch_rollouts(rollout, in_axes, block_size=0)
+
+
+def test_fusion_boundary_is_the_identity_and_differentiable():
+    from usvjax._fusion import materialize
+
+    def f(x, t):
+        return jnp.sum(materialize((jnp.sin(x), jnp.cos(x)), t)[0] * x)
+
+    x = jnp.linspace(0.0, 1.0, 7)
+    np.testing.assert_allclose(jax.jit(f)(x, 0.5), jnp.sum(jnp.sin(x) * x), rtol=1e-15)
+    g = jax.jit(jax.grad(f))(x, 0.5)
+    np.testing.assert_allclose(g, jnp.sin(x) + x * jnp.cos(x), rtol=1e-14)
+    assert "conditional" in jax.jit(f).lower(x, 0.5).compile().as_text()

@@ -8,15 +8,20 @@ import usvjax
 import usvjax.vessel as vm
 from usvjax.controllers.smc import SMCState, saturation
 from usvjax.simulate import LoopState, closed_loop_rhs
+from usvjax.vec3 import Vec3
 
 
 def _random_loop_state(rng, n_nodes=5):
-    eta = jnp.asarray(rng.normal(size=3) * [0.05, 0.05, 0.02] + [15.0, 3.0, np.pi / 2])
-    V = jnp.asarray(rng.normal(size=3) * [0.3, 0.3, 0.1] + [4.5, 0.0, 0.0])
-    ctrl = SMCState(
-        jnp.asarray(rng.normal(size=3) * 20), jnp.asarray(rng.normal(size=(3, n_nodes)))
-    )
+    eta = Vec3.of(rng.normal(size=3) * [0.05, 0.05, 0.02] + [15.0, 3.0, np.pi / 2])
+    V = Vec3.of(rng.normal(size=3) * [0.3, 0.3, 0.1] + [4.5, 0.0, 0.0])
+    W_hat = tuple(Vec3.of(rng.normal(size=3)) for _ in range(n_nodes))
+    ctrl = SMCState(Vec3.of(rng.normal(size=3) * 20), W_hat)
     return LoopState(eta, V, ctrl)
+
+
+def _as_arrays(tree):
+    """Vec3 leaves of a law's output as (3,) arrays, for the matrix-form checks below."""
+    return type(tree)(*(None if f is None else jnp.asarray(f) for f in tree))
 
 
 @pytest.mark.parametrize("ctrl", ["C3", "C4"])
@@ -31,14 +36,15 @@ def test_sliding_dynamics_eq39(ctrl):
         t = jnp.asarray(rng.uniform(0.5, 9.5))
         y = _random_loop_state(rng)
         dy, rec = f(t, y)
-        ref = usvjax.SET2(t)
-        R = vm.rotation(y.eta[2])
-        eta_dot = R @ y.V
-        eta_ddot = R @ (dy.V + vm.rotation_rate_skew(y.V[2]) @ y.V)
-        e, e_dot = y.eta - ref.eta_d, eta_dot - ref.eta_d_dot
+        rec, ref = _as_arrays(rec), _as_arrays(usvjax.SET2(t))
+        eta, V, V_dot = jnp.asarray(y.eta), jnp.asarray(y.V), jnp.asarray(dy.V)
+        R = vm.rotation(eta[2])
+        eta_dot = R @ V
+        eta_ddot = R @ (V_dot + vm.rotation_rate_skew(V[2]) @ V)
+        e, e_dot = eta - ref.eta_d, eta_dot - ref.eta_d_dot
         s = g.K * e + e_dot
         s_dot = g.K * e_dot + eta_ddot - ref.eta_d_ddot
-        M0, C0, _ = vm.earth_frame_matrices(v, y.eta[2], y.V)
+        M0, C0, _ = vm.earth_frame_matrices(v, eta[2], V)
         rhs = (
             rec.d_m
             - g.Kv * s
@@ -66,10 +72,12 @@ def test_observer_error_dynamics_eq35():
         t = jnp.asarray(rng.uniform(0, 40))
         y = _random_loop_state(rng)
         dy, rec = f(t, y)
-        R = vm.rotation(y.eta[2])
-        eta_ddot = R @ (dy.V + vm.rotation_rate_skew(y.V[2]) @ y.V)
-        d_hat_dot = dy.ctrl.Z + eta_ddot / g.H
-        M0 = vm.earth_frame_matrices(v, y.eta[2], y.V)[0]
+        rec = _as_arrays(rec)
+        eta, V, V_dot = jnp.asarray(y.eta), jnp.asarray(y.V), jnp.asarray(dy.V)
+        R = vm.rotation(eta[2])
+        eta_ddot = R @ (V_dot + vm.rotation_rate_skew(V[2]) @ V)
+        d_hat_dot = jnp.asarray(dy.ctrl.Z) + eta_ddot / g.H
+        M0 = vm.earth_frame_matrices(v, eta[2], V)[0]
         L = np.diag(1 / np.asarray(g.H)) @ np.linalg.inv(np.asarray(M0))
         np.testing.assert_allclose(
             d_hat_dot, L @ (rec.d_s + rec.d_m - rec.d_s_hat), rtol=1e-9, atol=1e-9
@@ -80,8 +88,9 @@ def test_observer_starts_at_zero_and_rbf_weights_at_zero():
     g = usvjax.smc_gains()
     eta0, eta_dot0 = usvjax.initial_state("SET2")
     state = usvjax.ASMC.init(g, usvjax.cybership2(), usvjax.SET2(0.0), eta0, eta_dot0)
-    np.testing.assert_allclose(state.Z + eta_dot0 / g.H, 0.0, atol=1e-15)
-    assert state.W_hat.shape == (3, 5) and not np.any(np.asarray(state.W_hat))
+    np.testing.assert_allclose(jnp.asarray(state.Z) + eta_dot0 / g.H, 0.0, atol=1e-15)
+    assert len(state.W_hat) == 5 and not np.any(np.asarray(state.W_hat))
+    assert usvjax.DOB_SMC.init(g, usvjax.cybership2(), usvjax.SET2(0.0), eta0, eta_dot0).W_hat == ()
 
 
 def test_pid_pushes_back():

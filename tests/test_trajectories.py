@@ -79,8 +79,9 @@ def test_initial_states_on_the_reference():
 def test_vmap_over_time_equals_loop():
     ts = jnp.linspace(0, T6, 257)
     batched = jax.jit(jax.vmap(usvjax.SET2))(ts)
+    eta_d = np.asarray(batched.eta_d)  # Vec3 of (257,) arrays -> (3, 257)
     for i in (0, 17, 100, 256):
-        np.testing.assert_allclose(batched.eta_d[i], usvjax.SET2(ts[i]).eta_d, atol=1e-12)
+        np.testing.assert_allclose(eta_d[:, i], usvjax.SET2(ts[i]).eta_d, atol=1e-12)
 
 
 def test_unknown_trajectory_and_bad_horizon():

@@ -115,3 +115,28 @@ def test_unknown_preset_and_field():
         usvjax.make_vessel("titanic")
     with pytest.raises(ValueError, match="unknown vessel parameter"):
         usvjax.make_vessel("cybership2", mass=3.0)
+
+
+def test_products_equal_the_matrices(params):
+    """The structure-of-arrays products of the hot path equal (8)-(10), (12) as matrices."""
+    from usvjax.controllers.smc import rho_term
+    from usvjax.vec3 import Vec3
+
+    rng = np.random.default_rng(3)
+    p = vm.with_nonlinear_damping(params)  # exercise the nonlinear terms too
+    for _ in range(5):
+        V, w, a, b = (jnp.asarray(rng.normal(size=3)) for _ in range(4))
+        psi = jnp.asarray(rng.uniform(-4, 4))
+        Vv = Vec3.of(V)
+        M, C, D = vm.mass_matrix(p), vm.coriolis_matrix(p, V), vm.damping_matrix(p, V)
+        np.testing.assert_allclose(vm.mass_times(p, w), M @ w, rtol=1e-13)
+        np.testing.assert_allclose(vm.mass_solve(p, w), np.linalg.solve(M, w), rtol=1e-12)
+        np.testing.assert_allclose(vm.coriolis_times(p, Vv, w), C @ w, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(vm.damping_times(p, Vv, w), D @ w, rtol=1e-13)
+        heading = vm.Heading.of(psi)
+        R = vm.rotation(psi)
+        np.testing.assert_allclose(heading.to_earth(w), R @ w, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(heading.to_body(w), R.T @ w, rtol=1e-13, atol=1e-15)
+        M0, C0, D0 = vm.earth_frame_matrices(p, psi, V)
+        expected = M0 @ a - C0 @ b - D0 @ (R @ V)
+        np.testing.assert_allclose(rho_term(p, heading, Vv, a, b), expected, rtol=1e-12, atol=1e-12)

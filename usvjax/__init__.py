@@ -35,6 +35,7 @@ from usvjax.simulate import (
     LoopState,
     SimulationResult,
     StepSizeError,
+    batch_rollouts,
     check_step_size,
     closed_loop_eigenvalues,
     initial_state,
@@ -44,6 +45,7 @@ from usvjax.simulate import (
 from usvjax.sweep import SweepConfig, run_sweep, sensitivity
 from usvjax.trajectories import SET1, SET2, TRAJECTORIES, Reference, Trajectory, get_trajectory
 from usvjax.variation import VariationSpec, sample
+from usvjax.vec3 import Vec3
 from usvjax.vessel import (
     PRESETS,
     VesselParams,
@@ -67,4 +69,5 @@ __all__ = [
     "pid_gains", "simulate", "smc_gains", "make_vessel", "with_nonlinear_damping", "LINEAR",
     "LinearGains", "LinearModel", "linear_gains", "linearise", "waterjet_allocation",
     "waterjet_force", "SweepConfig", "run_sweep", "sensitivity", "VariationSpec", "sample",
+    "Vec3", "batch_rollouts",
 ]  # fmt: skip

@@ -15,6 +15,7 @@ import jax.numpy as jnp
 
 from usvjax._validation import check_fields_finite
 from usvjax.trajectories import Reference
+from usvjax.vec3 import Vec3, as_vec3
 
 __all__ = ["DisturbanceParams", "disturbance", "modelling_uncertainty", "environmental_force"]
 
@@ -53,22 +54,19 @@ def disturbance(
     return params
 
 
-def modelling_uncertainty(
-    eta: jnp.ndarray, eta_dot: jnp.ndarray, ref: Reference, scale: jnp.ndarray
-) -> jnp.ndarray:
-    """d_m (44)-(46). The paper prints [d_mx d_my d_my]; the third entry is d_mpsi."""
-    qd, qd_dot = ref.eta_d, ref.eta_d_dot
-    a = jnp.array([2.0, 3.0, 0.4])  # cos(eta_d_dot) amplitudes
-    b = jnp.array([1.0, 1.0, 0.3])  # sin(eta_d)
-    c = jnp.array([2.0, 4.0, 4.0])  # sin(eta - eta_d)
-    d = jnp.array([2.0, 2.5, 2.0])  # cos(eta_dot - eta_d_dot)
-    dm = (
-        a * jnp.cos(qd_dot)
-        + b * jnp.sin(qd)
-        + c * jnp.sin(eta - qd)
-        + d * jnp.cos(eta_dot - qd_dot)
-    )
-    return scale * dm
+def modelling_uncertainty(eta, eta_dot, ref: Reference, scale) -> Vec3:
+    """d_m (44)-(46). The paper prints [d_mx d_my d_my]; the third entry is d_mpsi.
+
+    Returns a :class:`~usvjax.vec3.Vec3` (``jnp.asarray`` gives the (3,) array).
+    """
+    qd, qd_dot = as_vec3(ref.eta_d), as_vec3(ref.eta_d_dot)
+    e, e_dot = as_vec3(eta) - qd, as_vec3(eta_dot) - qd_dot
+    a = (2.0, 3.0, 0.4)  # cos(eta_d_dot) amplitudes
+    b = (1.0, 1.0, 0.3)  # sin(eta_d)
+    c = (2.0, 4.0, 4.0)  # sin(eta - eta_d)
+    d = (2.0, 2.5, 2.0)  # cos(eta_dot - eta_d_dot)
+    dm = a * qd_dot.map(jnp.cos) + b * qd.map(jnp.sin) + c * e.map(jnp.sin) + d * e_dot.map(jnp.cos)
+    return dm * scale
 
 
 # (47): per axis, offset + A1 sin(w1 pi t + p1) + A2 cos(w2 pi t + p2).
@@ -77,14 +75,16 @@ _DS_SIN = ((0.2, 0.1, -1.0 / 3.0), (0.3, 0.2, 0.25), (0.5, 0.3, 1.0 / 6.0))  # (
 _DS_COS = ((0.3, 0.3, 0.25), (0.4, 0.1, -1.0 / 6.0), (0.15, 0.2, -1.0 / 3.0))
 
 
-def environmental_force(t: jnp.ndarray, scale: jnp.ndarray, phase: jnp.ndarray) -> jnp.ndarray:
-    """d_s(t) (47), exactly as printed when ``phase`` is zero."""
-    off = jnp.array(_DS_OFFSET)
-    a1, w1, p1 = (jnp.array(col) for col in zip(*_DS_SIN, strict=True))
-    a2, w2, p2 = (jnp.array(col) for col in zip(*_DS_COS, strict=True))
-    ds = (
-        off
-        + a1 * jnp.sin(w1 * jnp.pi * t + p1 * jnp.pi + phase[:, 0])
-        + a2 * jnp.cos(w2 * jnp.pi * t + p2 * jnp.pi + phase[:, 1])
-    )
-    return scale * ds
+def environmental_force(t, scale, phase) -> Vec3:
+    """d_s(t) (47), exactly as printed when ``phase`` is zero. Returns a Vec3."""
+    phase = jnp.asarray(phase)
+    axes = []
+    for i in range(3):
+        a1, w1, p1 = _DS_SIN[i]
+        a2, w2, p2 = _DS_COS[i]
+        axes.append(
+            _DS_OFFSET[i]
+            + a1 * jnp.sin(w1 * jnp.pi * t + p1 * jnp.pi + phase[i, 0])
+            + a2 * jnp.cos(w2 * jnp.pi * t + p2 * jnp.pi + phase[i, 1])
+        )
+    return Vec3(*axes) * scale

@@ -24,11 +24,12 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessel import (
     VesselParams,
     body_acceleration,
-    coriolis_matrix,
-    damping_matrix,
+    coriolis_times,
+    damping_times,
     mass_matrix,
     mass_matrix_inverse,
     rotation,
@@ -57,9 +58,14 @@ class LinearModel(NamedTuple):
     B4: jnp.ndarray  # (4, 2) of (19), delta = [T, delta_r]
 
 
-def hydrodynamic_force(params: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
-    """C'(V) V + D'(V) V: what the thrust must balance to hold V in still water."""
-    return coriolis_matrix(params, V) @ V + damping_matrix(params, V) @ V
+def hydrodynamic_force(params: VesselParams, V):
+    """C'(V) V + D'(V) V: what the thrust must balance to hold V in still water.
+
+    A Vec3 in, a Vec3 out; a (3,) array in, a (3,) array out.
+    """
+    Vv = as_vec3(V)
+    force = coriolis_times(params, Vv, Vv) + damping_times(params, Vv, Vv)
+    return force if isinstance(V, Vec3) else jnp.asarray(force)
 
 
 def linearise(params: VesselParams, u0=3.0, psi0=0.0, T0=10.0, x_delta_r=X_DELTA_R) -> LinearModel:

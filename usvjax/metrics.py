@@ -12,6 +12,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from usvjax.vec3 import Vec3, as_vec3, to_array
+
 __all__ = ["Metrics", "miac", "trapezoid_mean", "AXES"]
 
 AXES = ("x", "y", "psi")
@@ -47,25 +49,33 @@ class _Accumulator(NamedTuple):
 
 
 def init_accumulator(out0, dtype):
-    z = jnp.zeros(3, dtype)
-    return _Accumulator(z, z, z, z)
+    z = jnp.zeros((), dtype)
+    z3 = Vec3(z, z, z)
+    return _Accumulator(z3, z3, z3, z3)
 
 
 def smooth_abs(e, eps):
-    """``sqrt(e^2 + eps^2) - eps``: differentiable at 0, never more than eps below |e|."""
+    """``sqrt(e^2 + eps^2) - eps``: differentiable at 0, never more than eps below |e|.
+
+    ``e`` is a Vec3 or an array with the axis last; ``eps`` one value per axis.
+    """
+    if isinstance(e, Vec3):
+        if eps is None:
+            return abs(e)
+        return e.map(lambda a, b: jnp.sqrt(a**2 + b**2) - b, tuple(eps))
     if eps is None:
         return jnp.abs(e)
     eps = jnp.asarray(eps, dtype=e.dtype)
     return jnp.sqrt(e**2 + eps**2) - eps
 
 
-def update_accumulator(acc: _Accumulator, e, tau, eps=None) -> _Accumulator:
-    ae = jnp.abs(e)
-    smooth = ae if eps is None else smooth_abs(e, eps)
+def update_accumulator(acc: _Accumulator, e: Vec3, tau: Vec3, eps=None) -> _Accumulator:
+    ae = abs(as_vec3(e))
+    smooth = ae if eps is None else smooth_abs(as_vec3(e), eps)
     return _Accumulator(
         acc.sum_abs_e + ae,
-        acc.sum_abs_tau + jnp.abs(tau),
-        jnp.maximum(acc.max_abs_e, ae),
+        acc.sum_abs_tau + abs(as_vec3(tau)),
+        acc.max_abs_e.map(jnp.maximum, ae),
         acc.sum_smooth_e + smooth,
     )
 
@@ -77,12 +87,14 @@ def finish_metrics(raw, n_intervals: int, eps=None) -> Metrics:
     ``sum_{0..N-1} + f_N/2 - f_0/2`` intervals-weighted, divided by N.
     """
     acc, out0, out_n, diverged, t_div = raw
-    e0, en = jnp.abs(out0.e), jnp.abs(out_n.e)
-    tau0, taun = jnp.abs(out0.tau), jnp.abs(out_n.tau)
+    acc = _Accumulator(*(to_array(as_vec3(a)) for a in acc))
+    e0, en = jnp.abs(to_array(as_vec3(out0.e))), jnp.abs(to_array(as_vec3(out_n.e)))
+    tau0, taun = jnp.abs(to_array(as_vec3(out0.tau))), jnp.abs(to_array(as_vec3(out_n.tau)))
     miac_ = (acc.sum_abs_e + 0.5 * (en - e0)) / n_intervals
     tau_ = (acc.sum_abs_tau + 0.5 * (taun - tau0)) / n_intervals
     max_e = jnp.maximum(acc.max_abs_e, en)
-    s0, sn = smooth_abs(out0.e, eps), smooth_abs(out_n.e, eps)
+    s0 = smooth_abs(to_array(as_vec3(out0.e)), eps)
+    sn = smooth_abs(to_array(as_vec3(out_n.e)), eps)
     smooth_ = (acc.sum_smooth_e + 0.5 * (sn - s0)) / n_intervals
     nan = jnp.full_like(miac_, jnp.nan)
     return Metrics(

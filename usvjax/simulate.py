@@ -28,6 +28,7 @@ import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
 
+from usvjax._fusion import materialize
 from usvjax._validation import check_fields_finite, check_finite
 from usvjax.controllers import Controller, get_controller
 from usvjax.disturbances import (
@@ -38,12 +39,14 @@ from usvjax.disturbances import (
 )
 from usvjax.metrics import Metrics, finish_metrics, init_accumulator, update_accumulator
 from usvjax.trajectories import Trajectory, get_trajectory
-from usvjax.vessel import VesselParams, body_acceleration, cybership2, rotation, validate_vessel
+from usvjax.vec3 import Vec3, as_vec3, to_array
+from usvjax.vessel import Heading, VesselParams, body_acceleration, cybership2, validate_vessel
 
 __all__ = [
     "LoopState", "StepOutput", "History", "SimulationResult", "make_rollout", "simulate",
     "closed_loop_rhs", "rk4_step", "rk4_step_with_breaks", "grid_size", "check_step_size",
-    "StepSizeError", "MODES", "closed_loop_eigenvalues", "initial_state",
+    "StepSizeError", "MODES", "closed_loop_eigenvalues", "initial_state", "batch_rollouts",
+    "BLOCK_SIZE",
 ]  # fmt: skip
 
 MODES = ("continuous", "sampled")
@@ -56,15 +59,19 @@ class StepSizeError(ValueError):
 
 
 class LoopState(NamedTuple):
-    """Closed-loop state: plant pose, plant body velocity, controller state."""
+    """Closed-loop state: plant pose, plant body velocity (Vec3s), controller state."""
 
-    eta: jnp.ndarray
-    V: jnp.ndarray
+    eta: Vec3
+    V: Vec3
     ctrl: Any
 
 
 class StepOutput(NamedTuple):
-    """Everything recorded at one grid point (all earth frame except ``tau``)."""
+    """Everything recorded at one grid point (all earth frame except ``tau``).
+
+    Inside a rollout each field is a Vec3; in a returned :data:`History` each is an
+    ``(N + 1, 3)`` array (time first, then the axis).
+    """
 
     t: jnp.ndarray
     eta: jnp.ndarray
@@ -136,7 +143,8 @@ def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
 
 
 def _plant_forces(trajectory, plant_dist, t, eta, eta_dot, ref):
-    d_m = modelling_uncertainty(eta, eta_dot, ref, plant_dist.dm_scale)
+    # d_m's six batched sin/cos are computed once (usvjax._fusion)
+    d_m = materialize(modelling_uncertainty(eta, eta_dot, ref, plant_dist.dm_scale), t)
     d_s = environmental_force(t, plant_dist.ds_scale, plant_dist.ds_phase)
     return d_m, d_s
 
@@ -163,11 +171,11 @@ def closed_loop_rhs(
 
     def f(t, y: LoopState):
         ref = trajectory(t)
-        R = rotation(y.eta[2])
-        eta_dot = R @ y.V
+        heading = Heading.of(y.eta.z, t)
+        eta_dot = heading.to_earth(y.V)
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
         d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
-        V_dot = body_acceleration(plant, y.eta[2], y.V, out.tau, d_m + d_s)
+        V_dot = body_acceleration(plant, heading, y.V, out.tau, d_m + d_s)
         return LoopState(eta_dot, V_dot, ctrl_dot), _step_record(t, y, eta_dot, ref, out, d_m, d_s)
 
     return f
@@ -179,9 +187,10 @@ def _plant_rhs(trajectory, plant, dist):
     def f(t, y, tau):
         eta, V = y
         ref = trajectory(t)
-        eta_dot = rotation(eta[2]) @ V
+        heading = Heading.of(eta.z, t)
+        eta_dot = heading.to_earth(V)
         d_m, d_s = _plant_forces(trajectory, dist, t, eta, eta_dot, ref)
-        V_dot = body_acceleration(plant, eta[2], V, tau, d_m + d_s)
+        V_dot = body_acceleration(plant, heading, V, tau, d_m + d_s)
         return (eta_dot, V_dot), (ref, eta_dot, d_m, d_s)
 
     return f
@@ -261,11 +270,11 @@ def make_rollout(
         raise ValueError(f"abs_smoothing must be three positive numbers, got {abs_smoothing!r}")
 
     def rollout(gains, plant, model, dist, eta0, eta_dot0):
-        eta0 = jnp.asarray(eta0, dtype=float)
-        eta_dot0 = jnp.asarray(eta_dot0, dtype=float)
-        dtype = eta0.dtype
+        eta0 = as_vec3(jnp.asarray(eta0, dtype=float))
+        eta_dot0 = as_vec3(jnp.asarray(eta_dot0, dtype=float))
+        dtype = eta0.x.dtype
         ctrl0 = controller.init(gains, model, trajectory(jnp.zeros((), dtype)), eta0, eta_dot0)
-        y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
+        y0 = LoopState(eta0, Heading.of(eta0.z).to_body(eta_dot0), ctrl0)
         common = (controller, trajectory, gains, plant, model, dist, y0, dt)
         if mode == "continuous":
             metrics, hist = _continuous(
@@ -284,7 +293,15 @@ def make_rollout(
                 checkpoint,
             )
         metrics = finish_metrics(metrics, n_fine, eps)
-        return (metrics, hist) if history else metrics
+        if history:
+            # Vec3 fields of (N + 1,) arrays -> (N + 1, 3) arrays, once, at the end
+            hist = jax.tree_util.tree_map(
+                lambda v: to_array(v) if isinstance(v, Vec3) else v,
+                hist,
+                is_leaf=lambda v: isinstance(v, Vec3),
+            )
+            return metrics, hist
+        return metrics
 
     rollout.n_steps = n_steps  # type: ignore[attr-defined]
     rollout.substeps = substeps  # type: ignore[attr-defined]
@@ -294,7 +311,9 @@ def make_rollout(
 
 def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold):
     """Freeze the state and record the time at the first non-finite state or |e| > threshold."""
-    err_bad = jnp.any(jnp.abs(e) > threshold) | ~jnp.all(jnp.isfinite(e))
+    err_bad = functools.reduce(
+        jnp.logical_or, [(jnp.abs(c) > threshold) | ~jnp.isfinite(c) for c in e]
+    )
     bad = err_bad | ~_finite_tree(y_next)
     first = bad & ~diverged
     t_div = jnp.where(first, jnp.where(err_bad, t, t_next), t_div)
@@ -363,7 +382,7 @@ def _sampled(
 
     def sample(t, y):
         ref = trajectory(t)
-        eta_dot = rotation(y.eta[2]) @ y.V
+        eta_dot = Heading.of(y.eta.z, t).to_earth(y.V)
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
         return out, ctrl_dot, ref, eta_dot
 
@@ -412,7 +431,62 @@ def _sampled(
 
 
 def _append(outs, last):
-    return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b[None]]), outs, last)
+    return jax.tree_util.tree_map(
+        lambda a, b: jnp.concatenate([a, jnp.asarray(b)[None]]), outs, last
+    )
+
+
+# ----------------------------------------------------------------------------- batching
+
+#: Rollouts advanced together by :func:`batch_rollouts`. A block's working set (a few
+#: hundred (block,) float64 arrays per step) then stays in a core's L2 cache; on the
+#: 2-core CI machine 128-256 ran fastest, 512 was 15 % and 4096 35 % slower
+#: (benchmarks/README.md).
+BLOCK_SIZE = 256
+
+
+def batch_rollouts(fn, in_axes, block_size: int = BLOCK_SIZE):
+    """``jax.vmap(fn, in_axes)`` evaluated block by block (``lax.map`` over blocks).
+
+    Same results as the plain ``vmap`` (each rollout is independent); for a batch larger
+    than ``block_size`` the batch is padded (with copies of its last member, dropped
+    again) to whole blocks. ``in_axes`` entries must be 0 or None; outputs are batched
+    on axis 0.
+    """
+    if not (isinstance(block_size, int) and block_size > 0):
+        raise ValueError(f"block_size must be a positive integer, got {block_size!r}")
+    if any(a not in (0, None) for a in in_axes):
+        raise ValueError(f"batch_rollouts supports in_axes of 0 or None, got {in_axes!r}")
+    vf = jax.vmap(fn, in_axes=in_axes)
+
+    def run(*args):
+        mapped = [a for a, ax in zip(args, in_axes, strict=True) if ax == 0]
+        n = jax.tree_util.tree_leaves(mapped)[0].shape[0]
+        if n <= block_size:
+            return vf(*args)
+        n_blocks = -(-n // block_size)
+        pad = n_blocks * block_size - n
+
+        def to_blocks(a):
+            if pad:
+                a = jnp.concatenate([a, jnp.repeat(a[-1:], pad, axis=0)])
+            return a.reshape((n_blocks, block_size) + a.shape[1:])
+
+        blocked = [
+            jax.tree_util.tree_map(to_blocks, a) if ax == 0 else None
+            for a, ax in zip(args, in_axes, strict=True)
+        ]
+
+        def one_block(xs):
+            full = [x if ax == 0 else a for a, x, ax in zip(args, xs, in_axes, strict=True)]
+            return vf(*full)
+
+        out = jax.lax.map(one_block, blocked)
+        return jax.tree_util.tree_map(
+            lambda o: o.reshape((n_blocks * block_size,) + o.shape[2:])[:n], out
+        )
+
+    return run
 
 
 # ----------------------------------------------------------------------------- step size
@@ -455,10 +529,10 @@ def closed_loop_eigenvalues(controller, trajectory, gains, model) -> np.ndarray:
 def _closed_loop_jacobian(controller: Controller, trajectory: Trajectory):
     @jax.jit
     def jacobian(gains, model):
-        ref0 = trajectory(0.0)
+        ref0 = trajectory(jnp.zeros(()))
         eta0, eta_dot0 = ref0.eta_d, ref0.eta_d_dot
         ctrl0 = controller.init(gains, model, ref0, eta0, eta_dot0)
-        y0 = LoopState(eta0, rotation(eta0[2]).T @ eta_dot0, ctrl0)
+        y0 = LoopState(eta0, Heading.of(eta0.z).to_body(eta_dot0), ctrl0)
         f = closed_loop_rhs(controller, trajectory, gains, model, model, disturbance(False, False))
         flat, unravel = jax.flatten_util.ravel_pytree(y0)
         return jax.jacfwd(lambda z: jax.flatten_util.ravel_pytree(f(0.0, unravel(z))[0])[0])(flat)

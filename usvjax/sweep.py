@@ -39,7 +39,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams
 from usvjax.metrics import AXES
-from usvjax.simulate import make_rollout
+from usvjax.simulate import batch_rollouts, make_rollout
 from usvjax.trajectories import get_trajectory
 from usvjax.variation import PERTURBED_FIELDS, VariationSpec, sample
 from usvjax.vessel import PRESETS, VesselParams, make_vessel
@@ -166,7 +166,8 @@ def _build(cfg: SweepConfig, mesh: Mesh):
         rollout = make_rollout(
             controller, traj, dt=cfg.dt, t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts
         )
-        batched = jax.vmap(rollout, in_axes=(None, 0, None, 0, 0, 0))
+        # block by block: a device's chunk runs as L2-sized blocks of rollouts
+        batched = batch_rollouts(rollout, in_axes=(None, 0, None, 0, 0, 0))
         # shard_map: each device compiles the very program a single device would run on
         # one chunk, so results are bitwise independent of the device count.
         P = PartitionSpec

@@ -10,9 +10,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax.numpy as jnp
+
+from usvjax.vec3 import Vec3
 
 __all__ = [
     "Reference",
@@ -28,11 +30,17 @@ __all__ = [
 
 
 class Reference(NamedTuple):
-    """Desired pose and its first two time derivatives, earth frame."""
+    """Desired pose and its first two time derivatives, earth frame, at time ``t``.
 
-    eta_d: jnp.ndarray
-    eta_d_dot: jnp.ndarray
-    eta_d_ddot: jnp.ndarray
+    Each field is a :class:`~usvjax.vec3.Vec3` (``jnp.asarray`` gives the (3,) array).
+    ``t`` lets a controller place fusion boundaries (:func:`usvjax._fusion.materialize`);
+    it may be None.
+    """
+
+    eta_d: Vec3
+    eta_d_dot: Vec3
+    eta_d_ddot: Vec3
+    t: Any = None
 
 
 @dataclass(frozen=True)
@@ -67,12 +75,12 @@ _SET1_SPEED = 3.0 * math.sqrt(2.0) / 2.0
 
 def set1_reference(t) -> Reference:
     """SET1 (50)-(52): x_d = y_d = (3 sqrt(2)/2) t, psi_d = pi/4."""
+    t_in = t
     t = jnp.asarray(t, dtype=float)
-    eta_d = jnp.stack([_SET1_SPEED * t, _SET1_SPEED * t, jnp.full_like(t, math.pi / 4)])
-    eta_d_dot = jnp.stack(
-        [jnp.full_like(t, _SET1_SPEED), jnp.full_like(t, _SET1_SPEED), jnp.zeros_like(t)]
-    )
-    return Reference(eta_d, eta_d_dot, jnp.zeros_like(eta_d))
+    zero = jnp.zeros_like(t)
+    eta_d = Vec3(_SET1_SPEED * t, _SET1_SPEED * t, jnp.full_like(t, math.pi / 4))
+    eta_d_dot = Vec3(jnp.full_like(t, _SET1_SPEED), jnp.full_like(t, _SET1_SPEED), zero)
+    return Reference(eta_d, eta_d_dot, Vec3(zero, zero, zero), t_in)
 
 
 _PI = math.pi
@@ -100,16 +108,17 @@ def set2_reference(t) -> Reference:
 
     Pieces are closed on the right: (T_i, T_{i+1}], the first is [0, T1].
     """
+    t_in = t
     t = jnp.asarray(t, dtype=float)
     joints = jnp.array(SET2_JOINTS)
     piece = jnp.sum(t > joints[1:]).astype(jnp.int32)
     x0, y0, v0, q, A, w, psi0 = jnp.array(_SET2_TABLE)[piece]
     k = t - joints[piece]
     c, s = jnp.cos(w * k), jnp.sin(w * k)
-    eta_d = jnp.stack([x0 + A * c, y0 + v0 * k + q * k**2 + A * s, psi0 + w * k])
-    eta_d_dot = jnp.stack([-A * w * s, v0 + 2 * q * k + A * w * c, w])
-    eta_d_ddot = jnp.stack([-A * w**2 * c, 2 * q - A * w**2 * s, jnp.zeros_like(t)])
-    return Reference(eta_d, eta_d_dot, eta_d_ddot)
+    eta_d = Vec3(x0 + A * c, y0 + v0 * k + q * k**2 + A * s, psi0 + w * k)
+    eta_d_dot = Vec3(-A * w * s, v0 + 2 * q * k + A * w * c, w + jnp.zeros_like(t))
+    eta_d_ddot = Vec3(-A * w**2 * c, 2 * q - A * w**2 * s, jnp.zeros_like(t))
+    return Reference(eta_d, eta_d_dot, eta_d_ddot, t_in)
 
 
 SET1 = Trajectory(

@@ -15,7 +15,9 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from usvjax._fusion import materialize
 from usvjax._validation import check_fields_finite, check_positive
+from usvjax.vec3 import Vec3, as_vec3
 
 __all__ = [
     "VesselParams",
@@ -26,6 +28,11 @@ __all__ = [
     "with_nonlinear_damping",
     "rotation",
     "rotation_rate_skew",
+    "Heading",
+    "mass_times",
+    "mass_solve",
+    "coriolis_times",
+    "damping_times",
     "mass_matrix",
     "mass_matrix_inverse",
     "coriolis_matrix",
@@ -179,6 +186,30 @@ def rotation_rate_skew(r: jnp.ndarray) -> jnp.ndarray:
     return jnp.array([[zero, -r, zero], [r, zero, zero], [zero, zero, zero]])
 
 
+class Heading(NamedTuple):
+    """cos and sin of psi, computed once: R(psi) (6) applied without building the matrix."""
+
+    c: jnp.ndarray
+    s: jnp.ndarray
+
+    @classmethod
+    def of(cls, psi, token=None) -> Heading:
+        """Heading of ``psi``; ``token`` (the time) lets the pair be computed only once
+        per evaluation, see :func:`usvjax._fusion.materialize`."""
+        c, s = materialize((jnp.cos(psi), jnp.sin(psi)), token)
+        return cls(c, s)
+
+    def to_earth(self, w) -> Vec3:
+        """R(psi) w: body frame to earth frame (5)."""
+        w = as_vec3(w)
+        return Vec3(self.c * w.x - self.s * w.y, self.s * w.x + self.c * w.y, w.z)
+
+    def to_body(self, w) -> Vec3:
+        """R(psi)^T w: earth frame to body frame."""
+        w = as_vec3(w)
+        return Vec3(self.c * w.x + self.s * w.y, -self.s * w.x + self.c * w.y, w.z)
+
+
 def _mass_entries(p: VesselParams):
     m11 = p.m - p.X_udot
     m22 = p.m - p.Y_vdot
@@ -235,15 +266,64 @@ def damping_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
     return jnp.array([[d11, zero, zero], [zero, d22, d23], [zero, d32, d33]])
 
 
-def body_acceleration(
-    p: VesselParams, psi: jnp.ndarray, V: jnp.ndarray, tau: jnp.ndarray, d_earth: jnp.ndarray
-) -> jnp.ndarray:
+# The products below are the matrices (8)-(10) applied to a vector, written out so the
+# hot path never builds a 3x3 matrix (see usvjax.vec3 for why). Tests check each one
+# against the matrix form.
+
+
+def mass_times(p: VesselParams, w) -> Vec3:
+    """M' w (8)."""
+    m11, m22, m23, m32, m33 = _mass_entries(p)
+    w = as_vec3(w)
+    return Vec3(m11 * w.x, m22 * w.y + m23 * w.z, m32 * w.y + m33 * w.z)
+
+
+def mass_solve(p: VesselParams, w) -> Vec3:
+    """M'^-1 w in closed form (surge decoupled, a 2x2 block in sway-yaw)."""
+    m11, m22, m23, m32, m33 = _mass_entries(p)
+    w = as_vec3(w)
+    det = m22 * m33 - m23 * m32
+    return Vec3(w.x / m11, (m33 * w.y - m23 * w.z) / det, (m22 * w.z - m32 * w.y) / det)
+
+
+def coriolis_times(p: VesselParams, V, w) -> Vec3:
+    """C'(V) w (9)."""
+    m11, m22, m23, _, _ = _mass_entries(p)
+    V, w = as_vec3(V), as_vec3(w)
+    c13 = -m22 * V.y - m23 * V.z
+    c23 = m11 * V.x
+    return Vec3(c13 * w.z, c23 * w.z, -c13 * w.x - c23 * w.y)
+
+
+def damping_times(p: VesselParams, V, w) -> Vec3:
+    """D'(V) w (10), with the optional nonlinear terms of DESIGN.md section 2."""
+    V, w = as_vec3(V), as_vec3(w)
+    au, av, ar = jnp.abs(V.x), jnp.abs(V.y), jnp.abs(V.z)
+    d11 = -p.X_u - p.X_uu * au - p.X_uuu * V.x**2
+    d22 = -p.Y_v - p.Y_vv * av - p.Y_rv * ar
+    d23 = -p.Y_r - p.Y_vr * av - p.Y_rr * ar
+    d32 = -p.N_v - p.N_vv * av - p.N_rv * ar
+    d33 = -p.N_r - p.N_vr * av - p.N_rr * ar
+    return Vec3(d11 * w.x, d22 * w.y + d23 * w.z, d32 * w.y + d33 * w.z)
+
+
+def body_acceleration(p: VesselParams, psi, V, tau, d_earth):
     """V_dot from the body-frame ODE (7): M' V_dot + C'V + D'V = tau + R^T d.
 
     ``d_earth`` is the earth-frame disturbance d_m + d_s added on the right of (12).
+    ``psi`` is an angle or a :class:`Heading`. Returns a :class:`~usvjax.vec3.Vec3` when
+    ``V`` is one, else a ``(3,)`` array.
     """
-    rhs = tau + rotation(psi).T @ d_earth - coriolis_matrix(p, V) @ V - damping_matrix(p, V) @ V
-    return mass_matrix_inverse(p) @ rhs
+    heading = psi if isinstance(psi, Heading) else Heading.of(psi)
+    Vv = as_vec3(V)
+    rhs = (
+        as_vec3(tau)
+        + heading.to_body(d_earth)
+        - coriolis_times(p, Vv, Vv)
+        - damping_times(p, Vv, Vv)
+    )
+    V_dot = mass_solve(p, rhs)
+    return V_dot if isinstance(V, Vec3) else jnp.asarray(V_dot)
 
 
 def earth_frame_matrices(p: VesselParams, psi: jnp.ndarray, V: jnp.ndarray):

@@ -14,12 +14,13 @@ from typing import Any, NamedTuple
 import jax.numpy as jnp
 
 from usvjax.trajectories import Reference
+from usvjax.vec3 import Vec3, as_vec3
 
 __all__ = ["Reference", "ControllerOutput", "Controller", "tracking_errors"]
 
 
 class ControllerOutput(NamedTuple):
-    """Body-frame control tau, and the controller's disturbance estimates.
+    """Body-frame control tau, and the controller's disturbance estimates (each a Vec3).
 
     ``d_s_hat`` (the observer (31)) and ``d_m_hat`` (the RBFNN (24)) are zero for a
     controller without them, so every controller's history has the same shape.
@@ -39,7 +40,10 @@ class Controller(NamedTuple):
         init: ``init(gains, model, ref0, eta0, eta_dot0) -> state`` (a pytree); ``ref0``
             is the reference at t = 0.
         law: ``law(gains, model, state, ref, eta, eta_dot) -> (ControllerOutput, state_dot)``
-            where ``state_dot`` has the structure of ``state``.
+            where ``state_dot`` has the structure of ``state``. ``eta``, ``eta_dot`` and
+            the outputs are :class:`~usvjax.vec3.Vec3` (a law also accepts (3,) arrays);
+            keep states as Vec3s or scalars too, not (3,) arrays, so a batch of
+            rollouts stays structure-of-arrays (see :mod:`usvjax.vec3`).
         default_gains: ``() -> gains``, the paper's section V values.
         validate_gains: ``(gains) -> gains``, raising ``ValueError`` on bad values.
         float32_ok: whether float32 reproduces float64 MIAC within 1 % on SET1/SET2;
@@ -55,6 +59,6 @@ class Controller(NamedTuple):
     float32_ok: bool = True
 
 
-def tracking_errors(ref: Reference, eta: jnp.ndarray, eta_dot: jnp.ndarray):
+def tracking_errors(ref: Reference, eta, eta_dot) -> tuple[Vec3, Vec3]:
     """e = eta - eta_d and e_dot = eta_dot - eta_d_dot (20); psi is not wrapped."""
-    return eta - ref.eta_d, eta_dot - ref.eta_d_dot
+    return as_vec3(eta) - ref.eta_d, as_vec3(eta_dot) - ref.eta_d_dot

@@ -45,7 +45,8 @@ import jax.numpy as jnp
 from usvjax._validation import check_fields_finite, check_positive
 from usvjax.controllers.base import Controller, ControllerOutput
 from usvjax.linearise import hydrodynamic_force
-from usvjax.vessel import mass_matrix, rotation
+from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vessel import Heading, mass_times
 
 __all__ = ["LinearGains", "LinearState", "linear_gains", "LINEAR"]
 
@@ -78,8 +79,8 @@ class LinearGains(NamedTuple):
 
 
 class LinearState(NamedTuple):
-    alpha_f: jnp.ndarray  # filtered virtual body-velocity command (3,)
-    d_hat: jnp.ndarray  # lumped constant-disturbance estimate, body frame (3,)
+    alpha_f: Vec3  # filtered virtual body-velocity command
+    d_hat: Vec3  # lumped constant-disturbance estimate, body frame
     psi0: jnp.ndarray  # frozen linearisation heading (constant)
 
 
@@ -124,38 +125,43 @@ def linear_gains(
     return validate_linear_gains(gains)
 
 
-def _virtual_command(g: LinearGains, psi0, ref, eta):
-    R0 = rotation(psi0)
-    z1 = R0.T @ (eta - ref.eta_d)
-    kc = jnp.stack([g.k_c1, g.k_c1, g.k_c2])
-    return jnp.clip(R0.T @ ref.eta_d_dot - kc * z1, -g.v_max, g.v_max)
+def _virtual_command(g: LinearGains, psi0, ref, eta) -> Vec3:
+    frozen = Heading.of(psi0)
+    z1 = frozen.to_body(as_vec3(eta) - ref.eta_d)
+    kc = (g.k_c1, g.k_c1, g.k_c2)
+    v_max = as_vec3(g.v_max)
+    return (frozen.to_body(ref.eta_d_dot) - z1 * kc).map(
+        lambda a, lim: jnp.clip(a, -lim, lim), v_max
+    )
 
 
 def _init(g: LinearGains, model, ref0, eta0, eta_dot0) -> LinearState:
     psi0 = jnp.asarray(ref0.eta_d[2])
-    alpha0 = _virtual_command(g, psi0, ref0, jnp.asarray(eta0, dtype=float))
-    return LinearState(alpha0, jnp.zeros_like(alpha0), psi0)
+    alpha0 = _virtual_command(g, psi0, ref0, eta0)
+    return LinearState(alpha0, alpha0 * 0.0, psi0)
 
 
 def _law(g: LinearGains, model, state: LinearState, ref, eta, eta_dot):
-    V = rotation(eta[2]).T @ eta_dot  # measured body velocity
+    eta = as_vec3(eta)
+    V = Heading.of(eta.z, ref.t).to_body(eta_dot)  # measured body velocity
     alpha = _virtual_command(g, state.psi0, ref, eta)
     alpha_f_dot = (alpha - state.alpha_f) / g.filter_tau
     z2 = V - state.alpha_f
-    V0 = jnp.stack([g.u0, jnp.zeros_like(g.u0), jnp.zeros_like(g.u0)])
+    zero = jnp.zeros_like(g.u0)
+    V0 = Vec3(g.u0, zero, zero)
     tau0, N = jax.jvp(lambda v: hydrodynamic_force(model, v), (V0,), (V - V0,))
     # tau0 + N (V - V0): the hydrodynamic force linearised at V0, by forward-mode autodiff
     tau = (
         tau0
         + N
-        + mass_matrix(model) @ alpha_f_dot
-        - g.k_v * z2
+        + mass_times(model, alpha_f_dot)
+        - z2 * g.k_v
         - state.d_hat
-        - g.d_w * jnp.tanh(z2 / g.eps_w)
+        - z2.map(lambda a: g.d_w * jnp.tanh(a / g.eps_w))
     )
     d_hat_dot = z2 / g.gamma
-    zero = jnp.zeros_like(tau)
-    return ControllerOutput(tau, zero, zero), LinearState(
+    zero3 = tau * 0.0
+    return ControllerOutput(tau, zero3, zero3), LinearState(
         alpha_f_dot, d_hat_dot, jnp.zeros_like(state.psi0)
     )
 

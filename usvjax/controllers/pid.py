@@ -14,7 +14,8 @@ import jax.numpy as jnp
 
 from usvjax._validation import check_fields_finite, check_finite
 from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
-from usvjax.vessel import rotation
+from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vessel import Heading
 
 __all__ = ["PIDGains", "PIDState", "pid_gains", "PID"]
 
@@ -28,7 +29,7 @@ class PIDGains(NamedTuple):
 
 
 class PIDState(NamedTuple):
-    integral: jnp.ndarray  # int (eta_d - eta) dt, (3,)
+    integral: Vec3  # int (eta_d - eta) dt
 
 
 def _diag3(value, name):
@@ -53,14 +54,14 @@ def pid_gains(Kp=100.0, Kd=100.0, Ki=20.0) -> PIDGains:
 
 
 def _init(gains, model, ref0, eta0, eta_dot0) -> PIDState:
-    return PIDState(jnp.zeros_like(jnp.asarray(eta0, dtype=float)))
+    return PIDState(as_vec3(eta0).map(lambda a: jnp.zeros_like(jnp.asarray(a, dtype=float))))
 
 
 def _law(gains: PIDGains, model, state: PIDState, ref, eta, eta_dot):
     e, e_dot = tracking_errors(ref, eta, eta_dot)
-    earth_force = -gains.Kp * e - gains.Kd * e_dot + gains.Ki * state.integral
-    tau = rotation(eta[2]).T @ earth_force
-    zero = jnp.zeros_like(tau)
+    earth_force = -e * gains.Kp - e_dot * gains.Kd + state.integral * gains.Ki
+    tau = Heading.of(as_vec3(eta).z, ref.t).to_body(earth_force)
+    zero = tau * 0.0
     return ControllerOutput(tau, zero, zero), PIDState(-e)
 
 

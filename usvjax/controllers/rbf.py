@@ -23,12 +23,22 @@ def default_centres(n: int = 5) -> jnp.ndarray:
     return offsets[:, None] * jnp.ones((1, INPUT_SIZE))
 
 
-def rbf_input(ref, e, e_dot) -> jnp.ndarray:
-    """p (25) = [eta_d_dot, e_dot, eta_d, e] in R^12."""
-    return jnp.concatenate([ref.eta_d_dot, e_dot, ref.eta_d, e])
+def rbf_input(ref, e, e_dot) -> tuple:
+    """p (25) = [eta_d_dot, e_dot, eta_d, e] in R^12, as a tuple of 12 components."""
+    return (*ref.eta_d_dot, *e_dot, *ref.eta_d, *e)
 
 
-def rbf_features(p: jnp.ndarray, centres: jnp.ndarray, width: jnp.ndarray) -> jnp.ndarray:
-    """h(p) (26)-(27), shape (n,)."""
-    sq_dist = jnp.sum((p[None, :] - centres) ** 2, axis=1)
-    return jnp.exp(-sq_dist / width**2)
+def rbf_features(p, centres: jnp.ndarray, width) -> tuple:
+    """h(p) (26)-(27) as a tuple of n components (``jnp.asarray`` gives the (n,) array).
+
+    ``p`` is a length-12 tuple of components (or a (12,) array). Written per node and
+    per input so a batch stays structure-of-arrays (see :mod:`usvjax.vec3`).
+    """
+    p = tuple(p[k] for k in range(INPUT_SIZE))
+    centres = jnp.asarray(centres)
+    inv_b2 = 1.0 / width**2
+    h = []
+    for j in range(centres.shape[-2]):
+        sq_dist = sum((p[k] - centres[j, k]) ** 2 for k in range(INPUT_SIZE))
+        h.append(jnp.exp(-sq_dist * inv_b2))
+    return tuple(h)

@@ -13,6 +13,11 @@ M0, C0, D0 are the controller's *nominal* model at the measured psi and V.
 
 C4 adds the RBFNN estimate ``d_m_hat = W_hat h(p)`` with ``W_hat_dot = s h^T / delta``
 (24)-(30); C3 is the same law with ``d_m_hat = 0`` (same K, Kv, xi, H, Delta).
+
+The earth-frame matrices are applied as products, never built: with ``R^T eta_dot = V``,
+``rho = R (M' R^T a - (C'(V) - M' S(r)) R^T b - D' V)`` for ``a = K e_dot - eta_d_ddot``,
+``b = eta_d_dot - K e`` is exactly ``M0 a - C0 b - D0 eta_dot`` of (22) (a test checks
+it against :func:`usvjax.vessel.earth_frame_matrices`).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
+from usvjax._fusion import materialize
 from usvjax._validation import check_fields_finite, check_positive
 from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
 from usvjax.controllers.observer import (
@@ -29,7 +35,8 @@ from usvjax.controllers.observer import (
     observer_initial_state,
 )
 from usvjax.controllers.rbf import INPUT_SIZE, default_centres, rbf_features, rbf_input
-from usvjax.vessel import earth_frame_matrices, mass_matrix_inverse, rotation
+from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vessel import Heading, coriolis_times, damping_times, mass_times
 
 __all__ = ["SMCGains", "SMCState", "smc_gains", "DOB_SMC", "ASMC", "saturation"]
 
@@ -57,12 +64,16 @@ class SMCGains(NamedTuple):
 
 
 class SMCState(NamedTuple):
-    Z: jnp.ndarray  # observer internal state (3,)
-    W_hat: jnp.ndarray  # RBF output weights (3, n); stays zero in C3
+    Z: Vec3  # observer internal state
+    #: RBF output weights (24), one Vec3 column per node (W_hat = [W_1 ... W_n], 3 x n);
+    #: empty in C3, which has no network.
+    W_hat: tuple
 
 
-def saturation(s: jnp.ndarray, Delta: jnp.ndarray) -> jnp.ndarray:
+def saturation(s, Delta):
     """sat(s) (23), elementwise with boundary layer Delta."""
+    if isinstance(s, Vec3):
+        return s.map(lambda a: jnp.clip(a / Delta, -1.0, 1.0))
     return jnp.clip(s / Delta, -1.0, 1.0)
 
 
@@ -108,37 +119,54 @@ def smc_gains(
     return validate_smc_gains(gains)
 
 
-def _init(gains: SMCGains, model, ref0, eta0, eta_dot0) -> SMCState:
-    n = gains.centres.shape[-2]
-    Z0 = observer_initial_state(gains.H, eta_dot0)
-    return SMCState(Z0, jnp.zeros((3, n), dtype=Z0.dtype))
+def _make_init(use_rbf: bool):
+    def init(gains: SMCGains, model, ref0, eta0, eta_dot0) -> SMCState:
+        Z0 = observer_initial_state(gains.H, eta_dot0)
+        n = gains.centres.shape[-2] if use_rbf else 0
+        return SMCState(Z0, tuple(Z0 * 0.0 for _ in range(n)))
+
+    return init
+
+
+def rho_term(model, heading: Heading, V: Vec3, a, b) -> Vec3:
+    """``M0 a - C0 b - D0 eta_dot`` of (22) as products (module docstring)."""
+    a_b, b_b = heading.to_body(a), heading.to_body(b)
+    S_b = Vec3(-V.z * b_b.y, V.z * b_b.x, 0.0 * V.z)  # S(r) R^T b
+    body = (
+        mass_times(model, a_b)
+        - (coriolis_times(model, V, b_b) - mass_times(model, S_b))
+        - damping_times(model, V, V)
+    )
+    return heading.to_earth(body)
 
 
 def _make_law(use_rbf: bool):
     def law(gains: SMCGains, model, state: SMCState, ref, eta, eta_dot):
-        psi = eta[2]
-        R = rotation(psi)
-        V = R.T @ eta_dot
-        M0, C0, D0 = earth_frame_matrices(model, psi, V)
-        e, e_dot = tracking_errors(ref, eta, eta_dot)
-        s = gains.K * e + e_dot
-        rho = (
-            M0 @ (gains.K * e_dot - ref.eta_d_ddot)
-            - C0 @ (ref.eta_d_dot - gains.K * e)
-            - D0 @ eta_dot
-        )
+        eta, eta_dot = as_vec3(eta), as_vec3(eta_dot)
+        # Fusion boundaries (usvjax._fusion) after each stage of the law: measured
+        # 2-3x faster under vmap on XLA:CPU, same numbers.
+        token = ref.t
+        heading = Heading.of(eta.z, token)
+        V = heading.to_body(eta_dot)
+        e, e_dot = materialize(tracking_errors(ref, eta, eta_dot), token)
+        s = e * gains.K + e_dot
+        a, b = e_dot * gains.K - ref.eta_d_ddot, ref.eta_d_dot - e * gains.K
+        rho = materialize(rho_term(model, heading, V, a, b), token)
         d_s_hat = observer_estimate(state.Z, gains.H, eta_dot)
         if use_rbf:
-            h = rbf_features(rbf_input(ref, e, e_dot), gains.centres, gains.width)
-            d_m_hat = state.W_hat @ h
-            W_dot = jnp.outer(s, h) / gains.delta
+            p = rbf_input(ref, e, e_dot)
+            h = materialize(rbf_features(p, gains.centres, gains.width), token)
+            d_m_hat = sum((w * h_j for w, h_j in zip(state.W_hat, h, strict=True)), s * 0.0)
+            W_dot = tuple(s * (h_j / gains.delta) for h_j in h)
         else:
-            d_m_hat = jnp.zeros_like(s)
-            W_dot = jnp.zeros_like(state.W_hat)
-        R_tau = -(rho + gains.Kv * s + d_m_hat + gains.xi * saturation(s, gains.Delta) + d_s_hat)
-        M0_inv = R @ mass_matrix_inverse(model) @ R.T
-        Z_dot = observer_derivative(gains.H, M0_inv, C0, D0, eta_dot, R_tau, d_s_hat)
-        return ControllerOutput(R.T @ R_tau, d_s_hat, d_m_hat), SMCState(Z_dot, W_dot)
+            d_m_hat = s * 0.0
+            W_dot = ()
+        R_tau = materialize(
+            -(rho + s * gains.Kv + d_m_hat + saturation(s, gains.Delta) * gains.xi + d_s_hat),
+            token,
+        )
+        Z_dot = observer_derivative(gains.H, model, heading, V, R_tau, d_s_hat)
+        return ControllerOutput(heading.to_body(R_tau), d_s_hat, d_m_hat), SMCState(Z_dot, W_dot)
 
     return law
 
@@ -146,7 +174,7 @@ def _make_law(use_rbf: bool):
 DOB_SMC = Controller(
     name="C3",
     description="DOB sliding-mode control [16]",
-    init=_init,
+    init=_make_init(use_rbf=False),
     law=_make_law(use_rbf=False),
     default_gains=smc_gains,
     validate_gains=validate_smc_gains,
@@ -157,7 +185,7 @@ DOB_SMC = Controller(
 ASMC = Controller(
     name="C4",
     description="adaptive SMC with RBFNN and DOB (22)",
-    init=_init,
+    init=_make_init(use_rbf=True),
     law=_make_law(use_rbf=True),
     default_gains=smc_gains,
     validate_gains=validate_smc_gains,

@@ -17,7 +17,13 @@ from usvjax._validation import check_fields_finite
 from usvjax.trajectories import Reference
 from usvjax.vec3 import Vec3, as_vec3
 
-__all__ = ["DisturbanceParams", "disturbance", "modelling_uncertainty", "environmental_force"]
+__all__ = [
+    "DisturbanceParams",
+    "disturbance",
+    "modelling_uncertainty",
+    "environmental_force",
+    "environmental_force_from_phase_trig",
+]
 
 
 class DisturbanceParams(NamedTuple):
@@ -78,13 +84,23 @@ _DS_COS = ((0.3, 0.3, 0.25), (0.4, 0.1, -1.0 / 6.0), (0.15, 0.2, -1.0 / 3.0))
 def environmental_force(t, scale, phase) -> Vec3:
     """d_s(t) (47), exactly as printed when ``phase`` is zero. Returns a Vec3."""
     phase = jnp.asarray(phase)
+    return environmental_force_from_phase_trig(t, scale, jnp.cos(phase), jnp.sin(phase))
+
+
+def environmental_force_from_phase_trig(t, scale, cos_phase, sin_phase) -> Vec3:
+    """d_s(t) (47) given cos and sin of the (3, 2) phase offsets.
+
+    ``sin(w t + p + phi) = sin(w t + p) cos(phi) + cos(w t + p) sin(phi)``: the sin/cos of
+    time are shared by every member of a batch and the phase's are computed once per
+    rollout, so a batch with random phases needs no batched transcendental here.
+    """
     axes = []
     for i in range(3):
         a1, w1, p1 = _DS_SIN[i]
         a2, w2, p2 = _DS_COS[i]
-        axes.append(
-            _DS_OFFSET[i]
-            + a1 * jnp.sin(w1 * jnp.pi * t + p1 * jnp.pi + phase[i, 0])
-            + a2 * jnp.cos(w2 * jnp.pi * t + p2 * jnp.pi + phase[i, 1])
-        )
+        arg1 = w1 * jnp.pi * t + p1 * jnp.pi
+        arg2 = w2 * jnp.pi * t + p2 * jnp.pi
+        sin1 = jnp.sin(arg1) * cos_phase[i, 0] + jnp.cos(arg1) * sin_phase[i, 0]
+        cos2 = jnp.cos(arg2) * cos_phase[i, 1] - jnp.sin(arg2) * sin_phase[i, 1]
+        axes.append(_DS_OFFSET[i] + a1 * sin1 + a2 * cos2)
     return Vec3(*axes) * scale

@@ -34,7 +34,7 @@ from usvjax.controllers import Controller, get_controller
 from usvjax.disturbances import (
     DisturbanceParams,
     disturbance,
-    environmental_force,
+    environmental_force_from_phase_trig,
     modelling_uncertainty,
 )
 from usvjax.metrics import Metrics, finish_metrics, init_accumulator, update_accumulator
@@ -142,11 +142,17 @@ def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
     return jax.lax.fori_loop(0, jnp.where(split, 2, 1), part, (y, aux0))
 
 
-def _plant_forces(trajectory, plant_dist, t, eta, eta_dot, ref):
-    # d_m's six batched sin/cos are computed once (usvjax._fusion)
-    d_m = materialize(modelling_uncertainty(eta, eta_dot, ref, plant_dist.dm_scale), t)
-    d_s = environmental_force(t, plant_dist.ds_scale, plant_dist.ds_phase)
-    return d_m, d_s
+def _plant_forces_fn(dist: DisturbanceParams):
+    """d_m (44)-(46) and d_s (47) of the plant; build outside the scan (phase trig once)."""
+    cos_phase, sin_phase = jnp.cos(dist.ds_phase), jnp.sin(dist.ds_phase)
+
+    def forces(t, eta, eta_dot, ref):
+        # d_m's six batched sin/cos are computed once (usvjax._fusion)
+        d_m = materialize(modelling_uncertainty(eta, eta_dot, ref, dist.dm_scale), t)
+        d_s = environmental_force_from_phase_trig(t, dist.ds_scale, cos_phase, sin_phase)
+        return d_m, d_s
+
+    return forces
 
 
 def _step_record(t, y, eta_dot, ref, out, d_m, d_s) -> StepOutput:
@@ -168,13 +174,14 @@ def closed_loop_rhs(
     The plant integrates (7) with the true ``plant`` parameters; the controller sees
     only ``model`` (the nominal M0, C0, D0 of (12)).
     """
+    plant_forces = _plant_forces_fn(dist)
 
     def f(t, y: LoopState):
         ref = trajectory(t)
         heading = Heading.of(y.eta.z, t)
         eta_dot = heading.to_earth(y.V)
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
-        d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
+        d_m, d_s = plant_forces(t, y.eta, eta_dot, ref)
         V_dot = body_acceleration(plant, heading, y.V, out.tau, d_m + d_s)
         return LoopState(eta_dot, V_dot, ctrl_dot), _step_record(t, y, eta_dot, ref, out, d_m, d_s)
 
@@ -183,13 +190,14 @@ def closed_loop_rhs(
 
 def _plant_rhs(trajectory, plant, dist):
     """Plant alone with tau held, for sampled mode: ``f((t, tau), (eta, V))``."""
+    plant_forces = _plant_forces_fn(dist)
 
     def f(t, y, tau):
         eta, V = y
         ref = trajectory(t)
         heading = Heading.of(eta.z, t)
         eta_dot = heading.to_earth(V)
-        d_m, d_s = _plant_forces(trajectory, dist, t, eta, eta_dot, ref)
+        d_m, d_s = plant_forces(t, eta, eta_dot, ref)
         V_dot = body_acceleration(plant, heading, V, tau, d_m + d_s)
         return (eta_dot, V_dot), (ref, eta_dot, d_m, d_s)
 
@@ -379,6 +387,7 @@ def _sampled(
     checkpoint=False,
 ):
     plant_f = _plant_rhs(trajectory, plant, dist)
+    plant_forces = _plant_forces_fn(dist)
 
     def sample(t, y):
         ref = trajectory(t)
@@ -387,7 +396,7 @@ def _sampled(
         return out, ctrl_dot, ref, eta_dot
 
     def record(t, y, out, ref, eta_dot):
-        d_m, d_s = _plant_forces(trajectory, dist, t, y.eta, eta_dot, ref)
+        d_m, d_s = plant_forces(t, y.eta, eta_dot, ref)
         return _step_record(t, y, eta_dot, ref, out, d_m, d_s)
 
     zero_t = jnp.zeros((), dtype)

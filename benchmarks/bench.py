@@ -8,9 +8,11 @@ Reports, on the current machine, in one run:
   precision and device count, since both are fixed at JAX start-up), compile separately;
 - the same closed loop as a plain NumPy float64 loop (benchmarks/numpy_loop.py, one
   rollout) and the ratio, measured in the same run;
-- FLOPs and transcendentals per rollout-step from XLA's cost analysis of the compiled
-  single-rollout program (XLA counts a scan body once, so these are per step), and the
-  achieved fraction of a nominal CPU peak (cores x GHz x 16 double FLOP/cycle, AVX2 FMA);
+- FLOPs and transcendentals per rollout-step from XLA's cost analysis of one compiled
+  RK4 step of the closed loop, at batch 1 and 2: the difference is the work each extra
+  rollout adds (the rest, the reference and time-only disturbance terms, is shared by
+  a batch), and the achieved fraction of a nominal CPU peak (cores x GHz x 16 double
+  FLOP/cycle, AVX2 FMA) counts that per-rollout work;
 - value-and-grad time and temp memory of the tuning loss on 64 SET1 rollouts, with and
   without jax.checkpoint;
 - the wall time of ``usvjax reproduce``.
@@ -102,26 +104,53 @@ def numpy_baseline(controller: str, dt: float, t_final: float):
     return {"controller": controller, "rollout_steps_per_s": round(t_final / dt) / wall}
 
 
-def cost_per_step(controller: str, dt: float):
+def _one_step_program(controller: str, dt: float, batch: int):
+    """jit(vmap(one RK4 step of the closed loop)) over ``batch`` plants, compiled."""
     import jax
+    import jax.numpy as jnp
 
     import usvjax
+    from usvjax.simulate import LoopState, closed_loop_rhs, rk4_step
+    from usvjax.vec3 import Vec3
+    from usvjax.vessel import Heading
 
-    roll = usvjax.make_rollout(controller, "SET1", dt=dt, t_final=1.0)
-    v = usvjax.cybership2()
-    args = (
-        usvjax.get_controller(controller).default_gains(),
-        v,
-        v,
-        usvjax.disturbance(),
-        *usvjax.initial_state("SET1"),
+    c = usvjax.get_controller(controller)
+    gains, v, dist = c.default_gains(), usvjax.cybership2(), usvjax.disturbance()
+    eta0, eta_dot0 = (Vec3.of(a) for a in usvjax.initial_state("SET1"))
+    y0 = LoopState(
+        eta0,
+        Heading.of(eta0.z).to_body(eta_dot0),
+        c.init(gains, v, usvjax.SET1(0.0), eta0, eta_dot0),
     )
-    ca = jax.jit(roll).lower(*args).compile().cost_analysis()
-    ca = ca[0] if isinstance(ca, list) else ca
+
+    def step(plant, y, t):
+        f = closed_loop_rhs(c, usvjax.SET1, gains, plant, v, dist)
+        return rk4_step(f, t, y, dt)[0]
+
+    plants = jax.tree_util.tree_map(lambda x: jnp.stack([x] * batch), v)
+    ys = jax.tree_util.tree_map(lambda x: jnp.stack([jnp.asarray(x)] * batch), y0)
+    fn = jax.jit(jax.vmap(step, in_axes=(0, 0, None)))
+    return fn.lower(plants, ys, jnp.asarray(0.5)).compile()
+
+
+def cost_per_step(controller: str, dt: float):
+    """XLA's FLOPs and transcendentals of one RK4 step, total and per batch member.
+
+    The step is compiled for a batch of 1 and of 2: the difference is what each extra
+    rollout costs (the batched work); the rest (reference, d_s, time-only terms of d_m)
+    is shared by a whole batch.
+    """
+    costs = []
+    for batch in (1, 2):
+        ca = _one_step_program(controller, dt, batch).cost_analysis()
+        costs.append(ca[0] if isinstance(ca, list) else ca)
+    one, two = costs
     return {
         "controller": controller,
-        "flops_per_step": ca.get("flops"),
-        "transcendentals_per_step": ca.get("transcendentals"),
+        "flops_per_step": one.get("flops"),
+        "transcendentals_per_step": one.get("transcendentals"),
+        "batched_flops_per_step": two.get("flops") - one.get("flops"),
+        "batched_transcendentals_per_step": two.get("transcendentals") - one.get("transcendentals"),
     }
 
 
@@ -221,7 +250,7 @@ def main(argv=None):
             for r in thr
             if r["controller"] == c["controller"] and r["dtype"] == "float64"
         )
-        c["achieved_flops"] = best * c["flops_per_step"]
+        c["achieved_flops"] = best * c["batched_flops_per_step"]
         c["fraction_of_peak"] = c["achieved_flops"] / report["machine"]["peak_flops"]
     report["grad"] = [] if args.quick else grad_cost()
     report["reproduce_wall_s"] = None if args.quick else reproduce_wall()
@@ -242,8 +271,11 @@ def main(argv=None):
     for c in report["cost"]:
         print(
             f"XLA cost {c['controller']}: {c['flops_per_step']:.0f} FLOP and "
-            f"{c['transcendentals_per_step']:.0f} transcendentals per step; "
-            f"{c['fraction_of_peak'] * 100:.1f} % of nominal peak"
+            f"{c['transcendentals_per_step']:.0f} transcendentals per step, of which "
+            f"{c['batched_flops_per_step']:.0f} FLOP and "
+            f"{c['batched_transcendentals_per_step']:.0f} transcendentals per rollout "
+            f"(the rest shared by a batch); {c['fraction_of_peak'] * 100:.1f} % of nominal "
+            "peak"
         )
     for g in report["grad"]:
         print(

@@ -143,3 +143,20 @@ def test_fusion_boundary_is_the_identity_and_differentiable():
     g = jax.jit(jax.grad(f))(x, 0.5)
     np.testing.assert_allclose(g, jnp.sin(x) + x * jnp.cos(x), rtol=1e-14)
     assert "conditional" in jax.jit(f).lower(x, 0.5).compile().as_text()
+
+
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+def test_fusion_boundaries_do_not_change_the_numbers(mode):
+    ts = 0.01 if mode == "sampled" else None
+    _, gains, v, dist, eta0, eta_dot0 = _setup("C4", "SET2")
+    args = (gains, v, v, dist, eta0, eta_dot0)
+    runs = [
+        jax.jit(
+            usvjax.make_rollout(
+                "C4", "SET2", dt=DT, t_final=T_FINAL, mode=mode, ts=ts, fusion_boundaries=fb
+            )
+        )(*args)
+        for fb in (True, False)
+    ]
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)

@@ -142,13 +142,19 @@ def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
     return jax.lax.fori_loop(0, jnp.where(split, 2, 1), part, (y, aux0))
 
 
+def _reference_and_token(trajectory, t, boundaries: bool):
+    """The reference at t, and the fusion-boundary token (t, or None when they are off)."""
+    token = t if boundaries else None
+    return trajectory(t)._replace(t=token), token
+
+
 def _plant_forces_fn(dist: DisturbanceParams):
     """d_m (44)-(46) and d_s (47) of the plant; build outside the scan (phase trig once)."""
     cos_phase, sin_phase = jnp.cos(dist.ds_phase), jnp.sin(dist.ds_phase)
 
     def forces(t, eta, eta_dot, ref):
         # d_m's six batched sin/cos are computed once (usvjax._fusion)
-        d_m = materialize(modelling_uncertainty(eta, eta_dot, ref, dist.dm_scale), t)
+        d_m = materialize(modelling_uncertainty(eta, eta_dot, ref, dist.dm_scale), ref.t)
         d_s = environmental_force_from_phase_trig(t, dist.ds_scale, cos_phase, sin_phase)
         return d_m, d_s
 
@@ -168,17 +174,19 @@ def closed_loop_rhs(
     plant: VesselParams,
     model: VesselParams,
     dist: DisturbanceParams,
+    fusion_boundaries: bool = True,
 ):
     """The continuous-mode right-hand side ``f(t, LoopState) -> (LoopState_dot, StepOutput)``.
 
     The plant integrates (7) with the true ``plant`` parameters; the controller sees
-    only ``model`` (the nominal M0, C0, D0 of (12)).
+    only ``model`` (the nominal M0, C0, D0 of (12)). ``fusion_boundaries``: see
+    :func:`make_rollout`.
     """
     plant_forces = _plant_forces_fn(dist)
 
     def f(t, y: LoopState):
-        ref = trajectory(t)
-        heading = Heading.of(y.eta.z, t)
+        ref, token = _reference_and_token(trajectory, t, fusion_boundaries)
+        heading = Heading.of(y.eta.z, token)
         eta_dot = heading.to_earth(y.V)
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
         d_m, d_s = plant_forces(t, y.eta, eta_dot, ref)
@@ -188,14 +196,14 @@ def closed_loop_rhs(
     return f
 
 
-def _plant_rhs(trajectory, plant, dist):
+def _plant_rhs(trajectory, plant, dist, boundaries):
     """Plant alone with tau held, for sampled mode: ``f((t, tau), (eta, V))``."""
     plant_forces = _plant_forces_fn(dist)
 
     def f(t, y, tau):
         eta, V = y
-        ref = trajectory(t)
-        heading = Heading.of(eta.z, t)
+        ref, token = _reference_and_token(trajectory, t, boundaries)
+        heading = Heading.of(eta.z, token)
         eta_dot = heading.to_earth(V)
         d_m, d_s = plant_forces(t, eta, eta_dot, ref)
         V_dot = body_acceleration(plant, heading, V, tau, d_m + d_s)
@@ -250,6 +258,7 @@ def make_rollout(
     divergence_threshold: float = DIVERGENCE_THRESHOLD,
     abs_smoothing: tuple[float, float, float] | None = None,
     checkpoint: bool = False,
+    fusion_boundaries: bool = True,
 ):
     """Build ``rollout(gains, plant, model, disturbance, eta0, eta_dot0)``, pure and unjitted.
 
@@ -259,6 +268,10 @@ def make_rollout(
     so compose ``jax.jit``/``jax.vmap`` freely. ``abs_smoothing`` (per-axis eps) fills
     ``Metrics.smooth_miac`` with a differentiable |e|; ``checkpoint`` wraps each step in
     ``jax.checkpoint`` so reverse mode stores one carry per step, not every RK4 stage.
+    ``fusion_boundaries`` (:mod:`usvjax._fusion`) makes each stage of the right-hand side
+    be computed once per step: 2-3x faster for a ``vmap``-ed batch on XLA:CPU, ~2x slower
+    for a single rollout (each boundary is a small fixed cost), same numbers either way;
+    :func:`simulate` turns them off.
 
     >>> import jax, usvjax
     >>> rollout = usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0)
@@ -286,7 +299,14 @@ def make_rollout(
         common = (controller, trajectory, gains, plant, model, dist, y0, dt)
         if mode == "continuous":
             metrics, hist = _continuous(
-                *common, n_steps, dtype, history, divergence_threshold, eps, checkpoint
+                *common,
+                n_steps,
+                dtype,
+                history,
+                divergence_threshold,
+                eps,
+                checkpoint,
+                fusion_boundaries,
             )
         else:
             metrics, hist = _sampled(
@@ -299,6 +319,7 @@ def make_rollout(
                 divergence_threshold,
                 eps,
                 checkpoint,
+                fusion_boundaries,
             )
         metrics = finish_metrics(metrics, n_fine, eps)
         if history:
@@ -345,8 +366,9 @@ def _continuous(
     threshold,
     eps=None,
     checkpoint=False,
+    boundaries=True,
 ):
-    f = closed_loop_rhs(controller, trajectory, gains, plant, model, dist)
+    f = closed_loop_rhs(controller, trajectory, gains, plant, model, dist, boundaries)
     _, out0 = f(jnp.zeros((), dtype), y0)
     acc0 = init_accumulator(out0, dtype)
 
@@ -385,13 +407,14 @@ def _sampled(
     threshold,
     eps=None,
     checkpoint=False,
+    boundaries=True,
 ):
-    plant_f = _plant_rhs(trajectory, plant, dist)
+    plant_f = _plant_rhs(trajectory, plant, dist, boundaries)
     plant_forces = _plant_forces_fn(dist)
 
     def sample(t, y):
-        ref = trajectory(t)
-        eta_dot = Heading.of(y.eta.z, t).to_earth(y.V)
+        ref, token = _reference_and_token(trajectory, t, boundaries)
+        eta_dot = Heading.of(y.eta.z, token).to_earth(y.V)
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
         return out, ctrl_dot, ref, eta_dot
 
@@ -448,9 +471,10 @@ def _append(outs, last):
 # ----------------------------------------------------------------------------- batching
 
 #: Rollouts advanced together by :func:`batch_rollouts`. A block's working set (a few
-#: hundred (block,) float64 arrays per step) then stays in a core's L2 cache; on the
-#: 2-core CI machine 128-256 ran fastest, 512 was 15 % and 4096 35 % slower
-#: (benchmarks/README.md).
+#: hundred (block,) float64 arrays per step) then stays in a core's L2 cache. Measured
+#: on the 2-core CI machine (C4, SET2, random plants and disturbances, 2 devices of
+#: 2,048 rollouts each): blocks of 128 gave 2.57e6 rollout-steps/s, 256 2.66e6, 512
+#: 2.00e6, one block of 2,048 (plain vmap) 2.19e6.
 BLOCK_SIZE = 256
 
 
@@ -603,6 +627,7 @@ def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold)
             ts=ts,
             history=history,
             divergence_threshold=threshold,
+            fusion_boundaries=False,  # one rollout: the boundaries would only cost
         )
     )
 

@@ -297,30 +297,11 @@ def make_rollout(
         ctrl0 = controller.init(gains, model, trajectory(jnp.zeros((), dtype)), eta0, eta_dot0)
         y0 = LoopState(eta0, Heading.of(eta0.z).to_body(eta_dot0), ctrl0)
         common = (controller, trajectory, gains, plant, model, dist, y0, dt)
+        options = (dtype, history, divergence_threshold, eps, checkpoint, fusion_boundaries)
         if mode == "continuous":
-            metrics, hist = _continuous(
-                *common,
-                n_steps,
-                dtype,
-                history,
-                divergence_threshold,
-                eps,
-                checkpoint,
-                fusion_boundaries,
-            )
+            metrics, hist = _continuous(*common, n_steps, *options)
         else:
-            metrics, hist = _sampled(
-                *common,
-                ts,
-                n_steps,
-                substeps,
-                dtype,
-                history,
-                divergence_threshold,
-                eps,
-                checkpoint,
-                fusion_boundaries,
-            )
+            metrics, hist = _sampled(*common, ts, n_steps, substeps, *options)
         metrics = finish_metrics(metrics, n_fine, eps)
         if history:
             # Vec3 fields of (N + 1,) arrays -> (N + 1, 3) arrays, once, at the end

@@ -61,10 +61,6 @@ class Vec3(NamedTuple):
         parts = [_parts(o) for o in others]
         return Vec3(*(fn(self[i], *(p[i] for p in parts)) for i in range(3)))
 
-    def dot(self, other) -> Any:
-        o = _parts(other)
-        return self.x * o[0] + self.y * o[1] + self.z * o[2]
-
     def __add__(self, other):
         return self.map(lambda a, b: a + b, other)
 

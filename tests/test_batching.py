@@ -160,3 +160,55 @@ def test_fusion_boundaries_do_not_change_the_numbers(mode):
     ]
     for a, b in zip(*runs, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)
+
+
+def test_boundaries_keep_booleans():
+    from usvjax._fusion import materialize
+
+    def f(x, t):
+        flag, y = materialize((x > 0.5, 2.0 * x), t)
+        return jnp.where(flag, y, -y)
+
+    x = jnp.linspace(0.0, 1.0, 5)
+    np.testing.assert_array_equal(jax.jit(f)(x, 0.5), jnp.where(x > 0.5, 2 * x, -2 * x))
+
+
+def test_cotangent_boundary_is_the_identity_in_every_mode():
+    """Values, reverse- and forward-mode derivatives as without it; a cond only under grad."""
+    from usvjax._fusion import materialize_cotangent
+
+    def f(x, t):
+        y = materialize_cotangent((jnp.sin(x), x * x), t)
+        return jnp.sum(y[0] * y[1] + y[0])
+
+    def plain(x):
+        return jnp.sum(jnp.sin(x) * x * x + jnp.sin(x))
+
+    x = jnp.linspace(-1.0, 1.0, 7)
+    np.testing.assert_allclose(jax.jit(f)(x, 0.5), plain(x), rtol=1e-15)
+    np.testing.assert_allclose(jax.jit(jax.grad(f))(x, 0.5), jax.grad(plain)(x), rtol=1e-14)
+    v = jnp.cos(3.0 * x)
+    fwd = jax.jit(lambda x: jax.jvp(lambda z: f(z, 0.5), (x,), (v,))[1])(x)
+    np.testing.assert_allclose(fwd, jax.jvp(plain, (x,), (v,))[1], rtol=1e-14)
+    assert "conditional" not in jax.jit(f).lower(x, 0.5).compile().as_text()
+    assert "conditional" in jax.jit(jax.grad(f)).lower(x, 0.5).compile().as_text()
+
+
+@pytest.mark.slow  # two C4 reverse-mode compiles, ~35 s
+def test_boundaries_do_not_change_the_gradient():
+    """d MIAC / d gains through the rollout, with and without every fusion boundary."""
+    _, gains, v, dist, eta0, eta_dot0 = _setup("C4", "SET1")
+
+    def smooth_miac(fb):
+        rollout = usvjax.make_rollout(
+            "C4", "SET1", dt=DT, t_final=T_FINAL, abs_smoothing=(1e-6,) * 3,
+            checkpoint=True, fusion_boundaries=fb,
+        )  # fmt: skip
+
+        def loss(Kv):
+            g = gains._replace(Kv=Kv)
+            return jnp.sum(rollout(g, v, v, dist, eta0, eta_dot0).smooth_miac)
+
+        return jax.jit(jax.grad(loss))(gains.Kv)
+
+    np.testing.assert_allclose(smooth_miac(True), smooth_miac(False), rtol=1e-10)

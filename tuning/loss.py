@@ -70,6 +70,15 @@ def draw_batch(scenario: Scenario, seed: int, size: int) -> Samples:
 
 
 def _batched_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool):
+    """``rollout(gains, plants, model, dists, eta0s, eta_dot0s)`` over a batch of samples.
+
+    The gains are copied to every batch member (``in_axes=0``), not shared
+    (``in_axes=None``): a shared input's cotangent is a sum over the batch at every use in
+    every step of the reverse pass (~180 small reductions per C4 step), and XLA fused
+    the work feeding each of them separately. Per-member copies accumulate elementwise
+    and are summed once, after the scan. Measured on the compiled C4 value-and-grad (64
+    SET1 rollouts): 93k -> 49k fused operations per reverse step.
+    """
     rollout = make_rollout(
         space.controller,
         scenario.trajectory,
@@ -80,7 +89,14 @@ def _batched_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool
         abs_smoothing=eps,
         checkpoint=checkpoint,
     )
-    return jax.vmap(rollout, in_axes=(None, 0, None, 0, 0, 0))
+    batched = jax.vmap(rollout, in_axes=(0, 0, None, 0, 0, 0))
+
+    def run(gains, plants, model, dists, eta0s, eta_dot0s):
+        n = eta0s.shape[0]
+        copies = jax.tree_util.tree_map(lambda g: jnp.broadcast_to(g, (n, *jnp.shape(g))), gains)
+        return batched(copies, plants, model, dists, eta0s, eta_dot0s)
+
+    return run
 
 
 def make_loss(

@@ -7,6 +7,15 @@ need 13, and the rollout 2-3x slower than with the boundaries below
 (``benchmarks/README.md``). ``jax.lax.optimization_barrier`` would express this, but
 XLA:CPU expands it away before fusion; a ``lax.cond`` on a runtime predicate is never
 fused, so its outputs are written to memory once and read by every consumer.
+
+The reverse pass has the same problem on cotangents: the cotangent of a value used in
+many places is a sum that XLA fused into, and so recomputed in, each consumer. Measured
+on the C4 tuning loss (64 SET1 rollouts, value-and-grad): 93k fused operations per
+reverse step against 5.3k per forward step. :func:`materialize_cotangent` places a
+boundary on a cotangent only (the forward pass is unchanged). With it at each RK4
+stage's input, the batch-wide gains (``tuning.loss``) and the divergence flag of the
+rollout guard materialized, 15k per reverse step remain and value-and-grad takes ~4x
+the forward time instead of ~9x (``benchmarks/README.md``).
 """
 
 from __future__ import annotations
@@ -14,13 +23,22 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-__all__ = ["materialize"]
+__all__ = ["materialize", "materialize_cotangent"]
 
 
-def _recompute(tree):
+def _recompute(tree, token):
     # Never taken (see materialize); differs from the identity so XLA cannot merge the
-    # two branches, and equals it for every finite value.
-    return jax.tree_util.tree_map(lambda a: a + 0.0 * a, tree)
+    # two branches, and equals it for every finite value (every value, for booleans).
+    def leaf(a):
+        if jnp.issubdtype(a.dtype, jnp.floating):
+            return a + 0.0 * a
+        return a & (token == token) if a.dtype == jnp.bool_ else a + 0 * a
+
+    return jax.tree_util.tree_map(leaf, tree)
+
+
+def _cond_identity(tree, token):
+    return jax.lax.cond(jnp.isfinite(token), lambda x, _: x, _recompute, tree, token)
 
 
 def materialize(tree, token):
@@ -29,8 +47,37 @@ def materialize(tree, token):
     ``token`` is an unbatched traced scalar that is finite at run time (the simulation
     time). With ``token=None`` or a Python number this is the identity. Under ``vmap``
     with a batched token the cond becomes a select: still the identity, only without
-    the boundary. Differentiable (forward and reverse) like any ``lax.cond``.
+    the boundary. Differentiable (forward and reverse) like any ``lax.cond``; its
+    transpose is again a cond, so the cotangent is a boundary too.
     """
     if token is None or not isinstance(token, jax.core.Tracer):
         return tree
-    return jax.lax.cond(jnp.isfinite(token), lambda x: x, _recompute, tree)
+    return _cond_identity(tree, token)
+
+
+@jax.custom_jvp
+def _cotangent_boundary(tree, token):
+    return tree
+
+
+@_cotangent_boundary.defjvp
+def _cotangent_boundary_jvp(primals, tangents):
+    # The tangent goes through a cond, which transposes to a cond: in reverse mode the
+    # cotangent is materialized once. (A custom_jvp, not a custom_vjp, so forward-mode
+    # autodiff works too; there the tangent gets the boundary.)
+    tree, token = primals
+    tree_dot, _ = tangents
+    return tree, _cond_identity(tree_dot, token)
+
+
+def materialize_cotangent(tree, token):
+    """Identity in the forward pass; under differentiation a boundary on the (co)tangent.
+
+    For values whose forward boundary would cost more than it saves (measured on the
+    RK4 stage derivatives: 3.28e6 -> 2.93e6 rollout-steps/s), but whose cotangent gathers
+    contributions from many consumers in the reverse pass. ``token`` as in
+    :func:`materialize`.
+    """
+    if token is None or not isinstance(token, jax.core.Tracer):
+        return tree
+    return _cotangent_boundary(tree, token)

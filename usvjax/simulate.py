@@ -28,7 +28,7 @@ import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax._fusion import materialize
+from usvjax._fusion import materialize, materialize_cotangent
 from usvjax._validation import check_fields_finite, check_finite
 from usvjax.controllers import Controller, get_controller
 from usvjax.disturbances import (
@@ -186,6 +186,9 @@ def closed_loop_rhs(
 
     def f(t, y: LoopState):
         ref, token = _reference_and_token(trajectory, t, fusion_boundaries)
+        # In reverse mode the stage input's cotangent (a sum over every use) is formed
+        # once; fused into each consumer it was recomputed there (usvjax._fusion).
+        y = materialize_cotangent(y, token)
         heading = Heading.of(y.eta.z, token)
         eta_dot = heading.to_earth(y.V)
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
@@ -201,8 +204,8 @@ def _plant_rhs(trajectory, plant, dist, boundaries):
     plant_forces = _plant_forces_fn(dist)
 
     def f(t, y, tau):
-        eta, V = y
         ref, token = _reference_and_token(trajectory, t, boundaries)
+        eta, V = materialize_cotangent(y, token)  # as in closed_loop_rhs
         heading = Heading.of(eta.z, token)
         eta_dot = heading.to_earth(V)
         d_m, d_s = plant_forces(t, eta, eta_dot, ref)
@@ -319,12 +322,14 @@ def make_rollout(
     return rollout
 
 
-def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold):
+def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold, token=None):
     """Freeze the state and record the time at the first non-finite state or |e| > threshold."""
     err_bad = functools.reduce(
         jnp.logical_or, [(jnp.abs(c) > threshold) | ~jnp.isfinite(c) for c in e]
     )
-    bad = err_bad | ~_finite_tree(y_next)
+    # A boundary: every leaf's select (and in reverse mode its cotangent's) reads the
+    # flag; fused, each of them would recompute the whole step to find it.
+    err_bad, bad = materialize((err_bad, err_bad | ~_finite_tree(y_next)), token)
     first = bad & ~diverged
     t_div = jnp.where(first, jnp.where(err_bad, t, t_next), t_div)
     diverged = diverged | bad
@@ -358,7 +363,9 @@ def _continuous(
         t = k.astype(dtype) * dt
         y_next, out = rk4_step_with_breaks(f, t, y, dt, trajectory.breakpoints)
         acc = update_accumulator(acc, out.e, out.tau, eps)
-        y_next, diverged, t_div = _guard(y, y_next, out.e, t, t + dt, diverged, t_div, threshold)
+        y_next, diverged, t_div = _guard(
+            y, y_next, out.e, t, t + dt, diverged, t_div, threshold, t if boundaries else None
+        )
         return (y_next, acc, diverged, t_div), (out if history else None)
 
     if checkpoint:
@@ -425,8 +432,9 @@ def _sampled(
         ((eta_n, V_n), acc), _ = jax.lax.scan(substep, ((y.eta, y.V), acc), jnp.arange(substeps))
         ctrl_n = jax.tree_util.tree_map(lambda c, cd: c + ts * cd, y.ctrl, ctrl_dot)
         y_next = LoopState(eta_n, V_n, ctrl_n)
+        e_k, token = y.eta - ref.eta_d, (t_k if boundaries else None)
         y_next, diverged, t_div = _guard(
-            y, y_next, y.eta - ref.eta_d, t_k, t_k + ts, diverged, t_div, threshold
+            y, y_next, e_k, t_k, t_k + ts, diverged, t_div, threshold, token
         )
         rec = record(t_k, y, out, ref, eta_dot) if history else None
         return (y_next, acc, diverged, t_div), rec

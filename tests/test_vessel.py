@@ -140,3 +140,13 @@ def test_products_equal_the_matrices(params):
         M0, C0, D0 = vm.earth_frame_matrices(p, psi, V)
         expected = M0 @ a - C0 @ b - D0 @ (R @ V)
         np.testing.assert_allclose(rho_term(p, heading, Vv, a, b), expected, rtol=1e-12, atol=1e-12)
+
+
+def test_vec3_of_refuses_a_wrongly_shaped_input():
+    from usvjax.vec3 import Vec3, as_vec3
+
+    assert Vec3.of([1.0, 2.0, 3.0]).tolist() == [1.0, 2.0, 3.0]
+    assert as_vec3(np.zeros((3, 5))).x.shape == (5,)
+    for bad in (1.0, np.zeros(4), np.zeros((5, 3)), (1.0, 2.0)):
+        with pytest.raises(ValueError, match="3 components"):
+            Vec3.of(bad)

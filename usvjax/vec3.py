@@ -50,11 +50,23 @@ class Vec3(NamedTuple):
 
     @classmethod
     def of(cls, value) -> Vec3:
-        """Components of a ``Vec3``, a length-3 sequence, or an array with 3 rows."""
+        """Components of a ``Vec3``, a length-3 sequence, or an array with 3 rows.
+
+        Anything else is refused (arithmetic broadcasts a scalar to the three
+        components; a constructor that did so would hide a wrongly shaped input).
+        """
         if isinstance(value, Vec3):
             return value
-        a, b, c = _parts(jnp.asarray(value) if not isinstance(value, tuple) else value)
-        return cls(a, b, c)
+        if isinstance(value, tuple):
+            if len(value) != 3:
+                raise ValueError(f"a Vec3 needs 3 components, got a tuple of {len(value)}")
+            return cls(*value)
+        arr = jnp.asarray(value)
+        if arr.ndim == 0 or arr.shape[0] != 3:
+            raise ValueError(
+                f"a Vec3 needs 3 components on the first axis, got an array of shape {arr.shape}"
+            )
+        return cls(arr[0], arr[1], arr[2])
 
     def map(self, fn, *others) -> Vec3:
         """Apply ``fn`` componentwise: ``fn(self.x, others[0].x, ...)`` and so on."""

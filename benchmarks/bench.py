@@ -40,6 +40,7 @@ jax.config.update("jax_enable_x64", cfg["x64"])
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 import numpy as np
 import usvjax
+from usvjax._xla import jit
 rows = []
 devices = jax.devices()
 mesh = Mesh(np.array(devices), ("batch",))
@@ -56,7 +57,7 @@ for ctrl in cfg["controllers"]:
         plants = jax.device_put(plants, shard)
         # as usvjax.sweep runs them: one shard per device, L2-sized blocks within it
         per_device = usvjax.batch_rollouts(roll, in_axes=(None, 0, None, None, None, None))
-        fn = jax.jit(jax.shard_map(per_device, mesh=mesh,
+        fn = jit(jax.shard_map(per_device, mesh=mesh,
                                    in_specs=(P(), P("batch"), P(), P(), P(), P()),
                                    out_specs=P("batch"), check_vma=False))
         args = (c.default_gains(), plants, v, usvjax.disturbance(), e0, ed0)
@@ -93,15 +94,23 @@ def throughput(x64: bool, devices: int, controllers, batches, dt, t_final, repea
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def numpy_baseline(controller: str, dt: float, t_final: float):
+def numpy_baseline(controller: str, dt: float, t_final: float, repeats: int = 3):
+    """The NumPy loop's rollout-steps/s, best of ``repeats`` (as the JAX figures are)."""
     sys.path.insert(0, str(HERE))
     from numpy_loop import Sim
 
-    sim = Sim(controller, "SET1")
-    t = time.perf_counter()
-    sim.run_continuous(dt, t_final)
-    wall = time.perf_counter() - t
-    return {"controller": controller, "rollout_steps_per_s": round(t_final / dt) / wall}
+    walls = []
+    for _ in range(repeats):
+        sim = Sim(controller, "SET1")
+        t = time.perf_counter()
+        sim.run_continuous(dt, t_final)
+        walls.append(time.perf_counter() - t)
+    steps = round(t_final / dt)
+    return {
+        "controller": controller,
+        "rollout_steps_per_s": steps / min(walls),
+        "rollout_steps_per_s_all": [steps / w for w in walls],
+    }
 
 
 def _one_step_program(controller: str, dt: float, batch: int):
@@ -173,6 +182,7 @@ def grad_cost(batch: int = 64):
 
     from tuning.loss import Scenario, draw_batch, make_loss
     from tuning.space import GainSpace
+    from usvjax._xla import jit
 
     sc = Scenario(trajectory="SET1", mode="continuous", ts=None, dt=2e-3)
     space = GainSpace.create("C4")
@@ -181,8 +191,8 @@ def grad_cost(batch: int = 64):
     for ckpt in (False, True):
         loss_fn, _ = make_loss(space, sc, samples, checkpoint=ckpt)
         th = space.initial()
-        fwd = jax.jit(lambda t, f=loss_fn: f(t)[0])
-        vg = jax.jit(jax.value_and_grad(lambda t, f=loss_fn: f(t)[0]))
+        fwd = jit(lambda t, f=loss_fn: f(t)[0])
+        vg = jit(jax.value_and_grad(lambda t, f=loss_fn: f(t)[0]))
         out = {}
         for name, fn in (("forward", fwd), ("value_and_grad", vg)):
             comp = fn.lower(th).compile()

@@ -26,6 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from tuning.space import GainSpace
+from usvjax._xla import jit
 from usvjax.simulate import make_rollout
 from usvjax.trajectories import get_trajectory
 from usvjax.variation import Samples, VariationSpec, sample
@@ -119,7 +120,7 @@ def make_loss(
     if cvar is not None and not (0 < cvar <= 1):
         raise ValueError(f"cvar must be in (0, 1], got {cvar}")
     model = make_vessel(scenario.preset)
-    exact = jax.jit(_batched_rollout(space, scenario, None, False))
+    exact = jit(_batched_rollout(space, scenario, None, False))
     m0 = exact(space.base, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
     if bool(np.any(np.asarray(m0.diverged))):
         raise ValueError("the initial gains diverge on part of the training batch")
@@ -158,7 +159,7 @@ def make_loss(
 def evaluate(space: GainSpace, scenario: Scenario, batch: Samples, theta) -> dict:
     """Exact (non-smoothed) MIAC and effort per axis, batch means, for gains ``theta``."""
     model = make_vessel(scenario.preset)
-    fn = jax.jit(_batched_rollout(space, scenario, None, False))
+    fn = jit(_batched_rollout(space, scenario, None, False))
     m = fn(
         space.to_gains(jnp.asarray(theta)),
         batch.plant,

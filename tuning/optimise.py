@@ -25,6 +25,8 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from usvjax._xla import jit
+
 # optax >= 0.2.5 has optax.tree.norm; global_norm is its deprecated older name
 _tree_norm = getattr(getattr(optax, "tree", None), "norm", None) or optax.global_norm
 
@@ -110,7 +112,7 @@ def adam_tune(
     cfg.validate()
     schedule = optax.cosine_decay_schedule(cfg.lr, cfg.iters, alpha=cfg.final_lr_fraction)
     opt = optax.chain(optax.clip_by_global_norm(cfg.clip_norm), optax.adam(schedule))
-    value_and_grad = jax.jit(jax.value_and_grad(loss_fn, has_aux=True))
+    value_and_grad = jit(jax.value_and_grad(loss_fn, has_aux=True))
     theta = jnp.asarray(theta0)
     opt_state = opt.init(theta)
     history = TuneHistory("adam")
@@ -156,7 +158,7 @@ def adam_tune(
 
 
 def _population_loss(loss_fn):
-    batched = jax.jit(jax.vmap(lambda th: loss_fn(th)[0]))
+    batched = jit(jax.vmap(lambda th: loss_fn(th)[0]))
 
     def evaluate(thetas):
         values = np.asarray(batched(jnp.asarray(np.stack(thetas))))

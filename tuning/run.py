@@ -8,12 +8,12 @@ import sys
 import time
 from pathlib import Path
 
-import jax
 import jax.numpy as jnp
 
 from tuning.loss import Scenario, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, adam_tune, cmaes_tune, random_search
 from tuning.space import GainSpace
+from usvjax._xla import jit
 from usvjax.metrics import AXES
 
 __all__ = ["tune", "METHODS", "HELDOUT_SEED_OFFSET"]
@@ -70,7 +70,7 @@ def tune(
     test = draw_batch(scenario, seed + HELDOUT_SEED_OFFSET, heldout)
     loss_fn, info = make_loss(space, scenario, train, effort_weight=effort_weight, cvar=cvar)
     heldout_loss_fn, _ = make_loss(space, scenario, test, effort_weight=effort_weight, cvar=cvar)
-    heldout_loss = jax.jit(lambda th: heldout_loss_fn(th)[0])
+    heldout_loss = jit(lambda th: heldout_loss_fn(th)[0])
     theta0 = space.initial()
 
     histories = {}

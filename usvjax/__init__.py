@@ -6,6 +6,7 @@ Vessel Using RBFNN and Disturbance-Observer"; DESIGN.md resolves the paper's gar
 parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (the CLI does).
 """
 
+from usvjax._xla import jit
 from usvjax.controllers import (
     ASMC,
     CONTROLLERS,
@@ -69,5 +70,5 @@ __all__ = [
     "pid_gains", "simulate", "smc_gains", "make_vessel", "with_nonlinear_damping", "LINEAR",
     "LinearGains", "LinearModel", "linear_gains", "linearise", "waterjet_allocation",
     "waterjet_force", "SweepConfig", "run_sweep", "sensitivity", "VariationSpec", "sample",
-    "Vec3", "batch_rollouts",
+    "Vec3", "batch_rollouts", "jit",
 ]  # fmt: skip

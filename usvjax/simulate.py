@@ -30,6 +30,7 @@ import numpy as np
 
 from usvjax._fusion import materialize, materialize_cotangent
 from usvjax._validation import check_fields_finite, check_finite
+from usvjax._xla import jit
 from usvjax.controllers import Controller, get_controller
 from usvjax.disturbances import (
     DisturbanceParams,
@@ -186,15 +187,17 @@ def closed_loop_rhs(
 
     def f(t, y: LoopState):
         ref, token = _reference_and_token(trajectory, t, fusion_boundaries)
-        # In reverse mode the stage input's cotangent (a sum over every use) is formed
-        # once; fused into each consumer it was recomputed there (usvjax._fusion).
+        # In reverse mode the cotangents of the stage input (a sum over every use) and of
+        # its derivative are formed once; fused into each consumer they were recomputed
+        # there (usvjax._fusion).
         y = materialize_cotangent(y, token)
         heading = Heading.of(y.eta.z, token)
         eta_dot = heading.to_earth(y.V)
         out, ctrl_dot = controller.law(gains, model, y.ctrl, ref, y.eta, eta_dot)
         d_m, d_s = plant_forces(t, y.eta, eta_dot, ref)
         V_dot = body_acceleration(plant, heading, y.V, out.tau, d_m + d_s)
-        return LoopState(eta_dot, V_dot, ctrl_dot), _step_record(t, y, eta_dot, ref, out, d_m, d_s)
+        y_dot = materialize_cotangent(LoopState(eta_dot, V_dot, ctrl_dot), token)
+        return y_dot, _step_record(t, y, eta_dot, ref, out, d_m, d_s)
 
     return f
 
@@ -606,7 +609,7 @@ def initial_state(trajectory: Trajectory | str):
 
 @functools.lru_cache(maxsize=64)
 def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold):
-    return jax.jit(
+    return jit(
         make_rollout(
             controller,
             trajectory,

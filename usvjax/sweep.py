@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from usvjax._xla import jit
 from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams
 from usvjax.metrics import AXES
@@ -178,7 +179,7 @@ def _build(cfg: SweepConfig, mesh: Mesh):
             out_specs=P("batch"),
             check_vma=False,
         )
-        fn = jax.jit(
+        fn = jit(
             per_device, in_shardings=(repl, batch, repl, batch, batch, batch), out_shardings=batch
         )
         runners[name] = (fn, gains, rollout.n_steps * rollout.substeps)
@@ -403,10 +404,8 @@ def sensitivity(cfg: SweepConfig) -> dict:
             dist = dist0._replace(dm_scale=dm_scale, ds_scale=ds_scale)
             return rollout(gains, plant, nominal, dist, eta0, eta_dot0).miac
 
-        value = jax.jit(miac_of)(nominal, dist0.dm_scale, dist0.ds_scale)
-        jac = jax.jit(jax.jacfwd(miac_of, argnums=(0, 1, 2)))(
-            nominal, dist0.dm_scale, dist0.ds_scale
-        )
+        value = jit(miac_of)(nominal, dist0.dm_scale, dist0.ds_scale)
+        jac = jit(jax.jacfwd(miac_of, argnums=(0, 1, 2)))(nominal, dist0.dm_scale, dist0.ds_scale)
         d_plant, d_dm, d_ds = jac
         value = np.asarray(value)
         per_axis = {}

@@ -14,7 +14,7 @@ Reports, on the current machine, in one run:
   a batch), and the achieved fraction of a nominal CPU peak (cores x GHz x 16 double
   FLOP/cycle, AVX2 FMA) counts that per-rollout work;
 - value-and-grad time and temp memory of the tuning loss on 64 SET1 rollouts, with and
-  without jax.checkpoint;
+  without jax.checkpoint (best of 3, alternating with the forward pass);
 - the wall time of ``usvjax reproduce``.
 """
 
@@ -177,7 +177,7 @@ def nominal_peak_flops():
     return {"cores": cores, "ghz": ghz, "peak_flops": cores * ghz * 1e9 * 16}
 
 
-def grad_cost(batch: int = 64):
+def grad_cost(batch: int = 64, repeats: int = 3):
     import jax
 
     from tuning.loss import Scenario, draw_batch, make_loss
@@ -193,17 +193,17 @@ def grad_cost(batch: int = 64):
         th = space.initial()
         fwd = jit(lambda t, f=loss_fn: f(t)[0])
         vg = jit(jax.value_and_grad(lambda t, f=loss_fn: f(t)[0]))
-        out = {}
+        out, compiled = {}, {}
         for name, fn in (("forward", fwd), ("value_and_grad", vg)):
-            comp = fn.lower(th).compile()
+            compiled[name] = comp = fn.lower(th).compile()
             mem = comp.memory_analysis()
             jax.block_until_ready(comp(th))
-            t = time.perf_counter()
-            jax.block_until_ready(comp(th))
-            out[name] = {
-                "s": time.perf_counter() - t,
-                "temp_gib": getattr(mem, "temp_size_in_bytes", 0) / 2**30,
-            }
+            out[name] = {"s": float("inf"), "temp_gib": mem.temp_size_in_bytes / 2**30}
+        for _ in range(repeats):  # alternating, best of each: the machine drifts
+            for name, comp in compiled.items():
+                t = time.perf_counter()
+                jax.block_until_ready(comp(th))
+                out[name]["s"] = min(out[name]["s"], time.perf_counter() - t)
         rows.append(
             {
                 "checkpoint": ckpt,

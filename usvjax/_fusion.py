@@ -14,8 +14,8 @@ on the C4 tuning loss (64 SET1 rollouts, value-and-grad): 93k fused operations p
 reverse step against 5.3k per forward step. :func:`materialize_cotangent` places a
 boundary on a cotangent only (the forward pass is unchanged). With it at each RK4
 stage's input, the batch-wide gains (``tuning.loss``) and the divergence flag of the
-rollout guard materialized, 15k per reverse step remain and value-and-grad takes ~4x
-the forward time instead of ~9x (``benchmarks/README.md``).
+rollout guard materialized, 15k per reverse step remain and value-and-grad takes
+4.2-4.8x the forward time instead of 8.9x (``benchmarks/README.md``).
 """
 
 from __future__ import annotations

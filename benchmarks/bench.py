@@ -119,18 +119,11 @@ def _one_step_program(controller: str, dt: float, batch: int):
     import jax.numpy as jnp
 
     import usvjax
-    from usvjax.simulate import LoopState, closed_loop_rhs, rk4_step
-    from usvjax.vec3 import Vec3
-    from usvjax.vessel import Heading
+    from usvjax.simulate import closed_loop_rhs, initial_loop_state, rk4_step
 
     c = usvjax.get_controller(controller)
     gains, v, dist = c.default_gains(), usvjax.cybership2(), usvjax.disturbance()
-    eta0, eta_dot0 = (Vec3.of(a) for a in usvjax.initial_state("SET1"))
-    y0 = LoopState(
-        eta0,
-        Heading.of(eta0.z).to_body(eta_dot0),
-        c.init(gains, v, usvjax.SET1(0.0), eta0, eta_dot0),
-    )
+    y0 = initial_loop_state(c, gains, v, usvjax.SET1(0.0), *usvjax.initial_state("SET1"))
 
     def step(plant, y, t):
         f = closed_loop_rhs(c, usvjax.SET1, gains, plant, v, dist)

@@ -47,7 +47,7 @@ __all__ = [
     "LoopState", "StepOutput", "History", "SimulationResult", "make_rollout", "simulate",
     "closed_loop_rhs", "rk4_step", "rk4_step_with_breaks", "grid_size", "check_step_size",
     "StepSizeError", "MODES", "closed_loop_eigenvalues", "initial_state", "batch_rollouts",
-    "BLOCK_SIZE",
+    "BLOCK_SIZE", "initial_loop_state",
 ]  # fmt: skip
 
 MODES = ("continuous", "sampled")
@@ -65,6 +65,13 @@ class LoopState(NamedTuple):
     eta: Vec3
     V: Vec3
     ctrl: Any
+
+
+def initial_loop_state(controller: Controller, gains, model, ref0, eta0, eta_dot0) -> LoopState:
+    """The closed loop's state at t = 0: pose, body velocity ``R^T eta_dot0``, controller state."""
+    eta0, eta_dot0 = as_vec3(eta0), as_vec3(eta_dot0)
+    ctrl0 = controller.init(gains, model, ref0, eta0, eta_dot0)
+    return LoopState(eta0, Heading.of(eta0.z).to_body(eta_dot0), ctrl0)
 
 
 class StepOutput(NamedTuple):
@@ -300,8 +307,8 @@ def make_rollout(
         eta0 = as_vec3(jnp.asarray(eta0, dtype=float))
         eta_dot0 = as_vec3(jnp.asarray(eta_dot0, dtype=float))
         dtype = eta0.x.dtype
-        ctrl0 = controller.init(gains, model, trajectory(jnp.zeros((), dtype)), eta0, eta_dot0)
-        y0 = LoopState(eta0, Heading.of(eta0.z).to_body(eta_dot0), ctrl0)
+        ref0 = trajectory(jnp.zeros((), dtype))
+        y0 = initial_loop_state(controller, gains, model, ref0, eta0, eta_dot0)
         common = (controller, trajectory, gains, plant, model, dist, y0, dt)
         options = (dtype, history, divergence_threshold, eps, checkpoint, fusion_boundaries)
         if mode == "continuous":
@@ -555,9 +562,7 @@ def _closed_loop_jacobian(controller: Controller, trajectory: Trajectory):
     @jax.jit
     def jacobian(gains, model):
         ref0 = trajectory(jnp.zeros(()))
-        eta0, eta_dot0 = ref0.eta_d, ref0.eta_d_dot
-        ctrl0 = controller.init(gains, model, ref0, eta0, eta_dot0)
-        y0 = LoopState(eta0, Heading.of(eta0.z).to_body(eta_dot0), ctrl0)
+        y0 = initial_loop_state(controller, gains, model, ref0, ref0.eta_d, ref0.eta_d_dot)
         f = closed_loop_rhs(controller, trajectory, gains, model, model, disturbance(False, False))
         flat, unravel = jax.flatten_util.ravel_pytree(y0)
         return jax.jacfwd(lambda z: jax.flatten_util.ravel_pytree(f(0.0, unravel(z))[0])[0])(flat)

@@ -225,3 +225,79 @@ def test_boundaries_do_not_change_the_gradient():
         return jax.jit(jax.grad(loss))(gains.Kv)
 
     np.testing.assert_allclose(smooth_miac(True), smooth_miac(False), rtol=1e-10)
+
+
+def _batched_value_and_grad(ctrl, checkpoint=True, n=6, threshold=None):
+    """Compiled value-and-grad of a batch's summed smoothed MIAC w.r.t. shared gains."""
+    kwargs = {} if threshold is None else {"divergence_threshold": threshold}
+    rollout = usvjax.make_rollout(
+        ctrl, "SET1", dt=1e-2, t_final=0.5, abs_smoothing=(1e-4,) * 3,
+        checkpoint=checkpoint, **kwargs,
+    )  # fmt: skip
+    gains = usvjax.get_controller(ctrl).default_gains()
+    v, dist = usvjax.cybership2(), usvjax.disturbance()
+    eta0, eta_dot0 = usvjax.initial_state("SET1")
+    eta0s = jnp.asarray(eta0) + 0.05 * jnp.arange(n)[:, None] ** 2  # the last ones far off
+
+    def loss(g):
+        copies = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (n, *jnp.shape(a))), g)
+        batched = jax.vmap(rollout, in_axes=(0, None, None, None, 0, None))
+        m = batched(copies, v, v, dist, eta0s, eta_dot0)
+        return jnp.sum(m.smooth_miac), m.diverged
+
+    compiled = jax.jit(jax.value_and_grad(loss, has_aux=True)).lower(gains).compile()
+    (value, diverged), grad = compiled(gains)
+    return compiled.as_text(), value, diverged, grad
+
+
+def _assert_same_gradient(a, b, rtol=1e-12):
+    for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
+        np.testing.assert_allclose(x, y, rtol=rtol, atol=0)
+
+
+def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
+    """Per-axis gains split before the scan, and the sin/cos derivative coefficients
+    formed once, give the same gradient with fewer pads and range reductions."""
+    import usvjax._trig as trig
+    import usvjax.vessel as vessel
+    from usvjax._fusion import materialize
+
+    simulate_module = __import__("sys").modules["usvjax.simulate"]
+    text, value, _, grad = _batched_value_and_grad("C2")
+
+    with monkeypatch.context() as m:
+        m.setattr(simulate_module, "split_per_axis_gains", lambda g: g)
+        text_unsplit, value_unsplit, _, grad_unsplit = _batched_value_and_grad("C2")
+
+    def unshared(x, token=None, *, boundary=False):  # the pair without the custom rule
+        s_c = trig._sin_cos(x)
+        return materialize(s_c, token) if boundary else s_c
+
+    with monkeypatch.context() as m:
+        m.setattr(trig, "sin_cos", unshared)
+        m.setattr(vessel, "sin_cos", unshared)
+        text_unshared, value_unshared, _, grad_unshared = _batched_value_and_grad("C2")
+
+    np.testing.assert_allclose(value_unsplit, value, rtol=1e-13)
+    np.testing.assert_allclose(value_unshared, value, rtol=1e-13)
+    _assert_same_gradient(grad_unsplit, grad)
+    _assert_same_gradient(grad_unshared, grad)
+    assert text.count(" pad(") < text_unsplit.count(" pad(")
+    assert text.count("round-nearest-even(") < text_unshared.count("round-nearest-even(")
+
+
+def test_checkpoint_saves_the_guard_flag_and_keeps_the_gradient(monkeypatch):
+    """Reverse mode through the divergence guard: checkpointed (flag saved, flag
+    recomputed) and not checkpointed give one gradient, also with members diverging."""
+    simulate_module = __import__("sys").modules["usvjax.simulate"]
+    text, _, diverged, grad = _batched_value_and_grad("C2", threshold=0.3)
+    assert 0 < int(np.sum(diverged)) < diverged.size  # some members freeze, some do not
+    _, _, diverged_plain, grad_plain = _batched_value_and_grad("C2", False, threshold=0.3)
+    with monkeypatch.context() as m:
+        m.setattr(simulate_module, "_checkpointed", jax.checkpoint)
+        text_recomputed, _, _, grad_recomputed = _batched_value_and_grad("C2", threshold=0.3)
+    np.testing.assert_array_equal(diverged_plain, diverged)
+    _assert_same_gradient(grad_plain, grad)
+    _assert_same_gradient(grad_recomputed, grad)
+    # the saved flag spares the reverse loop the finiteness test of every state leaf
+    assert text.count(" is-finite(") < text_recomputed.count(" is-finite(")

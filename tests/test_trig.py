@@ -86,3 +86,29 @@ def test_batched_closed_loop_step_has_no_batched_sine(controller):
     ]
     assert batched == []
     assert " sine(" in text  # the control: the shared ones are still there
+
+
+@pytest.mark.parametrize("boundary", [False, True])
+def test_token_keeps_values_and_derivatives(boundary):
+    """With a traced token the pair and its derivatives are bit-for-bit the same."""
+    x = jnp.linspace(-7.0, 7.0, 57)
+    s, c = map(np.asarray, sin_cos(x))
+
+    def pair(x, t):
+        return sin_cos(x, t, boundary=boundary)
+
+    got = jax.jit(pair)(x, 0.5)
+    np.testing.assert_array_equal(np.asarray(got[0]), s)
+    np.testing.assert_array_equal(np.asarray(got[1]), c)
+    _, (ds, dc) = jax.jit(lambda x, t: jax.jvp(lambda y: pair(y, t), (x,), (2.0 * x,)))(x, 0.5)
+    np.testing.assert_array_equal(np.asarray(ds), np.asarray(2.0 * x) * c)
+    np.testing.assert_array_equal(np.asarray(dc), -np.asarray(2.0 * x) * s)
+
+    def f(x, t):
+        s_t, c_t = pair(x, t)
+        return jnp.sum(s_t * x + c_t)
+
+    grad = jax.jit(jax.grad(f))
+    want = s + np.asarray(x) * c - s  # d/dx (x sin x + cos x)
+    np.testing.assert_allclose(np.asarray(grad(x, 0.5)), want, rtol=0, atol=1e-15)
+    assert " conditional(" in grad.lower(x, 0.5).compile().as_text()  # the coefficients' boundary

@@ -25,8 +25,12 @@ functions (``custom_jvp``), not by differentiating the polynomials. Other dtypes
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
+
+from usvjax._fusion import materialize
 
 __all__ = ["sin_cos", "sin", "cos"]
 
@@ -90,19 +94,48 @@ def _sin_cos_jvp(primals, tangents):
     return (s, c), (c * dx, -s * dx)
 
 
-def sin_cos(x):
-    """``(sin(x), cos(x))`` elementwise, sharing one range reduction (module docstring)."""
+@functools.partial(jax.custom_jvp, nondiff_argnums=(2,))
+def _sin_cos_shared(x, token, boundary):
+    s_c = _sin_cos(x)
+    return materialize(s_c, token) if boundary else s_c
+
+
+@_sin_cos_shared.defjvp
+def _sin_cos_shared_jvp(boundary, primals, tangents):
+    # The derivative's coefficients (cos, -sin) are a fusion boundary: fused, XLA
+    # recomputed the polynomials inside every consumer of a coefficient. Measured in
+    # the C4 tuning loss's reverse loop: 78 batched range reductions per step before,
+    # 54 after (28 in the equations), value-and-grad 4-7 % faster. The primal keeps
+    # its own form, so the forward loop of value-and-grad, which needs no
+    # coefficients, gets no extra boundary.
+    (x, token), (dx, _) = primals, tangents
+    s, c = materialize(_sin_cos(x), token)
+    primal = (s, c) if boundary else _sin_cos(x)
+    return primal, (c * dx, -s * dx)
+
+
+def sin_cos(x, token=None, *, boundary=False):
+    """``(sin(x), cos(x))`` elementwise, sharing one range reduction (module docstring).
+
+    ``token`` (a traced unbatched scalar, the simulation time; see
+    :func:`usvjax._fusion.materialize`) puts a fusion boundary on the derivative's
+    coefficients when the pair is differentiated, and with ``boundary=True`` on the
+    pair itself. Same values either way.
+    """
     x = jnp.asarray(x)
     if x.dtype != jnp.float64:
-        return jnp.sin(x), jnp.cos(x)
-    return _sin_cos(x)
+        s_c = jnp.sin(x), jnp.cos(x)
+        return materialize(s_c, token) if boundary else s_c
+    if token is None or not isinstance(token, jax.core.Tracer):
+        return _sin_cos(x)
+    return _sin_cos_shared(x, token, boundary)
 
 
-def sin(x):
+def sin(x, token=None):
     """``sin(x)`` elementwise; see :func:`sin_cos`."""
-    return sin_cos(x)[0]
+    return sin_cos(x, token)[0]
 
 
-def cos(x):
+def cos(x, token=None):
     """``cos(x)`` elementwise; see :func:`sin_cos`."""
-    return sin_cos(x)[1]
+    return sin_cos(x, token)[1]

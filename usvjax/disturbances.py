@@ -74,7 +74,9 @@ def modelling_uncertainty(eta, eta_dot, ref: Reference, scale) -> Vec3:
     d = (2.0, 2.5, 2.0)  # cos(eta_dot - eta_d_dot)
     # the reference terms are shared by a batch; the state terms use the vectorizable
     # sin/cos of usvjax._trig
-    dm = a * qd_dot.map(jnp.cos) + b * qd.map(jnp.sin) + c * e.map(sin) + d * e_dot.map(cos)
+    token = ref.t  # see usvjax._trig.sin_cos
+    sin_e, cos_e_dot = e.map(lambda x: sin(x, token)), e_dot.map(lambda x: cos(x, token))
+    dm = a * qd_dot.map(jnp.cos) + b * qd.map(jnp.sin) + c * sin_e + d * cos_e_dot
     return dm * scale
 
 

@@ -27,6 +27,7 @@ import jax
 import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
+from jax.ad_checkpoint import checkpoint_name
 
 from usvjax._fusion import materialize, materialize_cotangent
 from usvjax._validation import check_fields_finite, check_finite
@@ -254,6 +255,19 @@ def _validate_static(dt, t_final, mode, ts):
         raise ValueError(f"dt = {dt} is longer than the horizon t_final = {t_final}")
 
 
+def split_per_axis_gains(gains):
+    """Every per-axis ``(3,)`` gain as a :class:`Vec3` of its components, split once.
+
+    The laws use a per-axis gain only componentwise, and a ``Vec3`` gain gives the same
+    numbers. Split before the scan, not inside the step: under ``vmap`` a ``(3,)`` gain
+    is a strided ``(batch, 3)`` array, and in reverse mode the cotangent of each
+    in-step slice of it is a pad into that array, summed over every use (36 pads for
+    C4's K per RK4 step) in one branchy scalar loop. Split, each component's cotangent
+    is a contiguous ``(batch,)`` sum, padded back once after the scan.
+    """
+    return jax.tree_util.tree_map(lambda g: Vec3.of(g) if jnp.shape(g) == (3,) else g, gains)
+
+
 def _finite_tree(tree):
     leaves = jax.tree_util.tree_leaves(tree)
     return functools.reduce(jnp.logical_and, [jnp.all(jnp.isfinite(x)) for x in leaves])
@@ -304,6 +318,7 @@ def make_rollout(
         raise ValueError(f"abs_smoothing must be three positive numbers, got {abs_smoothing!r}")
 
     def rollout(gains, plant, model, dist, eta0, eta_dot0):
+        gains = split_per_axis_gains(gains)
         eta0 = as_vec3(jnp.asarray(eta0, dtype=float))
         eta_dot0 = as_vec3(jnp.asarray(eta_dot0, dtype=float))
         dtype = eta0.x.dtype
@@ -332,6 +347,22 @@ def make_rollout(
     return rollout
 
 
+_GUARD_FLAG = "usvjax_guard_flag"
+
+
+def _checkpointed(step):
+    """``jax.checkpoint(step)``, saving the guard's flag with the carry.
+
+    The reverse pass needs the flag for every leaf's select, and recomputing it means
+    recomputing the next state and testing every leaf for finiteness: measured on the
+    C4 tuning loss (64 rollouts), one 450-operation loop and 57 of 636 kernels per
+    reverse step, for one stored bool per rollout and step; value-and-grad 6-8 % faster
+    (benchmarks/README.md).
+    """
+    policy = jax.checkpoint_policies.save_only_these_names(_GUARD_FLAG)
+    return jax.checkpoint(step, policy=policy)
+
+
 def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold, token=None):
     """Freeze the state and record the time at the first non-finite state or |e| > threshold."""
     err_bad = functools.reduce(
@@ -340,6 +371,7 @@ def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold, token=None):
     # A boundary: every leaf's select (and in reverse mode its cotangent's) reads the
     # flag; fused, each of them would recompute the whole step to find it.
     err_bad, bad = materialize((err_bad, err_bad | ~_finite_tree(y_next)), token)
+    bad = checkpoint_name(bad, _GUARD_FLAG)  # saved by _checkpointed
     first = bad & ~diverged
     t_div = jnp.where(first, jnp.where(err_bad, t, t_next), t_div)
     diverged = diverged | bad
@@ -379,7 +411,7 @@ def _continuous(
         return (y_next, acc, diverged, t_div), (out if history else None)
 
     if checkpoint:
-        step = jax.checkpoint(step)
+        step = _checkpointed(step)
     carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, dtype))
     (y_n, acc, diverged, t_div), outs = jax.lax.scan(step, carry0, jnp.arange(n_steps))
     _, out_n = f(jnp.asarray(n_steps, dtype) * dt, y_n)
@@ -451,7 +483,7 @@ def _sampled(
 
     carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, dtype))
     if checkpoint:
-        period = jax.checkpoint(period)
+        period = _checkpointed(period)
     (y_n, acc, diverged, t_div), outs = jax.lax.scan(period, carry0, jnp.arange(n_periods))
     t_n = jnp.asarray(n_periods, dtype) * ts
     out_nc, _, ref_n, eta_dot_n = sample(t_n, y_n)

@@ -15,7 +15,6 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax._fusion import materialize
 from usvjax._trig import sin_cos
 from usvjax._validation import check_fields_finite, check_positive
 from usvjax.vec3 import Vec3, as_vec3
@@ -197,7 +196,7 @@ class Heading(NamedTuple):
     def of(cls, psi, token=None) -> Heading:
         """Heading of ``psi``; ``token`` (the time) lets the pair be computed only once
         per evaluation, see :func:`usvjax._fusion.materialize`."""
-        s, c = materialize(sin_cos(psi), token)
+        s, c = sin_cos(psi, token, boundary=True)
         return cls(c, s)
 
     def to_earth(self, w) -> Vec3:

@@ -294,7 +294,8 @@ def make_rollout(
     ``(Metrics, History)``. Every argument of the returned function is an array pytree,
     so compose ``jax.jit``/``jax.vmap`` freely. ``abs_smoothing`` (per-axis eps) fills
     ``Metrics.smooth_miac`` with a differentiable |e|; ``checkpoint`` wraps each step in
-    ``jax.checkpoint`` so reverse mode stores one carry per step, not every RK4 stage.
+    ``jax.checkpoint`` so reverse mode stores one carry (and the divergence guard's
+    flag) per step, not every RK4 stage.
     ``fusion_boundaries`` (:mod:`usvjax._fusion`) makes each stage of the right-hand side
     be computed once per step: 2-3x faster for a ``vmap``-ed batch on XLA:CPU, ~2x slower
     for a single rollout (each boundary is a small fixed cost), same numbers either way;

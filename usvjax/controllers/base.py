@@ -43,7 +43,10 @@ class Controller(NamedTuple):
             where ``state_dot`` has the structure of ``state``. ``eta``, ``eta_dot`` and
             the outputs are :class:`~usvjax.vec3.Vec3` (a law also accepts (3,) arrays);
             keep states as Vec3s or scalars too, not (3,) arrays, so a batch of
-            rollouts stays structure-of-arrays (see :mod:`usvjax.vec3`).
+            rollouts stays structure-of-arrays (see :mod:`usvjax.vec3`). Inside a
+            rollout every per-axis ``(3,)`` gain arrives as a ``Vec3``
+            (``split_per_axis_gains`` in ``usvjax/simulate.py``), so use such gains
+            componentwise (``Vec3`` arithmetic, ``g.K[0]``), not as matrices.
         default_gains: ``() -> gains``, the paper's section V values.
         validate_gains: ``(gains) -> gains``, raising ``ValueError`` on bad values.
         float32_ok: whether float32 reproduces float64 MIAC within 1 % on SET1/SET2;

@@ -1,5 +1,7 @@
 """vmap equals a loop, jit equals no-jit, and a new gain value does not recompile."""
 
+import importlib
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -262,7 +264,7 @@ def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
     import usvjax.vessel as vessel
     from usvjax._fusion import materialize
 
-    simulate_module = __import__("sys").modules["usvjax.simulate"]
+    simulate_module = importlib.import_module("usvjax.simulate")  # usvjax.simulate: a function
     text, value, _, grad = _batched_value_and_grad("C2")
 
     with monkeypatch.context() as m:
@@ -289,7 +291,7 @@ def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
 def test_checkpoint_saves_the_guard_flag_and_keeps_the_gradient(monkeypatch):
     """Reverse mode through the divergence guard: checkpointed (flag saved, flag
     recomputed) and not checkpointed give one gradient, also with members diverging."""
-    simulate_module = __import__("sys").modules["usvjax.simulate"]
+    simulate_module = importlib.import_module("usvjax.simulate")  # usvjax.simulate: a function
     text, _, diverged, grad = _batched_value_and_grad("C2", threshold=0.3)
     assert 0 < int(np.sum(diverged)) < diverged.size  # some members freeze, some do not
     _, _, diverged_plain, grad_plain = _batched_value_and_grad("C2", False, threshold=0.3)

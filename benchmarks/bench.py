@@ -4,7 +4,7 @@
 
 Reports, on the current machine, in one run:
 - rollout-steps/s of the metrics-only rollout for C2 and C4 on SET1 at several batch
-  sizes, float64 and float32, on 1 and 2 forced host CPU devices (one child process per
+  sizes, float64 and float32, on 1 forced host CPU device and on one per core (one child process per
   precision and device count, since both are fixed at JAX start-up), compile separately;
 - the same closed loop as a plain NumPy float64 loop (benchmarks/numpy_loop.py, one
   rollout) and the ratio, measured in the same run;
@@ -21,6 +21,7 @@ Reports, on the current machine, in one run:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
@@ -28,6 +29,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from usvjax.runfiles import dumps
 
 HERE = Path(__file__).resolve().parent
 
@@ -47,7 +50,9 @@ mesh = Mesh(np.array(devices), ("batch",))
 shard = NamedSharding(mesh, P("batch"))
 for ctrl in cfg["controllers"]:
     c = usvjax.get_controller(ctrl)
-    roll = usvjax.make_rollout(c, "SET1", dt=cfg["dt"], t_final=cfg["t_final"])
+    # float32 rows are timed for speed; their accuracy is the tests' business
+    roll = usvjax.make_rollout(c, "SET1", dt=cfg["dt"], t_final=cfg["t_final"],
+                               allow_float32=True)
     v = usvjax.cybership2()
     e0, ed0 = usvjax.initial_state("SET1")
     for B in cfg["batches"]:
@@ -222,7 +227,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--quick", action="store_true", help="short horizon, fewer batch sizes")
+    ap.add_argument(
+        "--devices", type=int, default=None, help="most CPU devices to time (default: cores)"
+    )
     args = ap.parse_args(argv)
+    most = args.devices or max(1, os.cpu_count() or 1)
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -232,7 +241,7 @@ def main(argv=None):
     report = {"machine": {"platform": sys.platform, **nominal_peak_flops()}}
     thr = []
     for x64 in (True, False):
-        for devices in (1, 2):
+        for devices in sorted({1, most}):
             thr += throughput(
                 x64, devices, ["C2", "C4"], batches, dt, t_final, 1 if args.quick else 2
             )
@@ -258,38 +267,40 @@ def main(argv=None):
     report["grad"] = [] if args.quick else grad_cost()
     report["reproduce_wall_s"] = None if args.quick else reproduce_wall()
 
-    print("rollout-steps/s (metrics-only, SET1, dt = 1e-3):")
-    print("| controller | dtype | devices | batch | compile s | steps/s |")
-    print("|---|---|---|---|---|---|")
-    for r in thr:
-        print(
-            f"| {r['controller']} | {r['dtype']} | {r['devices']} | {r['batch']} | "
-            f"{r['compile_s']:.1f} | {r['rollout_steps_per_s']:.3g} |"
-        )
-    for c in report["numpy"]:
-        print(
-            f"NumPy loop {c['controller']}: {c['rollout_steps_per_s']:.3g} steps/s; best JAX "
-            f"float64 {c['best_jax_float64_steps_per_s']:.3g} -> {c['ratio']:.0f}x"
-        )
-    for c in report["cost"]:
-        print(
-            f"XLA cost {c['controller']}: {c['flops_per_step']:.0f} FLOP and "
-            f"{c['transcendentals_per_step']:.0f} transcendentals per step, of which "
-            f"{c['batched_flops_per_step']:.0f} FLOP and "
-            f"{c['batched_transcendentals_per_step']:.0f} transcendentals per rollout "
-            f"(the rest shared by a batch); {c['fraction_of_peak'] * 100:.1f} % of nominal "
-            "peak"
-        )
-    for g in report["grad"]:
-        print(
-            f"value_and_grad, 64 SET1 rollouts, checkpoint={g['checkpoint']}: "
-            f"{g['value_and_grad']['s']:.2f} s ({g['grad_over_forward']:.1f}x forward), "
-            f"temp {g['value_and_grad']['temp_gib']:.2f} GiB"
-        )
-    if report["reproduce_wall_s"]:
-        print(f"usvjax reproduce: {report['reproduce_wall_s']:.1f} s wall")
+    # with --json the tables go to stderr: stdout carries the JSON alone
+    with contextlib.redirect_stdout(sys.stderr if args.json else sys.stdout):
+        print("rollout-steps/s (metrics-only, SET1, dt = 1e-3):")
+        print("| controller | dtype | devices | batch | compile s | steps/s |")
+        print("|---|---|---|---|---|---|")
+        for r in thr:
+            print(
+                f"| {r['controller']} | {r['dtype']} | {r['devices']} | {r['batch']} | "
+                f"{r['compile_s']:.1f} | {r['rollout_steps_per_s']:.3g} |"
+            )
+        for c in report["numpy"]:
+            print(
+                f"NumPy loop {c['controller']}: {c['rollout_steps_per_s']:.3g} steps/s; best JAX "
+                f"float64 {c['best_jax_float64_steps_per_s']:.3g} -> {c['ratio']:.0f}x"
+            )
+        for c in report["cost"]:
+            print(
+                f"XLA cost {c['controller']}: {c['flops_per_step']:.0f} FLOP and "
+                f"{c['transcendentals_per_step']:.0f} transcendentals per step, of which "
+                f"{c['batched_flops_per_step']:.0f} FLOP and "
+                f"{c['batched_transcendentals_per_step']:.0f} transcendentals per rollout "
+                f"(the rest shared by a batch); {c['fraction_of_peak'] * 100:.1f} % of nominal "
+                "peak"
+            )
+        for g in report["grad"]:
+            print(
+                f"value_and_grad, 64 SET1 rollouts, checkpoint={g['checkpoint']}: "
+                f"{g['value_and_grad']['s']:.2f} s ({g['grad_over_forward']:.1f}x forward), "
+                f"temp {g['value_and_grad']['temp_gib']:.2f} GiB"
+            )
+        if report["reproduce_wall_s"]:
+            print(f"usvjax reproduce: {report['reproduce_wall_s']:.1f} s wall")
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(dumps(report))
     return report
 
 

@@ -26,7 +26,7 @@ def test_reproduce_end_to_end(tmp_path, capsys):
     for name in ("table2.md", "table2.csv", "table3.md", "table3.csv", "config.json"):
         assert (out / name).stat().st_size > 0
     table2 = (out / "table2.md").read_text()
-    assert "not yet" not in table2 and "0.0246" in table2  # the paper's C2 x value
+    assert "not run" not in table2 and "0.0246" in table2  # the paper's C2 x value
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert len(pngs) == 8, pngs  # per SET: tracking, C4 control, observer, RBFNN
 

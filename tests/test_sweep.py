@@ -198,6 +198,8 @@ def test_two_process_distributed_equals_one(tmp_path):
                 "2",
                 "--process-id",
                 str(i),
+                "--devices",  # one per process, as the bitwise comparison assumes
+                "1",
             ]
         )
         for i in range(2)
@@ -273,3 +275,23 @@ def test_sweep_cli_end_to_end_with_figures(tmp_path):
         "sweep.json",
     ):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_sweep_uses_every_core_by_default(tmp_path):
+    """No XLA_FLAGS: one CPU device per core; --devices N overrides; results agree."""
+    args = [*CLI_SMALL[:5], "--n", "4", "--chunk", "2", "--t-final", "0.2", "--no-figures"]
+    args += ["--no-sensitivity", "--json"]
+    env = {"XLA_FLAGS": ""}
+    runs = {}
+    for devices in (None, 1):
+        extra = [] if devices is None else ["--devices", str(devices)]
+        proc = _cli([*args, *extra, "--out", str(tmp_path / str(devices))], env)
+        stdout, stderr = proc.communicate(timeout=600)
+        assert proc.returncode == 0, stderr
+        runs[devices] = json.loads(stdout)
+    assert runs[None]["run"]["devices"] == os.cpu_count()
+    assert runs[1]["run"]["devices"] == 1
+    for name in ("C2", "C4"):
+        for axis in ("x", "y", "psi"):
+            a, b = runs[None]["controllers"][name][axis], runs[1]["controllers"][name][axis]
+            assert a["mean"] == pytest.approx(b["mean"], rel=1e-12)

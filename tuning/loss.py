@@ -18,7 +18,7 @@ mean of the worst ``ceil(alpha * batch)`` samples (conditional value at risk).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import NamedTuple
 
 import jax
@@ -26,11 +26,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from tuning.space import GainSpace
-from usvjax._xla import jit
-from usvjax.simulate import make_rollout
+from usvjax import jit
+from usvjax.simulate import _validate_static, make_rollout
 from usvjax.trajectories import get_trajectory
+from usvjax.validation import real
 from usvjax.variation import Samples, VariationSpec, sample
-from usvjax.vessel import make_vessel
+from usvjax.vessel import PRESETS, make_vessel
 
 __all__ = ["Scenario", "LossParts", "make_loss", "draw_batch"]
 
@@ -46,6 +47,20 @@ class Scenario:
     t_final: float | None = None
     preset: str = "cybership2"
     variation: VariationSpec = VariationSpec(0.2)
+
+    def validate(self) -> Scenario:
+        """Check every field; return the scenario with its canonical trajectory name."""
+        traj = get_trajectory(self.trajectory)
+        t_final = traj.t_final if self.t_final is None else self.t_final
+        _validate_static(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+        if self.preset not in PRESETS:
+            raise ValueError(f"unknown preset {self.preset!r}; choose one of {sorted(PRESETS)}")
+        if not isinstance(self.variation, VariationSpec):
+            raise ValueError(f"variation must be a VariationSpec, got {self.variation!r}")
+        return replace(self, trajectory=traj.name)
+
+    def to_dict(self) -> dict:
+        return {k: (v.to_dict() if hasattr(v, "to_dict") else v) for k, v in asdict(self).items()}
 
 
 class LossParts(NamedTuple):
@@ -115,10 +130,14 @@ def make_loss(
 
     ``info`` holds the normalisers (MIAC0, |tau|0, eps) measured at the initial gains.
     """
-    if not (smoothing > 0):
-        raise ValueError(f"smoothing must be > 0, got {smoothing}")
-    if cvar is not None and not (0 < cvar <= 1):
+    real(smoothing, "smoothing", positive=True)
+    real(effort_weight, "effort_weight", nonnegative=True)
+    if cvar is not None and not (0 < real(cvar, "cvar") <= 1):
         raise ValueError(f"cvar must be in (0, 1], got {cvar}")
+    if len(weights) != 3:
+        raise ValueError(f"weights must be three numbers, got {weights!r}")
+    for w_j in weights:
+        real(w_j, "weights", nonnegative=True)
     model = make_vessel(scenario.preset)
     exact = jit(_batched_rollout(space, scenario, None, False))
     m0 = exact(space.base, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
@@ -169,9 +188,15 @@ def evaluate(space: GainSpace, scenario: Scenario, batch: Samples, theta) -> dic
         batch.eta_dot0,
     )
     ok = ~np.asarray(m.diverged)
+
+    # Means over the vessels that did not diverge (None if all did); n_diverged says how
+    # many are left out, and every table shows it beside the means.
+    def mean(x):
+        return np.mean(x[ok], axis=0).tolist() if ok.any() else [None, None, None]
+
     return {
-        "miac": np.nanmean(np.asarray(m.miac)[ok], axis=0).tolist(),
-        "effort": np.nanmean(np.asarray(m.mean_abs_tau)[ok], axis=0).tolist(),
+        "miac": mean(np.asarray(m.miac)),
+        "effort": mean(np.asarray(m.mean_abs_tau)),
         "n_diverged": int((~ok).sum()),
         "n": int(ok.size),
     }

@@ -12,12 +12,11 @@ would run inside JAX but pins JAX versions).
 
 from __future__ import annotations
 
+import json
 import math
-import os
-import pickle
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import jax
@@ -25,12 +24,24 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from usvjax._xla import jit
+from usvjax import jit
+from usvjax.runfiles import (
+    UnreadableFile,
+    atomic_write,
+    config_differences,
+    dumps,
+    name_keys,
+    read_npz,
+)
+from usvjax.validation import integer, real
 
 # optax >= 0.2.5 has optax.tree.norm; global_norm is its deprecated older name
 _tree_norm = getattr(getattr(optax, "tree", None), "norm", None) or optax.global_norm
 
-__all__ = ["AdamConfig", "TuneHistory", "adam_tune", "cmaes_tune", "random_search"]
+__all__ = ["AdamConfig", "TuneHistory", "adam_tune", "cmaes_tune", "random_search", "MAX_ITERS"]
+
+#: Most optimiser iterations one run may ask for.
+MAX_ITERS = 10**6
 
 
 @dataclass
@@ -59,6 +70,10 @@ class TuneHistory:
     def to_dict(self):
         return dict(self.__dict__)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> TuneHistory:
+        return cls(**{f.name: d[f.name] for f in fields(cls) if f.name in d})
+
 
 @dataclass(frozen=True)
 class AdamConfig:
@@ -69,10 +84,11 @@ class AdamConfig:
     checkpoint_every: int = 5
 
     def validate(self):
-        if not (isinstance(self.iters, int) and self.iters > 0):
-            raise ValueError(f"iters must be a positive integer, got {self.iters!r}")
-        if not (self.lr > 0 and self.clip_norm > 0):
-            raise ValueError("lr and clip_norm must be > 0")
+        integer(self.iters, "iters", minimum=1, maximum=MAX_ITERS)
+        real(self.lr, "lr (learning rate)", positive=True)
+        real(self.final_lr_fraction, "final_lr_fraction", nonnegative=True, maximum=1.0)
+        real(self.clip_norm, "clip_norm", positive=True)
+        integer(self.checkpoint_every, "checkpoint_every", minimum=1)
         return self
 
 
@@ -85,11 +101,44 @@ def _bar(it, total, loss, gnorm, wall, width=24):
     )
 
 
-def _save_state(path: Path, state: dict) -> None:
-    tmp = path.with_name(path.name + f".tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        pickle.dump(state, fh)
-    os.replace(tmp, path)
+def _save_state(path: Path, theta, opt_state, meta: dict) -> None:
+    """Checkpoint as data only: arrays in an ``.npz``, the rest as a JSON string in it."""
+    leaves = jax.tree_util.tree_leaves(opt_state)
+    arrays = {f"opt_state.{i}": np.asarray(x) for i, x in enumerate(leaves)}
+    arrays |= {"theta": np.asarray(theta), "__meta__": np.array(dumps(meta, indent=None))}
+    atomic_write(path, writer=lambda fh: np.savez(fh, **arrays))
+
+
+def _load_state(path: Path, theta0, opt_state0, manifest):
+    """(theta, opt_state, meta) of a checkpoint of this run; ``None`` if it is unreadable.
+
+    A checkpoint of another configuration raises ``ValueError`` naming the keys.
+    """
+    try:
+        data = read_npz(path)
+        meta = json.loads(str(data["__meta__"]))
+        theta = data["theta"]
+        leaves0, treedef = jax.tree_util.tree_flatten(opt_state0)
+        leaves = [data[f"opt_state.{i}"] for i in range(len(leaves0))]
+        history = TuneHistory.from_dict(meta["history"])
+        iteration, wall = int(meta["iteration"]), float(meta["wall_s"])
+    except (UnreadableFile, KeyError, TypeError, ValueError) as err:
+        print(f"tune: cannot read {str(path)!r} ({err}); starting afresh", file=sys.stderr)
+        return None
+    diff = config_differences(meta.get("config", {}), manifest or {})
+    if diff:
+        raise ValueError(
+            f"{path} is a checkpoint of another tuning run (different {name_keys(diff)}); "
+            "use a new --out folder or delete the old one"
+        )
+    shapes_ok = theta.shape == np.shape(theta0) and all(
+        np.shape(a) == np.shape(b) for a, b in zip(leaves, leaves0, strict=True)
+    )
+    if not shapes_ok:
+        print(f"tune: {str(path)!r} has the wrong shapes; starting afresh", file=sys.stderr)
+        return None
+    opt_state = jax.tree_util.tree_unflatten(treedef, [jnp.asarray(x) for x in leaves])
+    return jnp.asarray(theta), opt_state, history, iteration, wall
 
 
 def adam_tune(
@@ -99,6 +148,7 @@ def adam_tune(
     batch_size: int,
     *,
     state_path=None,
+    manifest: dict | None = None,
     progress: bool = True,
     stop_after: int | None = None,
 ) -> TuneHistory:
@@ -107,7 +157,10 @@ def adam_tune(
     A step whose loss or gradient is non-finite is rejected: the gains stay where they
     were and the step is counted in ``history.rejected``. With ``state_path`` the tuner
     state is saved every ``checkpoint_every`` iterations and a later call resumes from it
-    along the same trajectory of iterates. ``stop_after`` ends early (to test resuming).
+    along the same trajectory of iterates, provided the checkpoint records the same
+    ``manifest`` (the run's configuration); one of another configuration is refused,
+    one that cannot be read is named and the run starts afresh. The checkpoint is data
+    only (``.npz`` of arrays, no pickle). ``stop_after`` ends early (to test resuming).
     """
     cfg.validate()
     schedule = optax.cosine_decay_schedule(cfg.lr, cfg.iters, alpha=cfg.final_lr_fraction)
@@ -119,11 +172,9 @@ def adam_tune(
     start, wall0 = 0, 0.0
     state_path = None if state_path is None else Path(state_path)
     if state_path is not None and state_path.exists():
-        with open(state_path, "rb") as fh:
-            saved = pickle.load(fh)
-        theta = jnp.asarray(saved["theta"])
-        opt_state = jax.tree_util.tree_map(jnp.asarray, saved["opt_state"])
-        history, start, wall0 = saved["history"], saved["iteration"], saved["wall_s"]
+        saved = _load_state(state_path, theta, opt_state, manifest)
+        if saved is not None:
+            theta, opt_state, history, start, wall0 = saved
     t0 = time.perf_counter()
     for it in range(start, cfg.iters):
         if stop_after is not None and it >= stop_after:
@@ -141,16 +192,13 @@ def adam_tune(
         if progress:
             print(_bar(it + 1, cfg.iters, loss, gnorm, wall), end="", file=sys.stderr, flush=True)
         if state_path is not None and ((it + 1) % cfg.checkpoint_every == 0 or it + 1 == cfg.iters):
-            _save_state(
-                state_path,
-                {
-                    "theta": np.asarray(theta),
-                    "iteration": it + 1,
-                    "opt_state": jax.tree_util.tree_map(np.asarray, opt_state),
-                    "history": history,
-                    "wall_s": wall0 + time.perf_counter() - t0,
-                },
-            )
+            meta = {
+                "config": manifest or {},
+                "iteration": it + 1,
+                "history": history.to_dict(),
+                "wall_s": wall0 + time.perf_counter() - t0,
+            }
+            _save_state(state_path, theta, opt_state, meta)
     if progress:
         print(file=sys.stderr)
     history.final_theta = np.asarray(theta).tolist()

@@ -10,17 +10,40 @@ from pathlib import Path
 
 import jax.numpy as jnp
 
+import usvjax
 from tuning.loss import Scenario, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, adam_tune, cmaes_tune, random_search
 from tuning.space import GainSpace
-from usvjax._xla import jit
+from usvjax import check_step_size, jit, make_vessel
+from usvjax.gainfile import gains_to_json
 from usvjax.metrics import AXES
+from usvjax.runfiles import (
+    check_manifest,
+    dumps,
+    prepare_output_folder,
+    save_figure,
+    write_json,
+)
+from usvjax.validation import dtype_name, float32_allowed, integer, real
+from usvjax.validation import seed as check_seed
 
 __all__ = ["tune", "METHODS", "HELDOUT_SEED_OFFSET"]
 
 METHODS = ("adam", "cmaes", "random", "compare")
 #: Held-out scenarios come from seed + this offset: never the training samples.
 HELDOUT_SEED_OFFSET = 10_000
+#: Largest training or held-out batch (each is one vmapped, differentiated program).
+MAX_BATCH = 2**16
+MANIFEST = "tune.json"
+CHECKPOINT = "adam_state.npz"
+
+
+def _change(after, before):
+    """Per-axis change in percent; None where either side is None (all diverged)."""
+    return [
+        None if a is None or b is None else 100 * (a / b - 1)
+        for a, b in zip(after, before, strict=True)
+    ]
 
 
 def _within(history, target):
@@ -48,23 +71,47 @@ def tune(
     lr: float = 0.05,
     progress: bool = True,
     figures: bool = True,
+    base=None,
 ) -> dict:
-    """Tune ``controller``'s gains; write results to ``out`` (if given); return the summary."""
+    """Tune ``controller``'s gains; write results to ``out`` (if given); return the summary.
+
+    Every argument is checked (types, finiteness, signs, the RK4 step size of the
+    initial gains, float32) before ``out`` is created or anything is compiled. ``out``
+    records the run's configuration in ``tune.json``; a folder holding another run is
+    refused, and the Adam checkpoint resumes only a run of the same configuration.
+    """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if not (isinstance(batch, int) and batch > 0 and isinstance(heldout, int) and heldout > 0):
-        raise ValueError("batch and heldout must be positive integers")
+    batch = integer(batch, "batch", minimum=1, maximum=MAX_BATCH)
+    heldout = integer(heldout, "heldout", minimum=1, maximum=MAX_BATCH)
+    check_seed(seed)
+    check_seed(seed + HELDOUT_SEED_OFFSET, f"seed + {HELDOUT_SEED_OFFSET} (held-out seed)")
+    real(effort_weight, "effort_weight", nonnegative=True)
+    if cvar is not None and not (0 < real(cvar, "cvar") <= 1):
+        raise ValueError(f"cvar must be in (0, 1], got {cvar}")
     adam_cfg = AdamConfig(iters=iters, lr=lr).validate()
-    scenario = scenario or Scenario()
-    space = GainSpace.create(controller, tuned=tuned, bounds=bounds)
-    out = None if out is None else Path(out)
-    if out is not None:
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            (out / ".write_test").write_text("")
-            (out / ".write_test").unlink()
-        except OSError as err:
-            raise ValueError(f"cannot write to output folder {str(out)!r}: {err}") from None
+    scenario = (scenario or Scenario()).validate()
+    space = GainSpace.create(controller, tuned=tuned, bounds=bounds, base=base)
+    float32_allowed(space.controller)
+    check_step_size(
+        space.controller, scenario.trajectory, space.base, make_vessel(scenario.preset),
+        scenario.dt, scenario.mode, scenario.ts,
+    )  # fmt: skip
+    manifest = json.loads(
+        dumps(
+            {
+                "controller": space.controller.name, "method": method, "iters": iters,
+                "batch": batch, "heldout": heldout, "seed": seed, "tuned": space.labels(),
+                "bounds": {k: list(v) for k, v in space.bounds.items()},
+                "base_gains": gains_to_json(space.base), "effort_weight": effort_weight,
+                "cvar": cvar, "lr": lr, "scenario": scenario.to_dict(),
+                "dtype": dtype_name(), "usvjax_version": usvjax.__version__,
+            }
+        )
+    )  # fmt: skip
+    out = None if out is None else prepare_output_folder(out)
+    if out is not None and not check_manifest(out / MANIFEST, manifest, "tuning run"):
+        write_json(out / MANIFEST, manifest)
     t_start = time.perf_counter()
     train = draw_batch(scenario, seed, batch)
     test = draw_batch(scenario, seed + HELDOUT_SEED_OFFSET, heldout)
@@ -75,10 +122,11 @@ def tune(
 
     histories = {}
     if method in ("adam", "compare"):
-        state = None if out is None else out / "adam_state.pkl"
+        state = None if out is None else out / CHECKPOINT
         histories["adam"] = adam_tune(
-            loss_fn, theta0, adam_cfg, batch, state_path=state, progress=progress
-        )
+            loss_fn, theta0, adam_cfg, batch, state_path=state, manifest=manifest,
+            progress=progress,
+        )  # fmt: skip
     budget = histories["adam"].wall_s[-1] if "adam" in histories else None
     if method in ("cmaes", "compare"):
         histories["cmaes"] = cmaes_tune(
@@ -114,12 +162,8 @@ def tune(
             "heldout_loss_final": float(heldout_loss(theta)),
             "heldout_before": before,
             "heldout_after": after,
-            "miac_change_percent": [
-                100 * (a / b - 1) for a, b in zip(after["miac"], before["miac"], strict=True)
-            ],
-            "effort_change_percent": [
-                100 * (a / b - 1) for a, b in zip(after["effort"], before["effort"], strict=True)
-            ],
+            "miac_change_percent": _change(after["miac"], before["miac"]),
+            "effort_change_percent": _change(after["effort"], before["effort"]),
             "wall_s": h.wall_s[-1],
             "rollouts": h.rollouts[-1],
             "iterations": len(h.loss),
@@ -132,9 +176,7 @@ def tune(
         "controller": space.controller.name,
         "method": method,
         "primary": primary,
-        "scenario": {
-            k: (v.to_dict() if hasattr(v, "to_dict") else v) for k, v in scenario.__dict__.items()
-        },
+        "scenario": scenario.to_dict(),
         "tuned": space.labels(),
         "seed": seed,
         "loss_info": info,
@@ -143,13 +185,9 @@ def tune(
         "wall_s_total": time.perf_counter() - t_start,
     }
     if out is not None:
-        (out / "gains.json").write_text(
-            json.dumps({space.controller.name: results[primary]["gains"]}, indent=2) + "\n"
-        )
-        (out / "history.json").write_text(
-            json.dumps({k: h.to_dict() for k, h in histories.items()}, indent=2) + "\n"
-        )
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_json(out / "gains.json", {space.controller.name: results[primary]["gains"]})
+        write_json(out / "history.json", {k: h.to_dict() for k, h in histories.items()})
+        write_json(out / "summary.json", summary)
         if figures:
             _figures(histories, out)
     return summary
@@ -171,18 +209,25 @@ def _figures(histories, out: Path):
         ax.grid(alpha=0.3)
         ax.legend()
     fig.tight_layout()
-    fig.savefig(out / "loss_curves.png", dpi=110)
+    save_figure(fig, out / "loss_curves.png")
     plt.close(fig)
 
 
-def print_table(summary: dict, file=sys.stdout) -> None:
-    """Before/after on the held-out set, per method."""
+def print_table(summary: dict, file=None) -> None:
+    """Before/after on the held-out set, per method (on ``file``, default stdout)."""
+    file = sys.stdout if file is None else file
+
+    def num(v, fmt):
+        return "n/a" if v is None else format(v, fmt)
+
     for name, r in summary["results"].items():
         b, a = r["heldout_before"], r["heldout_after"]
         print(
             f"\n{summary['controller']} tuned by {name}: {r['iterations']} iterations, "
             f"{r['rollouts']} rollouts, {r['wall_s']:.0f} s; held-out loss "
-            f"{r['heldout_loss_initial']:.4g} -> {r['heldout_loss_final']:.4g}",
+            f"{num(r['heldout_loss_initial'], '.4g')} -> {num(r['heldout_loss_final'], '.4g')}; "
+            f"diverged held-out vessels {b['n_diverged']}/{b['n']} (paper gains), "
+            f"{a['n_diverged']}/{a['n']} (tuned); means over the others",
             file=file,
         )
         print(
@@ -193,8 +238,8 @@ def print_table(summary: dict, file=sys.stdout) -> None:
         print("|---|---|---|---|---|---|---|", file=file)
         for j, ax in enumerate(AXES):
             print(
-                f"| {ax} | {b['miac'][j]:.3e} | {a['miac'][j]:.3e} | "
-                f"{r['miac_change_percent'][j]:+.1f} % | {b['effort'][j]:.4g} | "
-                f"{a['effort'][j]:.4g} | {r['effort_change_percent'][j]:+.1f} % |",
+                f"| {ax} | {num(b['miac'][j], '.3e')} | {num(a['miac'][j], '.3e')} | "
+                f"{num(r['miac_change_percent'][j], '+.1f')} % | {num(b['effort'][j], '.4g')} | "
+                f"{num(a['effort'][j], '.4g')} | {num(r['effort_change_percent'][j], '+.1f')} % |",
                 file=file,
             )

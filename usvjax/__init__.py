@@ -6,6 +6,7 @@ Vessel Using RBFNN and Disturbance-Observer"; DESIGN.md resolves the paper's gar
 parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (the CLI does).
 """
 
+from usvjax._version import __version__ as __version__
 from usvjax._xla import jit
 from usvjax.controllers import (
     ASMC,
@@ -57,8 +58,6 @@ from usvjax.vessel import (
     with_nonlinear_damping,
 )
 from usvjax.waterjet import waterjet_allocation, waterjet_force
-
-__version__ = "0.1.0"
 
 __all__ = [
     "ASMC", "AXES", "CONTROLLERS", "DOB_SMC", "PID", "PRESETS", "SET1", "SET2", "TRAJECTORIES",

@@ -1,12 +1,18 @@
-"""Command line: ``usvjax reproduce`` (more subcommands arrive with later issues)."""
+"""Command line: ``usvjax reproduce | sweep | tune | bench``.
+
+Every flag is checked before any file is written or any rollout compiled; a bad value
+is one line on stderr naming it, exit code 2, no traceback. ``--json`` prints strict
+JSON (``null`` for NaN) and nothing else on stdout; progress goes to stderr.
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
+
+from usvjax._version import __version__
 
 __all__ = ["main", "build_parser"]
 
@@ -21,10 +27,36 @@ def _positive_float(text: str) -> float:
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line (no usage block), exit code 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _gains_arg(rep):
+    rep.add_argument(
+        "--gains",
+        default=None,
+        help="per-controller gain overrides: a JSON file or inline JSON, "
+        'e.g. \'{"C4": {"Kv": 50}}\'',
+    )
+
+
+def _devices_arg(p):
+    p.add_argument(
+        "--devices",
+        type=int,
+        default=None,
+        help="CPU devices to run on (default: one per core; XLA_FLAGS may also set it)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     from usvjax.vessel import PRESETS
 
-    parser = argparse.ArgumentParser(prog="usvjax", description=__doc__)
+    parser = _Parser(prog="usvjax", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"usvjax {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     rep = sub.add_parser("reproduce", help="reproduce the paper's Tables 2/3 and Figs 4-11")
     rep.add_argument("--out", default="results", help="output folder (default: results)")
@@ -50,11 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rep.add_argument(
-        "--gains",
-        type=Path,
-        default=None,
-        help='JSON of per-controller gain overrides, e.g. {"C4": {"Kv": 50}}',
+        "--controllers", default=None, help="comma-separated labels (default: C1,C2,C3,C4)"
     )
+    _gains_arg(rep)
     rep.add_argument("--json", action="store_true", help="print miac.json to stdout")
 
     sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over perturbed vessels")
@@ -70,7 +100,12 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--distribution", default="uniform", choices=["uniform", "normal"])
     sw.add_argument("--seed", type=int, default=0)
     sw.add_argument("--out", required=True, help="output folder (resumable)")
-    sw.add_argument("--chunk", type=int, default=1024, help="rollouts per chunk")
+    sw.add_argument(
+        "--chunk",
+        type=int,
+        default=None,
+        help="rollouts per chunk (default: n / devices, at most 1024)",
+    )
     sw.add_argument("--dt", type=_positive_float, default=1e-3)
     sw.add_argument("--mode", default="continuous", choices=["continuous", "sampled"])
     sw.add_argument("--ts", type=_positive_float, default=None)
@@ -88,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="skip the autodiff sensitivity at the nominal point",
     )
-    sw.add_argument("--gains", type=Path, default=None, help="per-controller gain overrides")
+    _gains_arg(sw)
     sw.add_argument("--json", action="store_true", help="print the summary JSON to stdout")
     sw.add_argument(
         "--coordinator",
@@ -97,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--num-processes", type=int, default=None)
     sw.add_argument("--process-id", type=int, default=None)
+    _devices_arg(sw)
 
     tu = sub.add_parser("tune", help="tune controller gains against a differentiable MIAC loss")
     tu.add_argument("--controller", default="C4")
@@ -115,13 +151,16 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--effort-weight", type=float, default=1.0)
     tu.add_argument("--cvar", type=float, default=None, help="tune the worst fraction")
     tu.add_argument("--gains-to-tune", default=None, help="comma-separated gain names")
+    _gains_arg(tu)
     tu.add_argument("--out", required=True)
     tu.add_argument("--no-figures", action="store_true")
     tu.add_argument("--json", action="store_true", help="print the summary JSON")
+    _devices_arg(tu)
 
     be = sub.add_parser("bench", help="run benchmarks/bench.py (from a source checkout)")
     be.add_argument("--json", action="store_true")
     be.add_argument("--quick", action="store_true")
+    _devices_arg(be)
     return parser
 
 
@@ -134,16 +173,10 @@ def _sample_time(args, parser) -> float | None:
     return args.ts
 
 
-def _load_gains(path: Path | None):
-    if path is None:
+def _labels(text: str | None) -> tuple[str, ...] | None:
+    if text is None:
         return None
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise ValueError(f"cannot read gains file {str(path)!r}: {err}") from None
-    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
-        raise ValueError('gains file must map controller labels to gain dicts: {"C4": {...}}')
-    return data
+    return tuple(c.strip().upper() for c in text.split(",") if c.strip())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -156,82 +189,96 @@ def main(argv: list[str] | None = None) -> int:
     # float32's resolution at positions of tens of metres. The library never does this.
     jax.config.update("jax_enable_x64", True)
 
-    from usvjax.reproduce import ReproduceConfig, reproduce
+    commands = {"sweep": _sweep, "tune": _tune, "bench": _bench, "reproduce": _reproduce}
+    try:
+        if args.command in ("sweep", "tune", "bench"):
+            from usvjax.devices import use_host_devices
 
-    if args.command == "sweep":
-        return _sweep(args, parser)
-    if args.command == "tune":
-        return _tune(args, parser)
-    if args.command == "bench":
-        return _bench(args)
-    if args.command == "reproduce":
-        ts = _sample_time(args, parser)
-        try:
-            cfg = ReproduceConfig(
-                out=str(args.out),
-                dt=args.dt,
-                preset=args.preset,
-                mode=args.mode,
-                ts=ts,
-                t_final=args.t_final,
-                figures=not args.no_figures,
-                gains=_load_gains(args.gains),
-            )
-            miac = reproduce(cfg, print_tables=not args.json)
-        except ValueError as err:  # bad input: a message, not a traceback
-            print(f"usvjax reproduce: error: {err}", file=sys.stderr)
-            return 2
-        if args.json:
-            print(json.dumps(miac, indent=2))
+            use_host_devices(args.devices)  # before any JAX operation starts a backend
+        return commands[args.command](args, parser)
+    except ValueError as err:  # bad input: one line naming it, not a traceback
+        print(f"usvjax {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _reproduce(args, parser) -> int:
+    from usvjax.gainfile import load_gain_overrides
+    from usvjax.reproduce import ReproduceConfig, reproduce
+    from usvjax.runfiles import dumps
+
+    cfg = ReproduceConfig(
+        out=str(args.out),
+        dt=args.dt,
+        preset=args.preset,
+        mode=args.mode,
+        ts=_sample_time(args, parser),
+        t_final=args.t_final,
+        figures=not args.no_figures,
+        gains=load_gain_overrides(args.gains),
+        **({"controllers": _labels(args.controllers)} if args.controllers else {}),
+    )
+    miac = reproduce(cfg, print_tables=not args.json)
+    if args.json:
+        print(dumps(miac))
     return 0
 
 
 def _sweep(args, parser) -> int:
     import jax
 
+    from usvjax.gainfile import load_gain_overrides
+    from usvjax.runfiles import dumps
     from usvjax.sweep import SweepConfig, run_sweep
     from usvjax.variation import VariationSpec
 
-    if args.coordinator:
-        jax.distributed.initialize(args.coordinator, args.num_processes, args.process_id)
     ts = _sample_time(args, parser)
-    try:
-        spec = VariationSpec(
-            relative=args.variation,
-            distribution=args.distribution,
-            nonlinear_damping=args.nonlinear_damping,
-            dm=not args.no_dm,
-            dm_scale=args.dm_scale,
-        )
-        cfg = SweepConfig(
-            trajectory=args.trajectory.upper(),
-            controllers=tuple(c.strip().upper() for c in args.controllers.split(",") if c.strip()),
-            n=args.n,
-            variation=spec,
-            seed=args.seed,
-            chunk=args.chunk,
-            dt=args.dt,
-            mode=args.mode,
-            ts=ts,
-            t_final=args.t_final,
-            gains=_load_gains(args.gains),
-        ).validate()
-        summary = run_sweep(
-            cfg, args.out, figures=not args.no_figures, with_sensitivity=not args.no_sensitivity
-        )
-    except ValueError as err:
-        print(f"usvjax sweep: error: {err}", file=sys.stderr)
-        return 2
+    if args.coordinator:
+        _check_processes(args)
+        # before anything touches JAX: the config's checks start its backend
+        jax.distributed.initialize(args.coordinator, args.num_processes, args.process_id)
+    spec = VariationSpec(
+        relative=args.variation,
+        distribution=args.distribution,
+        nonlinear_damping=args.nonlinear_damping,
+        dm=not args.no_dm,
+        dm_scale=args.dm_scale,
+    )
+    cfg = SweepConfig(
+        trajectory=args.trajectory.upper(),
+        controllers=_labels(args.controllers),
+        n=args.n,
+        variation=spec,
+        seed=args.seed,
+        chunk=args.chunk,
+        dt=args.dt,
+        mode=args.mode,
+        ts=ts,
+        t_final=args.t_final,
+        gains=load_gain_overrides(args.gains),
+    ).validate()
+    summary = run_sweep(
+        cfg, args.out, figures=not args.no_figures, with_sensitivity=not args.no_sensitivity
+    )
     if summary is None:  # not process 0
         return 0
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(dumps(summary))
     else:
         _print_sweep_table(summary)
     return 0
 
 
-def _bench(args) -> int:
+def _check_processes(args) -> None:
+    from usvjax.validation import integer
+
+    n = integer(args.num_processes, "--num-processes", minimum=1)
+    integer(args.process_id, "--process-id", minimum=0, maximum=n - 1)
+    host, _, port = args.coordinator.rpartition(":")
+    if not host or not port.isdigit():
+        raise ValueError(f"--coordinator must be host:port, got {args.coordinator!r}")
+
+
+def _bench(args, parser) -> int:
     import runpy
 
     script = Path(__file__).resolve().parent.parent / "benchmarks" / "bench.py"
@@ -243,50 +290,51 @@ def _bench(args) -> int:
         )
         return 2
     bench = runpy.run_path(str(script), run_name="usvjax_bench")
-    bench["main"](["--json"] * args.json + ["--quick"] * args.quick)
+    devices = [] if args.devices is None else ["--devices", str(args.devices)]
+    bench["main"](["--json"] * args.json + ["--quick"] * args.quick + devices)
     return 0
 
 
 def _tune(args, parser) -> int:
     from tuning.loss import Scenario
     from tuning.run import print_table, tune
+    from usvjax.gainfile import load_gain_overrides, resolve_gains
+    from usvjax.runfiles import dumps
     from usvjax.variation import VariationSpec
 
-    ts = _sample_time(args, parser)
-    try:
-        scenario = Scenario(
-            trajectory=args.trajectory.upper(),
-            mode=args.mode,
-            ts=ts,
-            dt=args.dt,
-            t_final=args.t_final,
-            variation=VariationSpec(args.variation),
-        )
-        tuned = (
-            None
-            if args.gains_to_tune is None
-            else tuple(g.strip() for g in args.gains_to_tune.split(",") if g.strip())
-        )
-        summary = tune(
-            args.controller.upper(),
-            scenario=scenario,
-            method=args.method,
-            iters=args.iters,
-            batch=args.batch,
-            heldout=args.heldout,
-            seed=args.seed,
-            out=args.out,
-            tuned=tuned,
-            effort_weight=args.effort_weight,
-            cvar=args.cvar,
-            lr=args.lr,
-            figures=not args.no_figures,
-        )
-    except ValueError as err:
-        print(f"usvjax tune: error: {err}", file=sys.stderr)
-        return 2
+    scenario = Scenario(
+        trajectory=args.trajectory.upper(),
+        mode=args.mode,
+        ts=_sample_time(args, parser),
+        dt=args.dt,
+        t_final=args.t_final,
+        variation=VariationSpec(args.variation),
+    )
+    tuned = (
+        None
+        if args.gains_to_tune is None
+        else tuple(g.strip() for g in args.gains_to_tune.split(",") if g.strip())
+    )
+    controller = args.controller.upper()
+    overrides = (load_gain_overrides(args.gains) or {}).get(controller)
+    summary = tune(
+        controller,
+        scenario=scenario,
+        method=args.method,
+        iters=args.iters,
+        batch=args.batch,
+        heldout=args.heldout,
+        seed=args.seed,
+        out=args.out,
+        tuned=tuned,
+        effort_weight=args.effort_weight,
+        cvar=args.cvar,
+        lr=args.lr,
+        figures=not args.no_figures,
+        base=None if overrides is None else resolve_gains(controller, overrides),
+    )
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(dumps(summary))
     else:
         print_table(summary)
     return 0

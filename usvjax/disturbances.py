@@ -14,8 +14,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from usvjax._trig import cos, sin
-from usvjax._validation import check_fields_finite
 from usvjax.trajectories import Reference
+from usvjax.validation import as_float_array, broadcast3, check_fields_finite
 from usvjax.vec3 import Vec3, as_vec3
 
 __all__ = [
@@ -51,12 +51,12 @@ def disturbance(
     >>> disturbance(dm=False).dm_scale.tolist()
     [0.0, 0.0, 0.0]
     """
-    dm_scale = jnp.broadcast_to(jnp.asarray(float(dm) if isinstance(dm, bool) else dm, float), (3,))
-    ds_scale = jnp.broadcast_to(jnp.asarray(float(ds) if isinstance(ds, bool) else ds, float), (3,))
-    phase = jnp.zeros((3, 2)) if ds_phase is None else jnp.asarray(ds_phase, float)
+    dm_scale = broadcast3(float(dm) if isinstance(dm, bool) else dm, "dm (d_m scale)")
+    ds_scale = broadcast3(float(ds) if isinstance(ds, bool) else ds, "ds (d_s scale)")
+    phase = jnp.zeros((3, 2)) if ds_phase is None else as_float_array(ds_phase, "ds_phase")
     if phase.shape != (3, 2):
         raise ValueError(f"ds_phase must have shape (3, 2), got {phase.shape}")
-    params = DisturbanceParams(jnp.array(dm_scale), jnp.array(ds_scale), phase)
+    params = DisturbanceParams(jnp.asarray(dm_scale), jnp.asarray(ds_scale), jnp.asarray(phase))
     check_fields_finite(params, "disturbance.")
     return params
 

@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from usvjax.runfiles import save_figure
+
 __all__ = ["paper_figures", "tracking_figure", "control_figure", "estimate_figure"]
 
 _AXIS_LABELS = ("x_e [m]", "y_e [m]", "psi_e [rad]")
@@ -51,7 +53,7 @@ def tracking_figure(per_ctrl: dict, trajectory: str, path: Path) -> Path:
     err_axes[0].legend(ncol=4, fontsize=8)
     err_axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -69,7 +71,7 @@ def control_figure(res, name: str, trajectory: str, path: Path) -> Path:
     axes[0].set_title(f"{trajectory}: control input of {name}")
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 
@@ -105,7 +107,7 @@ def estimate_figure(res, name: str, trajectory: str, path: Path, which: str) -> 
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
     return path
 

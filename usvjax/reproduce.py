@@ -8,20 +8,23 @@ that is what Table 3 compares.
 from __future__ import annotations
 
 import csv
-import json
+import io
 import math
 import sys
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from usvjax.controllers import CONTROLLERS, PAPER_CONTROLLERS, get_controller
+from usvjax.gainfile import resolve_gains, validate_gain_overrides
 from usvjax.metrics import AXES
-from usvjax.simulate import simulate
+from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
+from usvjax.simulate import _validate_static, check_step_size, simulate
 from usvjax.trajectories import TRAJECTORIES
+from usvjax.validation import float32_allowed
 from usvjax.vessel import PRESETS, make_vessel
 
 __all__ = ["PAPER_TABLE2", "PAPER_TABLE3_PERCENT", "ReproduceConfig", "reproduce"]
@@ -53,6 +56,29 @@ class ReproduceConfig:
     controllers: tuple[str, ...] = field(default_factory=lambda: tuple(CONTROLLERS))
     gains: dict | None = None  # per-controller overrides, {"C4": {"Kv": 50.0}}
 
+    def validate(self) -> ReproduceConfig:
+        """Check every field and every run's RK4 step size before anything is written."""
+        if self.preset not in PRESETS:
+            raise ValueError(f"unknown preset {self.preset!r}; choose one of {sorted(PRESETS)}")
+        if isinstance(self.controllers, str) or not self.controllers:
+            raise ValueError(f"controllers must be a non-empty list, got {self.controllers!r}")
+        controllers = tuple(get_controller(c).name for c in self.controllers)
+        if len(set(controllers)) != len(controllers):
+            raise ValueError(f"controllers name one twice: {list(self.controllers)}")
+        gains = validate_gain_overrides(self.gains or {})
+        model = make_vessel(self.preset)
+        for tr in TRAJECTORIES.values():
+            t_final = tr.t_final if self.t_final is None else self.t_final
+            _validate_static(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+            for c in controllers:
+                float32_allowed(get_controller(c))
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # run_all reports the chatter warnings
+                    check_step_size(
+                        c, tr, resolve_gains(c, gains.get(c)), model, self.dt, self.mode, self.ts
+                    )
+        return replace(self, controllers=controllers, gains=gains or None)
+
 
 def _progress(msg: str, quiet: bool = False) -> None:
     if not quiet:
@@ -72,9 +98,7 @@ def run_all(cfg: ReproduceConfig, quiet: bool = False):
     results: dict[str, dict[str, object]] = {tr: {} for tr in TRAJECTORIES}
     for i, (tr_name, c_name) in enumerate(runs, 1):
         controller = get_controller(c_name)
-        gains = None
-        if cfg.gains and c_name in cfg.gains:
-            gains = controller.default_gains(**cfg.gains[c_name])
+        gains = resolve_gains(controller, (cfg.gains or {}).get(c_name))
         t0 = time.perf_counter()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -130,7 +154,7 @@ def _table2_rows(miac: dict):
         for j, a in enumerate(AXES):
             paper = PAPER_TABLE2[c][j]
             if ours is None:
-                rows.append((c, a, "not yet", paper, ""))
+                rows.append((c, a, "not run", paper, ""))
             elif ours[a] is None:
                 rows.append((c, a, f"diverged at t={ours['diverged_at']:.2f}", paper, ""))
             else:
@@ -147,7 +171,7 @@ def _table3_rows(miac: dict):
         for j, a in enumerate(AXES):
             paper_pct = PAPER_TABLE3_PERCENT.get(c, (None,) * 3)[j]
             if ours is None:
-                rows.append((c, a, "not yet", "", paper_pct))
+                rows.append((c, a, "not run", "", paper_pct))
                 continue
             if ours[a] is None:
                 rows.append((c, a, f"diverged at t={ours['diverged_at']:.2f}", "", paper_pct))
@@ -166,16 +190,17 @@ def _cell(v) -> str:
 
 
 def _write_table(path_stem: Path, header, rows, title: str, notes: list[str]) -> str:
-    with open(path_stem.with_suffix(".csv"), "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for r in rows:
-            w.writerow(["" if v is None else v for v in r])
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(header)
+    for r in rows:
+        w.writerow(["" if v is None else v for v in r])
+    atomic_write(path_stem.with_suffix(".csv"), buf.getvalue())
     lines = [f"## {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(_cell(v) for v in r) + " |" for r in rows]
     lines += [""] + notes
     text = "\n".join(lines) + "\n"
-    path_stem.with_suffix(".md").write_text(text)
+    atomic_write(path_stem.with_suffix(".md"), text)
     return text
 
 
@@ -207,21 +232,19 @@ def write_tables(miac: dict, out: Path, cfg: ReproduceConfig) -> str:
 
 
 def reproduce(cfg: ReproduceConfig, quiet: bool = False, print_tables: bool = True) -> dict:
-    """Run the experiment, write miac.json, tables and figures to ``cfg.out``; return miac."""
-    if cfg.preset not in PRESETS:
-        raise ValueError(f"unknown preset {cfg.preset!r}; choose one of {sorted(PRESETS)}")
-    out = Path(cfg.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write_test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as err:
-        raise ValueError(f"cannot write to output folder {str(out)!r}: {err}") from None
+    """Run the experiment, write miac.json, tables and figures to ``cfg.out``; return miac.
+
+    Args:
+        cfg: the experiment (validated here, before ``cfg.out`` is created).
+        quiet: no progress lines on stderr.
+        print_tables: print Tables 2/3 (markdown) on stdout.
+    """
+    cfg = cfg.validate()
+    out = prepare_output_folder(cfg.out)
     t0 = time.perf_counter()
     results = run_all(cfg, quiet)
     miac = miac_table(results)
-    (out / "miac.json").write_text(json.dumps(miac, indent=2) + "\n")
+    write_json(out / "miac.json", miac)
     tables = write_tables(miac, out, cfg)
     if cfg.figures:
         from usvjax import plots
@@ -231,7 +254,7 @@ def reproduce(cfg: ReproduceConfig, quiet: bool = False, print_tables: bool = Tr
         _progress(f"wrote {len(paths)} figures to {out}", quiet)
     wall = time.perf_counter() - t0
     meta = asdict(cfg) | {"wall_time_s": wall}
-    (out / "config.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
+    write_json(out / "config.json", meta)
     if print_tables:
         print(tables)
     _progress(f"done in {wall:.1f} s; results in {out}/", quiet)

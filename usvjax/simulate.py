@@ -30,7 +30,6 @@ import numpy as np
 from jax.ad_checkpoint import checkpoint_name
 
 from usvjax._fusion import materialize, materialize_cotangent
-from usvjax._validation import check_fields_finite, check_finite
 from usvjax._xla import jit
 from usvjax.controllers import Controller, get_controller
 from usvjax.disturbances import (
@@ -41,6 +40,7 @@ from usvjax.disturbances import (
 )
 from usvjax.metrics import Metrics, finish_metrics, init_accumulator, update_accumulator
 from usvjax.trajectories import Trajectory, get_trajectory
+from usvjax.validation import as_float_array, check_fields_finite, float32_allowed, real
 from usvjax.vec3 import Vec3, as_vec3, to_array
 from usvjax.vessel import Heading, VesselParams, body_acceleration, cybership2, validate_vessel
 
@@ -234,16 +234,27 @@ def grid_size(t_final: float, dt: float, mode: str = "continuous", ts: float | N
     return int(round(t_final / ts)), substeps
 
 
-def _validate_static(dt, t_final, mode, ts):
+#: Most fine-grid steps one rollout may take: beyond this a dt is a typo, not a plan
+#: (1e8 RK4 steps of C4 take about a minute on one CPU core even batched).
+MAX_STEPS = 10**8
+
+
+def _validate_static(dt, t_final, mode, ts, explicit_horizon: bool = True):
+    """Check the grid of DESIGN.md section 7 before anything is built.
+
+    An explicit ``t_final`` must be a whole number of steps (of ``ts`` in sampled mode):
+    the run would otherwise end elsewhere than asked. A trajectory's own horizon is
+    rounded to the grid as DESIGN.md section 7 says (SET2's T6 = 40 + 10 pi is no
+    multiple of any dt).
+    """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive finite number, got {dt!r}")
-    if not (math.isfinite(t_final) and t_final > 0):
-        raise ValueError(f"t_final must be a positive finite number, got {t_final!r}")
+    dt = real(dt, "dt", positive=True)
+    t_final = real(t_final, "t_final", positive=True)
     if mode == "sampled":
-        if ts is None or not (math.isfinite(ts) and ts > 0):
-            raise ValueError(f"sampled mode needs a positive sample time ts, got {ts!r}")
+        if ts is None:
+            raise ValueError("sampled mode needs a positive sample time ts, got None")
+        ts = real(ts, "ts (sample time)", positive=True)
         ratio = ts / dt
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
             raise ValueError(
@@ -253,6 +264,19 @@ def _validate_static(dt, t_final, mode, ts):
         raise ValueError("ts is only meaningful with mode='sampled'")
     if dt > t_final:
         raise ValueError(f"dt = {dt} is longer than the horizon t_final = {t_final}")
+    period = ts if mode == "sampled" else dt
+    n = t_final / period
+    if n * (1 if mode == "continuous" else round(ts / dt)) > MAX_STEPS:
+        raise ValueError(
+            f"dt = {dt:g} over t_final = {t_final:g} s is {n * (period / dt):.3g} steps, more "
+            f"than the {MAX_STEPS:.0e} one rollout may take; use a larger dt"
+        )
+    if explicit_horizon and abs(n - round(n)) > 1e-9 * max(1.0, n):
+        name = "ts" if mode == "sampled" else "dt"
+        raise ValueError(
+            f"t_final = {t_final:g} s is not a whole number of steps of {name} = {period:g} s "
+            f"(t_final/{name} = {n:.6g}); use t_final = {round(n) * period:.10g}"
+        )
 
 
 def split_per_axis_gains(gains):
@@ -286,6 +310,7 @@ def make_rollout(
     abs_smoothing: tuple[float, float, float] | None = None,
     checkpoint: bool = False,
     fusion_boundaries: bool = True,
+    allow_float32: bool = False,
 ):
     """Build ``rollout(gains, plant, model, disturbance, eta0, eta_dot0)``, pure and unjitted.
 
@@ -299,7 +324,9 @@ def make_rollout(
     ``fusion_boundaries`` (:mod:`usvjax._fusion`) makes each stage of the right-hand side
     be computed once per step: 2-3x faster for a ``vmap``-ed batch on XLA:CPU, ~2x slower
     for a single rollout (each boundary is a small fixed cost), same numbers either way;
-    :func:`simulate` turns them off.
+    :func:`simulate` turns them off. Without ``jax_enable_x64`` a controller whose
+    float32 results are wrong (``Controller.float32_ok``) is refused unless
+    ``allow_float32``. An explicit ``t_final`` must be a whole number of steps.
 
     >>> import jax, usvjax
     >>> rollout = usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0)
@@ -310,13 +337,19 @@ def make_rollout(
     """
     controller = get_controller(controller)
     trajectory = get_trajectory(trajectory)
-    t_final = trajectory.t_final if t_final is None else float(t_final)
-    _validate_static(dt, t_final, mode, ts)
+    float32_allowed(controller, allow_float32)
+    explicit = t_final is not None
+    t_final = trajectory.t_final if t_final is None else t_final
+    _validate_static(dt, t_final, mode, ts, explicit)
+    t_final = float(t_final)
     n_steps, substeps = grid_size(t_final, dt, mode, ts)
     n_fine = n_steps * substeps
-    eps = None if abs_smoothing is None else tuple(float(x) for x in abs_smoothing)
-    if eps is not None and (len(eps) != 3 or not all(x > 0 for x in eps)):
-        raise ValueError(f"abs_smoothing must be three positive numbers, got {abs_smoothing!r}")
+    real(divergence_threshold, "divergence_threshold", positive=True)
+    eps = None
+    if abs_smoothing is not None:
+        if not isinstance(abs_smoothing, (tuple, list)) or len(abs_smoothing) != 3:
+            raise ValueError(f"abs_smoothing must be three positive numbers, got {abs_smoothing!r}")
+        eps = tuple(real(x, "abs_smoothing", positive=True) for x in abs_smoothing)
 
     def rollout(gains, plant, model, dist, eta0, eta_dot0):
         gains = split_per_axis_gains(gains)
@@ -646,7 +679,7 @@ def initial_state(trajectory: Trajectory | str):
 
 
 @functools.lru_cache(maxsize=64)
-def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold):
+def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold, allow_float32):
     return jit(
         make_rollout(
             controller,
@@ -658,8 +691,18 @@ def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold)
             history=history,
             divergence_threshold=threshold,
             fusion_boundaries=False,  # one rollout: the boundaries would only cost
+            allow_float32=allow_float32,
         )
     )
+
+
+def _initial_vector(value, default, name):
+    if value is None:
+        return default
+    arr = as_float_array(value, name)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have 3 components [x, y, psi], got shape {arr.shape}")
+    return jnp.asarray(arr)
 
 
 def simulate(
@@ -694,36 +737,33 @@ def simulate(
     """
     controller = get_controller(controller)
     trajectory = get_trajectory(trajectory)
-    if not jax.config.jax_enable_x64 and not controller.float32_ok and not allow_float32:
-        raise ValueError(
-            f"float32 is refused for {controller.name}: its tracking errors (~1e-4 m) are below "
-            "float32's resolution at positions of tens of metres, so MIAC would be wrong by up "
-            "to 85 %; enable jax_enable_x64 (jax.config.update('jax_enable_x64', True)) or "
-            "pass allow_float32=True to accept that"
-        )
+    float32_allowed(controller, allow_float32)
     gains = controller.default_gains() if gains is None else controller.validate_gains(gains)
     plant = cybership2() if plant is None else validate_vessel(plant, "plant")
     model = plant if model is None else validate_vessel(model, "model")
     dist = disturbance() if dist is None else dist
+    if not isinstance(dist, DisturbanceParams):
+        raise ValueError(f"dist must be DisturbanceParams, got {type(dist).__name__}")
     check_fields_finite(dist, "disturbance.")
     d_eta0, d_eta_dot0 = initial_state(trajectory)
-    eta0 = d_eta0 if eta0 is None else jnp.asarray(eta0, dtype=float)
-    eta_dot0 = d_eta_dot0 if eta_dot0 is None else jnp.asarray(eta_dot0, dtype=float)
-    check_finite(eta0, "eta0")
-    check_finite(eta_dot0, "eta_dot0")
-    t_final = trajectory.t_final if t_final is None else float(t_final)
-    _validate_static(dt, t_final, mode, ts)
+    eta0 = _initial_vector(eta0, d_eta0, "eta0")
+    eta_dot0 = _initial_vector(eta_dot0, d_eta_dot0, "eta_dot0")
+    explicit = t_final is not None
+    t_final = trajectory.t_final if t_final is None else t_final
+    _validate_static(dt, t_final, mode, ts, explicit)
+    t_final = float(t_final)
     if check_dt:
         check_step_size(controller, trajectory, gains, model, dt, mode, ts)
     fn = _compiled(
         controller,
         trajectory,
         float(dt),
-        t_final,
+        t_final if explicit else None,
         mode,
         None if ts is None else float(ts),
         history,
         DIVERGENCE_THRESHOLD,
+        allow_float32,
     )
     out = fn(gains, plant, model, dist, eta0, eta_dot0)
     return SimulationResult(*out) if history else SimulationResult(out, None)

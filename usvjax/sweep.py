@@ -25,10 +25,9 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import jax
@@ -36,30 +35,57 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from usvjax import sweep_store
+from usvjax._version import __version__
 from usvjax._xla import jit
 from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams
-from usvjax.metrics import AXES
-from usvjax.simulate import batch_rollouts, make_rollout
+from usvjax.gainfile import gains_to_json, resolve_gains, validate_gain_overrides
+from usvjax.runfiles import atomic_write, check_manifest, dumps, prepare_output_folder, write_json
+from usvjax.simulate import _validate_static, batch_rollouts, check_step_size, make_rollout
+from usvjax.sweep_summary import ranking_check, sensitivity, summarise
 from usvjax.trajectories import get_trajectory
-from usvjax.variation import PERTURBED_FIELDS, VariationSpec, sample
+from usvjax.validation import dtype_name, float32_allowed, integer
+from usvjax.validation import seed as check_seed
+from usvjax.variation import VariationSpec, sample
 from usvjax.vessel import PRESETS, VesselParams, make_vessel
 
-__all__ = ["SweepConfig", "run_sweep", "summarise", "sensitivity", "load_results"]
+__all__ = [
+    "SweepConfig", "run_sweep", "summarise", "sensitivity", "load_results", "default_chunk",
+]  # fmt: skip
 
 CONFIG_FILE = "sweep.json"
 METRIC_FIELDS = ("miac", "mean_abs_tau", "max_abs_e", "diverged", "t_diverged")
-DIST_FIELDS = ("dm_scale", "ds_scale")
+
+
+#: Largest sweep and chunk accepted (a chunk's rollouts share one device's memory).
+MAX_SAMPLES = 10**9
+MAX_CHUNK = 2**16
 
 
 @dataclass(frozen=True)
 class SweepConfig:
+    """What determines a sweep's numbers (recorded in ``sweep.json`` and every chunk).
+
+    Attributes:
+        trajectory: reference trajectory name ("SET1", "SET2").
+        controllers: controller labels, each run on every sample.
+        n: number of sampled vessels.
+        variation: the variation model (:class:`~usvjax.variation.VariationSpec`).
+        seed: sample ``i`` is drawn from ``fold_in(PRNGKey(seed), i)``.
+        chunk: rollouts per chunk file (at most ``n``: a larger value is cut to ``n``);
+            None (default) fits the work: :func:`default_chunk` of ``n`` and the devices.
+        dt, mode, ts, t_final: the grid (:func:`usvjax.make_rollout`).
+        preset: the nominal vessel, the controllers' model and the plants' centre.
+        gains: per-controller overrides, ``{"C4": {"Kv": 50.0}}`` (:mod:`usvjax.gainfile`).
+    """
+
     trajectory: str = "SET2"
     controllers: tuple[str, ...] = ("C2", "C3", "C4")
     n: int = 1000
     variation: VariationSpec = field(default_factory=VariationSpec)
     seed: int = 0
-    chunk: int = 1024
+    chunk: int | None = None
     dt: float = 1e-3
     mode: str = "continuous"
     ts: float | None = None
@@ -68,25 +94,69 @@ class SweepConfig:
     gains: dict | None = None
 
     def validate(self) -> SweepConfig:
-        if not (isinstance(self.n, int) and self.n > 0):
-            raise ValueError(f"n (number of samples) must be a positive integer, got {self.n!r}")
-        if not (isinstance(self.chunk, int) and self.chunk > 0):
-            raise ValueError(f"chunk must be a positive integer, got {self.chunk!r}")
-        if not self.controllers:
-            raise ValueError("at least one controller is needed")
-        for c in self.controllers:
-            get_controller(c)
-        get_trajectory(self.trajectory)
+        """Check every field (and the RK4 step size per controller); return the run's config.
+
+        Raises ``ValueError`` (one line naming the value) before anything is written or
+        compiled; the returned config has canonical labels and ``chunk <= n``. It starts
+        JAX's backend: under ``jax.distributed``, initialise that first.
+        """
+        n = integer(self.n, "n (number of samples)", minimum=1, maximum=MAX_SAMPLES)
+        chunk = self.chunk
+        if chunk is not None:
+            chunk = min(integer(chunk, "chunk", minimum=1, maximum=MAX_CHUNK), n)
+        check_seed(self.seed)
+        if isinstance(self.controllers, str) or not self.controllers:
+            raise ValueError(
+                f"controllers must be a non-empty list of labels, got {self.controllers!r}"
+            )
+        controllers = tuple(get_controller(c).name for c in self.controllers)
+        if len(set(controllers)) != len(controllers):
+            raise ValueError(f"controllers name one twice: {list(self.controllers)}")
+        traj = get_trajectory(self.trajectory)
         if self.preset not in PRESETS:
             raise ValueError(f"unknown preset {self.preset!r}; choose one of {sorted(PRESETS)}")
         if not isinstance(self.variation, VariationSpec):
             raise ValueError("variation must be a VariationSpec")
-        return self
+        gains = validate_gain_overrides(self.gains or {})
+        t_final = traj.t_final if self.t_final is None else self.t_final
+        _validate_static(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+        nominal = make_vessel(self.preset)
+        for name in controllers:
+            controller = get_controller(name)
+            float32_allowed(controller)
+            check_step_size(
+                controller, traj, resolve_gains(controller, gains.get(name)), nominal,
+                self.dt, self.mode, self.ts,
+            )  # fmt: skip
+        return replace(
+            self, trajectory=traj.name, controllers=controllers, n=n, chunk=chunk,
+            gains=gains or None,
+        )  # fmt: skip
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["controllers"] = list(self.controllers)
         return d
+
+    def manifest(self) -> dict:
+        """The recorded configuration: the fields, the resolved gains, dtype and version."""
+        resolved = {
+            c: gains_to_json(resolve_gains(c, (self.gains or {}).get(c))) for c in self.controllers
+        }
+        return json.loads(
+            dumps(self.to_dict() | {"resolved_gains": resolved, "dtype": dtype_name(),
+                                    "usvjax_version": __version__})
+        )  # fmt: skip
+
+
+def default_chunk(n: int, devices: int, most: int = 1024) -> int:
+    """Rollouts per chunk when none is given: every device busy, at most ``most``.
+
+    ``ceil(n / devices)`` for a small sweep, so that each device gets a chunk; ``most``
+    for a large one (a chunk's rollouts share one device's memory and one compiled
+    program; past ~1,000 a larger chunk is no faster, benchmarks/README.md).
+    """
+    return max(1, min(most, -(-n // devices)))
 
 
 # ------------------------------------------------------------------------------ engine
@@ -96,42 +166,33 @@ def _progress_line(done, total, rollouts, elapsed, width=30):
     frac = done / total if total else 1.0
     bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
     rate = rollouts / elapsed if elapsed > 0 else 0.0
-    return f"\r[{bar}] chunk {done}/{total}  {rollouts} rollouts  {rate:,.0f} rollouts/s"
+    return f"\r[{bar}] chunk {done}/{total}  {rollouts} rollouts  {rate:.3g} rollouts/s"
 
 
-def _atomic_write_bytes(path: Path, writer) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        writer(fh)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+def _prepare_folder(cfg: SweepConfig, out: Path, mine) -> tuple[dict, list[int]]:
+    """Create ``out``; refuse another sweep's manifest or chunks; then write the manifest.
+
+    Returns the manifest and the chunks of ``mine`` still to compute. Nothing is
+    written before every existing file has been checked.
+    """
+    prepare_output_folder(out)
+    manifest = cfg.manifest()
+    held = check_manifest(out / CONFIG_FILE, manifest, "sweep")
+    todo = sweep_store.chunks_to_compute(out, mine, manifest, _rows_of(cfg), _record_fields(cfg))
+    if not held and jax.process_index() == 0:
+        write_json(out / CONFIG_FILE, manifest)
+    return manifest, todo
 
 
-def _prepare_folder(cfg: SweepConfig, out: Path) -> None:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".write_test-{os.getpid()}"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as err:
-        raise ValueError(f"cannot write to output folder {str(out)!r}: {err}") from None
-    cfg_path = out / CONFIG_FILE
-    wanted = json.loads(json.dumps(cfg.to_dict()))
-    if cfg_path.exists():
-        held = json.loads(cfg_path.read_text())
-        if held != wanted:
-            diff = sorted(k for k in set(held) | set(wanted) if held.get(k) != wanted.get(k))
-            raise ValueError(
-                f"{out} holds another sweep (different {', '.join(diff)}); "
-                "use a new --out folder or delete the old one"
-            )
-    elif jax.process_index() == 0:
-        _atomic_write_bytes(cfg_path, lambda fh: fh.write(json.dumps(wanted, indent=2).encode()))
+def _rows_of(cfg: SweepConfig):
+    return lambda c: min(cfg.chunk, cfg.n - c * cfg.chunk)
 
 
-def _chunk_path(out: Path, c: int) -> Path:
-    return out / f"chunk_{c:05d}.npz"
+def _record_fields(cfg: SweepConfig) -> list[str]:
+    fields = ["index", "eta0", "eta_dot0"]
+    fields += [f"plant.{n}" for n in VesselParams._fields]
+    fields += [f"dist.{n}" for n in DisturbanceParams._fields]
+    return fields + [f"{c}.{f}" for c in cfg.controllers for f in METRIC_FIELDS]
 
 
 def _flatten_samples(s) -> dict[str, np.ndarray]:
@@ -162,8 +223,7 @@ def _build(cfg: SweepConfig, mesh: Mesh):
     runners = {}
     for name in cfg.controllers:
         controller = get_controller(name)
-        overrides = (cfg.gains or {}).get(name, {})
-        gains = controller.default_gains(**overrides)
+        gains = resolve_gains(controller, (cfg.gains or {}).get(name))
         rollout = make_rollout(
             controller, traj, dt=cfg.dt, t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts
         )
@@ -195,17 +255,24 @@ def run_sweep(
     with_sensitivity: bool = True,
     wait_timeout_s: float = 3600.0,
 ) -> dict | None:
-    """Run (or resume) a sweep into ``out``; return the summary on process 0, else None."""
-    cfg.validate()
+    """Run (or resume) a sweep into ``out``; return the summary on process 0, else None.
+
+    Everything is validated (:meth:`SweepConfig.validate`) before the folder is touched.
+    Resuming adopts only chunk files of this very configuration (``sweep_store``).
+    """
+    cfg = cfg.validate()
+    if cfg.chunk is None:
+        cfg = replace(cfg, chunk=default_chunk(cfg.n, jax.device_count()))
     out = Path(out)
-    _prepare_folder(cfg, out)
-    devices = jax.local_devices()
-    mesh = Mesh(np.array(devices), ("batch",))
-    n_dev = len(devices)
     n_chunks = int(math.ceil(cfg.n / cfg.chunk))
     pid, nproc = jax.process_index(), jax.process_count()
     mine = [c for c in range(n_chunks) if c % nproc == pid]
-    todo = [c for c in mine if not _chunk_path(out, c).exists()]
+    manifest, todo = _prepare_folder(cfg, out, mine)
+    manifest_json = dumps(manifest, indent=None)
+    fields = _record_fields(cfg)
+    devices = jax.local_devices()
+    mesh = Mesh(np.array(devices), ("batch",))
+    n_dev = len(devices)
     t_start = time.perf_counter()
     rollouts = 0
     if todo:
@@ -240,7 +307,7 @@ def run_sweep(
                     for f, v in m.items():
                         record[f"{name}.{f}"] = v[rows]
                 rollouts += count * len(runners)
-                _atomic_write_bytes(_chunk_path(out, c), lambda fh, r=record: np.savez(fh, **r))
+                sweep_store.write_chunk(out, c, record, manifest_json)
                 done += 1
             if progress:
                 print(
@@ -255,8 +322,8 @@ def run_sweep(
     if pid != 0:
         return None
     _wait_for_chunks(out, n_chunks, wait_timeout_s)
-    results = load_results(out, cfg)
-    np.savez(out / "results.npz", **results)
+    results = sweep_store.load_chunks(out, n_chunks, manifest, _rows_of(cfg), fields)
+    atomic_write(out / "results.npz", writer=lambda fh: np.savez(fh, **results))
     summary = summarise(cfg, results)
     summary["run"] = {
         "devices": n_dev,
@@ -267,10 +334,8 @@ def run_sweep(
     }
     if with_sensitivity:
         summary["sensitivity"] = sensitivity(cfg)
-        summary["ranking_check"] = _ranking_check(summary)
-    _atomic_write_bytes(
-        out / "summary.json", lambda fh: fh.write(json.dumps(summary, indent=2).encode())
-    )
+        summary["ranking_check"] = ranking_check(summary)
+    write_json(out / "summary.json", summary)
     if figures:
         from usvjax import sweep_plots
 
@@ -288,7 +353,7 @@ def _steps_per_s(cfg, rollouts, seconds):
 def _wait_for_chunks(out: Path, n_chunks: int, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while True:
-        missing = [c for c in range(n_chunks) if not _chunk_path(out, c).exists()]
+        missing = [c for c in range(n_chunks) if not sweep_store.chunk_path(out, c).exists()]
         if not missing:
             return
         if time.monotonic() > deadline:
@@ -297,160 +362,19 @@ def _wait_for_chunks(out: Path, n_chunks: int, timeout: float) -> None:
 
 
 def load_results(out: str | Path, cfg: SweepConfig) -> dict[str, np.ndarray]:
-    """Concatenate the chunk files of a finished sweep in sample order."""
-    out = Path(out)
-    n_chunks = int(math.ceil(cfg.n / cfg.chunk))
-    parts = [dict(np.load(_chunk_path(out, c))) for c in range(n_chunks)]
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    """The checked chunk files of a finished sweep, concatenated in sample order.
 
-
-# ------------------------------------------------------------------------------ summary
-
-
-def _stats(values: np.ndarray) -> dict:
-    ok = values[np.isfinite(values)]
-    if ok.size == 0:
-        return {k: None for k in ("mean", "std", "p50", "p90", "p99", "max")}
-    p50, p90, p99 = np.percentile(ok, [50, 90, 99])
-    return {
-        "mean": float(ok.mean()),
-        "std": float(ok.std()),
-        "p50": float(p50),
-        "p90": float(p90),
-        "p99": float(p99),
-        "max": float(ok.max()),
-    }
-
-
-def _sampled_factors(cfg: SweepConfig, results) -> dict[str, np.ndarray]:
-    """Each varied parameter as sampled (plant coefficients relative to nominal)."""
-    nominal = make_vessel(cfg.preset)
-    factors = {}
-    for name in PERTURBED_FIELDS:
-        nom = float(getattr(nominal, name))
-        vals = results[f"plant.{name}"]
-        if np.ptp(vals) > 0:
-            factors[name] = vals / nom if nom != 0 else vals
-    for dname in DIST_FIELDS:
-        for j, a in enumerate(AXES):
-            vals = results[f"dist.{dname}"][:, j]
-            if np.ptp(vals) > 0:
-                factors[f"{dname}[{a}]"] = vals
-    return factors
-
-
-def _spearman(a: np.ndarray, b: np.ndarray) -> float:
-    ra = np.argsort(np.argsort(a)).astype(float)
-    rb = np.argsort(np.argsort(b)).astype(float)
-    if np.std(ra) == 0 or np.std(rb) == 0:
-        return 0.0
-    return float(np.corrcoef(ra, rb)[0, 1])
-
-
-def summarise(cfg: SweepConfig, results: dict) -> dict:
-    """Per controller and axis: mean, std, p50/p90/p99, max over non-diverged samples."""
-    factors = _sampled_factors(cfg, results)
-    summary: dict = {"config": cfg.to_dict(), "controllers": {}}
-    for name in cfg.controllers:
-        miac = results[f"{name}.miac"]
-        diverged = results[f"{name}.diverged"].astype(bool)
-        entry: dict = {"n": int(miac.shape[0]), "n_diverged": int(diverged.sum())}
-        ok = ~diverged
-        for j, a in enumerate(AXES):
-            entry[a] = _stats(miac[:, j])
-            corr = (
-                {p: _spearman(v[ok], miac[ok, j]) for p, v in factors.items()}
-                if ok.sum() > 2
-                else {}
-            )
-            if corr:
-                best = max(corr, key=lambda p: abs(corr[p]))
-                entry[a]["most_influential"] = {"parameter": best, "spearman": corr[best]}
-                entry[a]["spearman"] = corr
-        entry["mean_abs_tau"] = {
-            a: _stats(results[f"{name}.mean_abs_tau"][:, j]) for j, a in enumerate(AXES)
-        }
-        summary["controllers"][name] = entry
-    return summary
-
-
-# ------------------------------------------------------------------------- sensitivity
-
-
-def sensitivity(cfg: SweepConfig) -> dict:
-    """d MIAC / d theta by forward-mode autodiff through the rollout, at the nominal point.
-
-    theta: every vessel coefficient of the true plant (the controller's model held
-    fixed) and the per-axis d_m and d_s scales. Reported as normalised elasticities
-    ``d log MIAC / d log theta`` (zero where theta is zero) and as raw gradients.
+    With ``cfg.chunk`` None (the default), the chunk size recorded in ``sweep.json``.
     """
-    traj = get_trajectory(cfg.trajectory)
-    nominal = make_vessel(cfg.preset)
-    eta0, eta_dot0 = jnp.asarray(traj.eta0, float), jnp.asarray(traj.eta_dot0, float)
-    from usvjax.disturbances import disturbance
-
-    dist0 = disturbance(
-        dm=cfg.variation.dm_scale if cfg.variation.dm else 0.0, ds=cfg.variation.ds_scale
+    cfg = cfg.validate()
+    if cfg.chunk is None:
+        try:
+            chunk = json.loads((Path(out) / CONFIG_FILE).read_text())["chunk"]
+        except (OSError, ValueError, KeyError) as err:
+            msg = f"cannot read the chunk size from {Path(out) / CONFIG_FILE}: {err}"
+            raise ValueError(msg) from None
+        cfg = replace(cfg, chunk=chunk)
+    n_chunks = int(math.ceil(cfg.n / cfg.chunk))
+    return sweep_store.load_chunks(
+        Path(out), n_chunks, cfg.manifest(), _rows_of(cfg), _record_fields(cfg)
     )
-    out = {}
-    for name in cfg.controllers:
-        controller = get_controller(name)
-        gains = controller.default_gains(**(cfg.gains or {}).get(name, {}))
-        rollout = make_rollout(
-            controller, traj, dt=cfg.dt, t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts
-        )
-
-        def miac_of(plant, dm_scale, ds_scale, gains=gains, rollout=rollout):
-            dist = dist0._replace(dm_scale=dm_scale, ds_scale=ds_scale)
-            return rollout(gains, plant, nominal, dist, eta0, eta_dot0).miac
-
-        value = jit(miac_of)(nominal, dist0.dm_scale, dist0.ds_scale)
-        jac = jit(jax.jacfwd(miac_of, argnums=(0, 1, 2)))(nominal, dist0.dm_scale, dist0.ds_scale)
-        d_plant, d_dm, d_ds = jac
-        value = np.asarray(value)
-        per_axis = {}
-        for j, a in enumerate(AXES):
-            grads, elast = {}, {}
-            for p in VesselParams._fields:
-                g = float(np.asarray(getattr(d_plant, p))[j])
-                theta = float(getattr(nominal, p))
-                grads[p] = g
-                elast[p] = g * theta / value[j]
-            for dname, d, base in (
-                ("dm_scale", d_dm, dist0.dm_scale),
-                ("ds_scale", d_ds, dist0.ds_scale),
-            ):
-                for k, ax in enumerate(AXES):
-                    g = float(np.asarray(d)[j, k])
-                    grads[f"{dname}[{ax}]"] = g
-                    elast[f"{dname}[{ax}]"] = g * float(base[k]) / value[j]
-            per_axis[a] = {"miac": float(value[j]), "elasticity": elast, "gradient": grads}
-        out[name] = per_axis
-    return out
-
-
-def _ranking_check(summary: dict) -> dict:
-    """Does autodiff's ranking (|elasticity| x spread) agree with the sweep's |Spearman|?"""
-    cfg = summary["config"]
-    spreads = dict(cfg["variation"].get("per_coefficient") or {})
-    rel = cfg["variation"]["relative"]
-    check = {}
-    for name, per_axis in summary.get("sensitivity", {}).items():
-        check[name] = {}
-        for a, sens in per_axis.items():
-            sampled = summary["controllers"][name][a].get("spearman", {})
-            params = [p for p in sampled if p in sens["elasticity"]]
-            if len(params) < 2:
-                continue
-            predicted = np.array(
-                [abs(sens["elasticity"][p]) * spreads.get(p.split("[")[0], rel) for p in params]
-            )
-            observed = np.array([abs(sampled[p]) for p in params])
-            top_pred = params[int(np.argmax(predicted))]
-            top_obs = params[int(np.argmax(observed))]
-            check[name][a] = {
-                "rank_correlation": _spearman(predicted, observed),
-                "top_by_gradient": top_pred,
-                "top_by_sweep": top_obs,
-            }
-    return check

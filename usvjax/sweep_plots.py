@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from usvjax.metrics import AXES  # noqa: E402
+from usvjax.runfiles import save_figure
 
 _COLORS = {"C1": "tab:purple", "C2": "tab:orange", "C3": "tab:green", "C4": "tab:blue"}
 
@@ -34,7 +35,7 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
     fig.suptitle(f"{cfg.trajectory}, variation {cfg.variation.relative:g}")
     fig.tight_layout()
     paths.append(out / "miac_distributions.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1])
     plt.close(fig)
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
@@ -55,7 +56,7 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
     axes[0].legend()
     fig.tight_layout()
     paths.append(out / "miac_ecdf.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1])
     plt.close(fig)
 
     fig, axes = plt.subplots(len(names), 3, figsize=(13, 3.2 * len(names)), squeeze=False)
@@ -74,7 +75,7 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
             ax.grid(alpha=0.3)
     fig.tight_layout()
     paths.append(out / "miac_vs_influential.png")
-    fig.savefig(paths[-1], dpi=110)
+    save_figure(fig, paths[-1])
     plt.close(fig)
 
     if "sensitivity" in summary:
@@ -93,7 +94,7 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
                 ax.grid(alpha=0.3, axis="x")
         fig.tight_layout()
         paths.append(out / "sensitivity.png")
-        fig.savefig(paths[-1], dpi=110)
+        save_figure(fig, paths[-1])
         plt.close(fig)
     return paths
 

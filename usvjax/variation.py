@@ -19,7 +19,6 @@ Per sample (DESIGN.md section 3, "unknown parts" Delta M', Delta C', Delta D'):
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 from typing import NamedTuple
 
@@ -27,6 +26,7 @@ import jax
 import jax.numpy as jnp
 
 from usvjax.disturbances import DisturbanceParams
+from usvjax.validation import real
 from usvjax.vessel import NONLINEAR_DAMPING, VesselParams, with_nonlinear_damping
 
 __all__ = ["VariationSpec", "Samples", "sample", "PERTURBED_FIELDS"]
@@ -68,29 +68,41 @@ class VariationSpec:
     eta_dot0_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        def check_spread(value, name):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 <= value < 1):
+        def spread(value, name):
+            value = real(value, name, nonnegative=True)
+            if not value < 1:
                 raise ValueError(f"{name} must be in [0, 1), got {value!r}")
 
-        check_spread(self.relative, "variation (relative spread)")
+        spread(self.relative, "variation (relative spread)")
         if self.distribution not in ("uniform", "normal"):
             raise ValueError(
                 f"distribution must be 'uniform' or 'normal', got {self.distribution!r}"
             )
+        if not isinstance(self.per_coefficient, dict):
+            raise ValueError(f"per_coefficient must be a dict, got {self.per_coefficient!r}")
         unknown = set(self.per_coefficient) - set(PERTURBED_FIELDS)
         if unknown:
             raise ValueError(
                 f"unknown coefficient(s) {sorted(unknown)}; perturbable: {list(PERTURBED_FIELDS)}"
             )
         for name, value in self.per_coefficient.items():
-            check_spread(value, f"spread of {name}")
+            spread(value, f"spread of {name}")
+        for name in ("nonlinear_damping", "dm"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if self.random_phase is not None and not isinstance(self.random_phase, bool):
+            raise ValueError(f"random_phase must be True, False or None, got {self.random_phase!r}")
+        real(self.ds_scale, "ds_scale (d_s amplitude scale)", nonnegative=True)
+        real(self.dm_scale, "dm_scale (d_m scale)", nonnegative=True)
         for name in ("ds_scale_spread", "dm_scale_spread"):
             if getattr(self, name) is not None:
-                check_spread(getattr(self, name), name)
+                spread(getattr(self, name), name)
         for name in ("eta0_offset", "eta_dot0_offset"):
             value = getattr(self, name)
-            if len(value) != 3 or not all(math.isfinite(v) and v >= 0 for v in value):
+            if not isinstance(value, (tuple, list)) or len(value) != 3:
                 raise ValueError(f"{name} must be three non-negative numbers, got {value!r}")
+            for v in value:
+                real(v, name, nonnegative=True)
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from usvjax._trig import sin_cos
-from usvjax._validation import check_fields_finite, check_positive
+from usvjax.validation import as_float_array, check_fields_finite, check_positive
 from usvjax.vec3 import Vec3, as_vec3
 
 __all__ = [
@@ -109,6 +109,8 @@ def validate_vessel(params: VesselParams, name: str = "vessel") -> VesselParams:
     Works on a single vessel or a batch (every leaf with a leading batch axis).
     Traced values are skipped: validation happens at the edge, on concrete numbers.
     """
+    if not isinstance(params, VesselParams):
+        raise ValueError(f"{name} must be VesselParams, got {type(params).__name__}")
     check_fields_finite(params, f"{name}.")
     check_positive(params.m, f"{name}.m (mass)")
     check_positive(params.Iz, f"{name}.Iz (yaw inertia)")
@@ -152,7 +154,7 @@ def make_vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
     if unknown:
         raise ValueError(f"unknown vessel parameter(s) {sorted(unknown)}")
     values = dict(PRESETS[preset], **overrides)
-    params = VesselParams(**{k: jnp.asarray(v, dtype=float) for k, v in values.items()})
+    params = VesselParams(**{k: jnp.asarray(as_float_array(v, k)) for k, v in values.items()})
     return validate_vessel(params, name=f"vessel({preset!r})")
 
 

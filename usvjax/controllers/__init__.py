@@ -8,7 +8,7 @@ from usvjax.controllers.smc import ASMC, DOB_SMC, SMCGains, SMCState, saturation
 #: Every controller the package implements, by the paper's label.
 CONTROLLERS: dict[str, Controller] = {"C1": LINEAR, "C2": PID, "C3": DOB_SMC, "C4": ASMC}
 
-#: The paper's four labels, including those not implemented yet.
+#: The four controllers of the paper's Tables 2 and 3, in its order.
 PAPER_CONTROLLERS = ("C1", "C2", "C3", "C4")
 
 

@@ -42,9 +42,15 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from usvjax._validation import check_fields_finite, check_positive
 from usvjax.controllers.base import Controller, ControllerOutput
 from usvjax.linearise import hydrodynamic_force
+from usvjax.validation import (
+    as_float_array,
+    broadcast3,
+    check_fields_finite,
+    check_nonnegative,
+    check_positive,
+)
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessel import Heading, mass_times
 
@@ -85,7 +91,16 @@ class LinearState(NamedTuple):
 
 
 def validate_linear_gains(g: LinearGains) -> LinearGains:
+    if not isinstance(g, LinearGains):
+        raise ValueError(f"gains must be LinearGains, got {type(g).__name__}")
     check_fields_finite(g, "C1 gain ")
+    # The signs the design needs: both surfaces converge only with positive gains, and
+    # the linearisation is about forward motion at u0 > 0 (13)/(49).
+    check_positive(g.k_v, "k_v (C1 velocity-surface gain)")
+    check_positive(g.k_c1, "k_c1 (C1 position gain)")
+    check_positive(g.k_c2, "k_c2 (C1 heading gain)")
+    check_nonnegative(g.d_w, "d_w (C1 robust-term size)")
+    check_positive(g.u0, "u0 (C1 equilibrium surge speed (13))")
     check_positive(g.filter_tau, "filter_tau (C1 dynamic-surface filter time constant)")
     check_positive(g.gamma, "gamma (C1 adaptation constants)")
     check_positive(g.eps_w, "eps_w (C1 robust-term width)")
@@ -110,18 +125,18 @@ def linear_gains(
     >>> linear_gains().gamma.tolist()
     [0.01, 0.01, 0.01]
     """
-    f = lambda v: jnp.asarray(v, dtype=float)  # noqa: E731
+
+    def f(v, name):
+        return jnp.asarray(as_float_array(v, name))
+
+    def diag3(v, name):
+        return jnp.asarray(broadcast3(v, name))
+
     gains = LinearGains(
-        f(k_v),
-        f(k_c1),
-        f(k_c2),
-        f(d_w),
-        f(filter_tau),
-        jnp.array(jnp.broadcast_to(f(gamma), (3,))),
-        f(u0),
-        f(eps_w),
-        jnp.array(jnp.broadcast_to(f(v_max), (3,))),
-    )
+        f(k_v, "k_v"), f(k_c1, "k_c1"), f(k_c2, "k_c2"), f(d_w, "d_w"),
+        f(filter_tau, "filter_tau"), diag3(gamma, "gamma"), f(u0, "u0"), f(eps_w, "eps_w"),
+        diag3(v_max, "v_max"),
+    )  # fmt: skip
     return validate_linear_gains(gains)
 
 

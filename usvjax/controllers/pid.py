@@ -12,8 +12,8 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax._validation import check_fields_finite, check_finite
 from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
+from usvjax.validation import as_float_array, broadcast3, check_fields_finite
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessel import Heading
 
@@ -33,12 +33,12 @@ class PIDState(NamedTuple):
 
 
 def _diag3(value, name):
-    arr = jnp.broadcast_to(jnp.asarray(value, dtype=float), (3,))
-    check_finite(arr, name)
-    return jnp.array(arr)
+    return jnp.asarray(broadcast3(as_float_array(value, name), name))
 
 
 def validate_pid_gains(gains: PIDGains) -> PIDGains:
+    if not isinstance(gains, PIDGains):
+        raise ValueError(f"gains must be PIDGains, got {type(gains).__name__}")
     check_fields_finite(gains, "PID gain ")
     return gains
 

@@ -27,7 +27,6 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from usvjax._fusion import materialize
-from usvjax._validation import check_fields_finite, check_positive
 from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
 from usvjax.controllers.observer import (
     observer_derivative,
@@ -35,6 +34,13 @@ from usvjax.controllers.observer import (
     observer_initial_state,
 )
 from usvjax.controllers.rbf import INPUT_SIZE, default_centres, rbf_features, rbf_input
+from usvjax.validation import (
+    as_float_array,
+    broadcast3,
+    check_fields_finite,
+    check_nonnegative,
+    check_positive,
+)
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessel import Heading, coriolis_times, damping_times, mass_times
 
@@ -82,11 +88,19 @@ def saturation(s, Delta):
 
 
 def validate_smc_gains(g: SMCGains) -> SMCGains:
+    if not isinstance(g, SMCGains):
+        raise ValueError(f"gains must be SMCGains, got {type(g).__name__}")
     check_fields_finite(g, "SMC gain ")
+    # The signs the method needs: s = K e + e_dot (20) is a stable surface only for K > 0;
+    # Kv > 0 and xi >= 0 make V = s^T M0 s / 2 decrease (39); H > 0 makes the observer
+    # error decay, d_tilde_dot = -L d_tilde (35), L = H^-1 M0^-1.
+    check_positive(g.K, "K (sliding-surface slope (20))")
+    check_positive(g.Kv, "Kv (linear gain of (22))")
+    check_nonnegative(g.xi, "xi (switching gain of (22))")
     check_positive(g.Delta, "Delta (boundary layer of sat (23))")
     check_positive(g.delta, "delta (RBFNN adaptation constant (30))")
     check_positive(g.width, "width (RBF width b (26))")
-    check_positive(jnp.abs(jnp.asarray(g.H)), "H (observer gain (32)-(33), must be invertible)")
+    check_positive(g.H, "H (observer gain (32)-(33))")
     centres = jnp.asarray(g.centres)
     if centres.ndim < 2 or centres.shape[-1] != INPUT_SIZE:
         raise ValueError(f"RBF centres must have shape (n, {INPUT_SIZE}), got {centres.shape}")
@@ -111,14 +125,17 @@ def smc_gains(
     [50.0, 50.0, 50.0]
     """
 
-    def diag3(v):
-        return jnp.array(jnp.broadcast_to(jnp.asarray(v, dtype=float), (3,)))
+    def diag3(v, name):
+        return jnp.asarray(broadcast3(v, name))
+
+    def scalar(v, name):
+        return jnp.asarray(as_float_array(v, name))
 
     gains = SMCGains(
-        K=diag3(K), Kv=diag3(Kv), xi=diag3(xi), H=diag3(H),
-        delta=jnp.asarray(delta, dtype=float), Delta=jnp.asarray(Delta, dtype=float),
-        centres=default_centres(n_nodes) if centres is None else jnp.asarray(centres, float),
-        width=jnp.asarray(width, dtype=float),
+        K=diag3(K, "K"), Kv=diag3(Kv, "Kv"), xi=diag3(xi, "xi"), H=diag3(H, "H"),
+        delta=scalar(delta, "delta"), Delta=scalar(Delta, "Delta"),
+        centres=default_centres(n_nodes) if centres is None else scalar(centres, "centres"),
+        width=scalar(width, "width"),
     )  # fmt: skip
     return validate_smc_gains(gains)
 

@@ -1,0 +1,171 @@
+"""A sweep's summary: per-controller statistics, Spearman influence, autodiff sensitivity."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from usvjax._xla import jit
+from usvjax.controllers import get_controller
+from usvjax.disturbances import disturbance
+from usvjax.gainfile import resolve_gains
+from usvjax.metrics import AXES
+from usvjax.simulate import make_rollout
+from usvjax.trajectories import get_trajectory
+from usvjax.variation import PERTURBED_FIELDS
+from usvjax.vessel import VesselParams, make_vessel
+
+__all__ = ["summarise", "sensitivity", "ranking_check", "DIST_FIELDS"]
+
+DIST_FIELDS = ("dm_scale", "ds_scale")
+
+
+# ------------------------------------------------------------------------------ summary
+
+
+def _stats(values: np.ndarray) -> dict:
+    ok = values[np.isfinite(values)]
+    if ok.size == 0:
+        return {k: None for k in ("mean", "std", "p50", "p90", "p99", "max")}
+    p50, p90, p99 = np.percentile(ok, [50, 90, 99])
+    return {
+        "mean": float(ok.mean()),
+        "std": float(ok.std()),
+        "p50": float(p50),
+        "p90": float(p90),
+        "p99": float(p99),
+        "max": float(ok.max()),
+    }
+
+
+def _sampled_factors(cfg, results) -> dict[str, np.ndarray]:
+    """Each varied parameter as sampled (plant coefficients relative to nominal)."""
+    nominal = make_vessel(cfg.preset)
+    factors = {}
+    for name in PERTURBED_FIELDS:
+        nom = float(getattr(nominal, name))
+        vals = results[f"plant.{name}"]
+        if np.ptp(vals) > 0:
+            factors[name] = vals / nom if nom != 0 else vals
+    for dname in DIST_FIELDS:
+        for j, a in enumerate(AXES):
+            vals = results[f"dist.{dname}"][:, j]
+            if np.ptp(vals) > 0:
+                factors[f"{dname}[{a}]"] = vals
+    return factors
+
+
+def _spearman(a: np.ndarray, b: np.ndarray) -> float:
+    ra = np.argsort(np.argsort(a)).astype(float)
+    rb = np.argsort(np.argsort(b)).astype(float)
+    if np.std(ra) == 0 or np.std(rb) == 0:
+        return 0.0
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def summarise(cfg, results: dict) -> dict:
+    """Per controller and axis: mean, std, p50/p90/p99, max over non-diverged samples."""
+    factors = _sampled_factors(cfg, results)
+    summary: dict = {"config": cfg.to_dict(), "controllers": {}}
+    for name in cfg.controllers:
+        miac = results[f"{name}.miac"]
+        diverged = results[f"{name}.diverged"].astype(bool)
+        entry: dict = {"n": int(miac.shape[0]), "n_diverged": int(diverged.sum())}
+        ok = ~diverged
+        for j, a in enumerate(AXES):
+            entry[a] = _stats(miac[:, j])
+            corr = (
+                {p: _spearman(v[ok], miac[ok, j]) for p, v in factors.items()}
+                if ok.sum() > 2
+                else {}
+            )
+            if corr:
+                best = max(corr, key=lambda p: abs(corr[p]))
+                entry[a]["most_influential"] = {"parameter": best, "spearman": corr[best]}
+                entry[a]["spearman"] = corr
+        entry["mean_abs_tau"] = {
+            a: _stats(results[f"{name}.mean_abs_tau"][:, j]) for j, a in enumerate(AXES)
+        }
+        summary["controllers"][name] = entry
+    return summary
+
+
+# ------------------------------------------------------------------------- sensitivity
+
+
+def sensitivity(cfg) -> dict:
+    """d MIAC / d theta by forward-mode autodiff through the rollout, at the nominal point.
+
+    theta: every vessel coefficient of the true plant (the controller's model held
+    fixed) and the per-axis d_m and d_s scales. Reported as normalised elasticities
+    ``d log MIAC / d log theta`` (zero where theta is zero) and as raw gradients.
+    """
+    traj = get_trajectory(cfg.trajectory)
+    nominal = make_vessel(cfg.preset)
+    eta0, eta_dot0 = jnp.asarray(traj.eta0, float), jnp.asarray(traj.eta_dot0, float)
+    dist0 = disturbance(
+        dm=cfg.variation.dm_scale if cfg.variation.dm else 0.0, ds=cfg.variation.ds_scale
+    )
+    out = {}
+    for name in cfg.controllers:
+        controller = get_controller(name)
+        gains = resolve_gains(controller, (cfg.gains or {}).get(name))
+        rollout = make_rollout(
+            controller, traj, dt=cfg.dt, t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts
+        )
+
+        def miac_of(plant, dm_scale, ds_scale, gains=gains, rollout=rollout):
+            dist = dist0._replace(dm_scale=dm_scale, ds_scale=ds_scale)
+            return rollout(gains, plant, nominal, dist, eta0, eta_dot0).miac
+
+        value = jit(miac_of)(nominal, dist0.dm_scale, dist0.ds_scale)
+        jac = jit(jax.jacfwd(miac_of, argnums=(0, 1, 2)))(nominal, dist0.dm_scale, dist0.ds_scale)
+        d_plant, d_dm, d_ds = jac
+        value = np.asarray(value)
+        per_axis = {}
+        for j, a in enumerate(AXES):
+            grads, elast = {}, {}
+            for p in VesselParams._fields:
+                g = float(np.asarray(getattr(d_plant, p))[j])
+                theta = float(getattr(nominal, p))
+                grads[p] = g
+                elast[p] = g * theta / value[j]
+            for dname, d, base in (
+                ("dm_scale", d_dm, dist0.dm_scale),
+                ("ds_scale", d_ds, dist0.ds_scale),
+            ):
+                for k, ax in enumerate(AXES):
+                    g = float(np.asarray(d)[j, k])
+                    grads[f"{dname}[{ax}]"] = g
+                    elast[f"{dname}[{ax}]"] = g * float(base[k]) / value[j]
+            per_axis[a] = {"miac": float(value[j]), "elasticity": elast, "gradient": grads}
+        out[name] = per_axis
+    return out
+
+
+def ranking_check(summary: dict) -> dict:
+    """Does autodiff's ranking (|elasticity| x spread) agree with the sweep's |Spearman|?"""
+    cfg = summary["config"]
+    spreads = dict(cfg["variation"].get("per_coefficient") or {})
+    rel = cfg["variation"]["relative"]
+    check = {}
+    for name, per_axis in summary.get("sensitivity", {}).items():
+        check[name] = {}
+        for a, sens in per_axis.items():
+            sampled = summary["controllers"][name][a].get("spearman", {})
+            params = [p for p in sampled if p in sens["elasticity"]]
+            if len(params) < 2:
+                continue
+            predicted = np.array(
+                [abs(sens["elasticity"][p]) * spreads.get(p.split("[")[0], rel) for p in params]
+            )
+            observed = np.array([abs(sampled[p]) for p in params])
+            top_pred = params[int(np.argmax(predicted))]
+            top_obs = params[int(np.argmax(observed))]
+            check[name][a] = {
+                "rank_correlation": _spearman(predicted, observed),
+                "top_by_gradient": top_pred,
+                "top_by_sweep": top_obs,
+            }
+    return check

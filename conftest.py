@@ -1,5 +1,25 @@
-"""Tests and doctests compare numbers in float64 (the library never flips this flag)."""
+"""Test-wide settings: float64, and one persistent XLA compilation cache per test run.
+
+Tests compare numbers in float64 (the library never flips this flag). Many tests build
+the same rollout afresh (a new Python function each time), which ``jax.jit`` compiles
+again; JAX's persistent compilation cache makes each distinct program compile once per
+run, shared by both xdist workers and, in CI, by the fast and the slow set. Results do
+not depend on it: ``tests/test_compile_cache.py`` runs one program with and without it.
+The cache lives in ``USVJAX_TEST_JAX_CACHE`` (``.ci/run`` points it at a fresh folder),
+else in ``.pytest_cache/jax`` of the checkout.
+"""
+
+import os
+from pathlib import Path
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
+
+_cache = os.environ.get("USVJAX_TEST_JAX_CACHE") or str(
+    Path(__file__).resolve().parent / ".pytest_cache" / "jax"
+)
+jax.config.update("jax_compilation_cache_dir", _cache)
+# every program, however quick to compile: the test suite compiles hundreds of them
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)

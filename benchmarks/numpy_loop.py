@@ -233,6 +233,12 @@ class Sim:
                 return b
         return None
 
+    def start_of(self, t):
+        """A step starting at a joint starts just right of it, on the new piece."""
+        if self.traj is not set1 and t in T[1:]:
+            return np.nextafter(t, np.inf)
+        return t
+
     def run_continuous(self, dt, t_final):
         n = int(round(t_final / dt))
         x = self.initial()
@@ -247,11 +253,12 @@ class Sim:
 
         for k in range(n):
             t = k * dt
+            t0 = self.start_of(t)
             b = self.joint_in(t, dt)
             if b is None:
-                x, e = rk4(t, x, dt)
+                x, e = rk4(t0, x, t + dt - t0)
             else:  # first part up to the joint, second part from just right of it
-                x, e = rk4(t, x, b - t)
+                x, e = rk4(t0, x, b - t0)
                 b_right = np.nextafter(b, np.inf)
                 x, _ = rk4(b_right, x, t + dt - b_right)
             abs_e.append(np.abs(e))
@@ -281,11 +288,12 @@ class Sim:
                         V + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4),
                     )
 
+                t0 = self.start_of(t)
                 b = self.joint_in(t, dt)
                 if b is None:
-                    eta, V = rk4(t, eta, V, dt)
+                    eta, V = rk4(t0, eta, V, t + dt - t0)
                 else:
-                    eta, V = rk4(t, eta, V, b - t)
+                    eta, V = rk4(t0, eta, V, b - t0)
                     b_right = np.nextafter(b, np.inf)
                     eta, V = rk4(b_right, eta, V, t + dt - b_right)
             x = np.concatenate([eta, V, x[6:] + ts * cdot])

@@ -181,3 +181,38 @@ def test_gradient_free_baselines_improve_a_quadratic():
         assert hist.best_loss[-1] < 0.5 * float(loss_fn(theta0)[0])
         assert hist.rollouts == sorted(hist.rollouts) and hist.rollouts[0] > 0
         assert len(hist.loss) == 15
+
+
+_SHARDED_LOSS = """
+import json, jax
+jax.config.update("jax_enable_x64", True)
+from tuning.loss import Scenario, draw_batch, make_loss
+from tuning.space import GainSpace
+from usvjax.variation import VariationSpec
+scenario = Scenario(trajectory="SET1", mode="sampled", ts=0.01, dt=2e-3, t_final=0.2,
+                    variation=VariationSpec(0.2))
+space = GainSpace.create("C2")
+loss_fn, _ = make_loss(space, scenario, draw_batch(scenario, 0, 4))
+(value, _), grad = jax.jit(jax.value_and_grad(loss_fn, has_aux=True))(space.initial())
+print(json.dumps({"devices": jax.local_device_count(), "value": float(value),
+                  "grad": [float(g) for g in grad]}))
+"""
+
+
+def test_tuning_loss_sharded_over_devices_equals_one_device():
+    """The batch split over 2 devices (as usvjax tune does on 2 cores) changes nothing."""
+    import os
+    import subprocess
+    import sys
+
+    runs = []
+    for n in (1, 2):
+        env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={n}")
+        proc = subprocess.run(
+            [sys.executable, "-c", _SHARDED_LOSS], capture_output=True, text=True, env=env
+        )
+        assert proc.returncode == 0, proc.stderr
+        runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    assert [r["devices"] for r in runs] == [1, 2]
+    np.testing.assert_allclose(runs[1]["value"], runs[0]["value"], rtol=1e-12)
+    np.testing.assert_allclose(runs[1]["grad"], runs[0]["grad"], rtol=1e-10, atol=1e-14)

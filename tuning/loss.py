@@ -24,6 +24,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh, PartitionSpec
 
 from tuning.space import GainSpace
 from usvjax import jit
@@ -106,11 +107,24 @@ def _batched_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool
         checkpoint=checkpoint,
     )
     batched = jax.vmap(rollout, in_axes=(0, 0, None, 0, 0, 0))
+    devices = jax.local_devices()
+    P = PartitionSpec
+    # every device takes an equal share of the batch (all cores on a CPU, where
+    # usvjax.devices gives one device per core); shard_map's transpose sums nothing
+    # across devices, since the gains are per-member copies
+    sharded = jax.shard_map(
+        batched,
+        mesh=Mesh(np.array(devices), ("batch",)),
+        in_specs=(P("batch"), P("batch"), P(), P("batch"), P("batch"), P("batch")),
+        out_specs=P("batch"),
+        check_vma=False,
+    )
 
     def run(gains, plants, model, dists, eta0s, eta_dot0s):
         n = eta0s.shape[0]
         copies = jax.tree_util.tree_map(lambda g: jnp.broadcast_to(g, (n, *jnp.shape(g))), gains)
-        return batched(copies, plants, model, dists, eta0s, eta_dot0s)
+        fn = sharded if len(devices) > 1 and n % len(devices) == 0 else batched
+        return fn(copies, plants, model, dists, eta0s, eta_dot0s)
 
     return run
 

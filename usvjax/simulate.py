@@ -123,21 +123,27 @@ def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
 
     SET2's reference changes its heading rate and acceleration at its joints, which fall
     between grid points (T2 = 10 + 5 pi is irrational). Stepping across such a jump costs
-    RK4 its order; splitting there keeps MIAC converged to < 0.1 % at dt = 1e-3. The grid
-    (and so every metric) is unchanged. The second part starts just right of the joint so
-    its first stage sees the new piece. ``t`` is the same for every member of a batch, so
-    under ``vmap`` the ``lax.cond`` stays a real branch.
+    RK4 its order; splitting there keeps RK4's order. The grid (and so every metric) is
+    unchanged. A part that starts at a joint starts just right of it, so that its first
+    stage sees the new piece: this holds for the second part of a split step and for a
+    step whose grid point is the joint (SET2's T1 = 10 is one at dt = 1e-3), whose first
+    stage would otherwise use the old piece's acceleration and cost RK4 its order
+    (measured against ``solve_ivp``: C2 on SET2 past T1 was first order, 8.7e-6 relative
+    at dt = 1e-3, and is 3e-12 with it). ``t`` is the same for every member of a batch,
+    so under ``vmap`` the ``lax.cond`` stays a real branch.
     """
     if not breakpoints:
         return rk4_step(f, t, y, dt)
     bps = jnp.asarray(breakpoints, dtype=jnp.result_type(t))
+    inf = jnp.asarray(jnp.inf, bps.dtype)
+    t0 = jnp.where(jnp.any(bps == t), jnp.nextafter(t, inf), t)
     inside = (bps > t) & (bps < t + dt)
     split = jnp.any(inside)
     b = jnp.min(jnp.where(inside, bps, jnp.inf))
-    b_right = jnp.nextafter(b, jnp.asarray(jnp.inf, b.dtype))
+    b_right = jnp.nextafter(b, inf)
     # One RK4 body in a loop of one or two parts (not a cond of two copies): the
     # compiled program stays small.
-    starts = jnp.stack([t, jnp.where(split, b_right, t + dt)])
+    starts = jnp.stack([t0, jnp.where(split, b_right, t + dt)])
     ends = jnp.stack([jnp.where(split, b, t + dt), t + dt])
     _, aux0 = jax.eval_shape(f, t, y)
     aux0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), aux0)

@@ -65,6 +65,7 @@ def test_vmap_over_initial_states():
     _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 4, batch)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["continuous", "sampled"])
 def test_jit_equals_no_jit(mode):
     kw = dict(mode=mode, ts=1e-2) if mode == "sampled" else {}
@@ -118,7 +119,7 @@ def test_metrics_only_equals_history_trapezoid():
     )
 
 
-@pytest.mark.parametrize("n", [5, 8])
+@pytest.mark.parametrize("n", [5, pytest.param(8, marks=pytest.mark.slow)])
 def test_batch_rollouts_in_blocks_equals_vmap(n):
     """Blocks of 4 (with padding when n is not a multiple) give the plain vmap's numbers."""
     rollout, gains, v, dist, eta0, eta_dot0 = _setup("C4", "SET2")
@@ -257,6 +258,7 @@ def _assert_same_gradient(a, b, rtol=1e-12):
         np.testing.assert_allclose(x, y, rtol=rtol, atol=0)
 
 
+@pytest.mark.slow
 def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
     """Per-axis gains split before the scan, and the sin/cos derivative coefficients
     formed once, give the same gradient with fewer pads and range reductions."""
@@ -288,6 +290,7 @@ def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
     assert text.count("round-nearest-even(") < text_unshared.count("round-nearest-even(")
 
 
+@pytest.mark.slow
 def test_checkpoint_saves_the_guard_flag_and_keeps_the_gradient(monkeypatch):
     """Reverse mode through the divergence guard: checkpointed (flag saved, flag
     recomputed) and not checkpointed give one gradient, also with members diverging."""

@@ -11,6 +11,7 @@ from usvjax.cli import main
 SHORT = ["--t-final", "0.4", "--dt", "2e-3"]
 
 
+@pytest.mark.slow
 def test_reproduce_end_to_end(tmp_path, capsys):
     out = tmp_path / "res"
     assert main(["reproduce", "--out", str(out), *SHORT, "--json"]) == 0
@@ -47,6 +48,8 @@ def test_reproduce_reports_divergence(tmp_path, capsys):
             "--no-figures",
             "--gains",
             str(gains),
+            "--controllers",  # only C2's rows are asserted
+            "C2",
         ]
     )
     assert rc == 0
@@ -85,3 +88,11 @@ def test_module_entry_point_help():
         check=True,
     )
     assert "--preset" in proc.stdout
+
+
+def test_version_from_both_entry_points():
+    import usvjax
+
+    for cmd in ([sys.executable, "-m", "usvjax", "--version"], ["usvjax", "--version"]):
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=True)
+        assert proc.stdout.strip() == f"usvjax {usvjax.__version__}"

@@ -24,9 +24,11 @@ from usvjax.gainfile import load_gain_overrides, validate_gain_overrides
 from usvjax.runfiles import atomic_write, dumps, json_safe, read_npz
 from usvjax.sweep import SweepConfig, run_sweep
 
-SWEEP = ["sweep", "--controllers", "C2", "--n", "2", "--chunk", "1", "--t-final", "0.5"]
-SWEEP += ["--no-figures", "--no-sensitivity"]
-TUNE = ["--iters", "2", "--batch", "2", "--heldout", "2", "--t-final", "0.2", "--no-figures"]
+# the programs of tests/test_sweep.py and tests/test_tuning.py (the compilation cache
+# then shares them): C2 on SET1, dt = 2e-3, 1 s, chunks of 8
+SWEEP = ["sweep", "--trajectory", "SET1", "--controllers", "C2", "--n", "16", "--chunk", "8"]
+SWEEP += ["--dt", "2e-3", "--t-final", "1.0", "--no-figures", "--no-sensitivity"]
+TUNE = ["--iters", "2", "--batch", "2", "--heldout", "2", "--t-final", "1.0", "--no-figures"]
 
 
 def _strict_loads(text):
@@ -150,7 +152,7 @@ def test_every_chunk_carries_the_configuration(sweep_dir):
 def test_sweep_and_tune_check_the_step_size(tmp_path, capsys):
     assert main([*SWEEP, "--dt", "0.1", "--out", str(tmp_path / "s")]) == 2
     assert "outside RK4's stability region" in _err(capsys)
-    args = ["tune", "--controller", "C4", "--mode", "continuous", "--dt", "0.01", *TUNE[:-3]]
+    args = ["tune", "--controller", "C4", "--mode", "continuous", "--dt", "0.01", *TUNE[:6]]
     assert main([*args, "--out", str(tmp_path / "t")]) == 2
     assert "dt must be <=" in _err(capsys)
     assert not any(tmp_path.iterdir())
@@ -269,7 +271,7 @@ def test_diverged_sweep_prints_strict_json(tmp_path, capsys):
     args = [*SWEEP, "--gains", '{"C2": {"Kd": -1e5}}', "--json", "--out", str(tmp_path / "s")]
     assert main(args) == 0
     summary = _strict_loads(capsys.readouterr().out)
-    assert summary["controllers"]["C2"]["n_diverged"] == 2
+    assert summary["controllers"]["C2"]["n_diverged"] == 16
     assert summary["controllers"]["C2"]["x"]["mean"] is None
     _strict_loads((tmp_path / "s" / "summary.json").read_text())
 

@@ -162,6 +162,7 @@ def _free_port():
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_two_forced_host_devices_equal_one(tmp_path):
     _, _, single = _run(tmp_path / "one")
     proc = _cli(
@@ -182,6 +183,7 @@ def test_two_forced_host_devices_equal_one(tmp_path):
     _assert_same_results(single, two, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_two_process_distributed_equals_one(tmp_path):
     _, _, single = _run(tmp_path / "one")
     port = _free_port()
@@ -212,6 +214,7 @@ def test_two_process_distributed_equals_one(tmp_path):
     _assert_same_results(single, load_results(out, cfg))
 
 
+@pytest.mark.slow
 def test_sensitivity_matches_finite_differences():
     cfg = SweepConfig(**(SMALL | dict(controllers=("C4",))))
     sens = sensitivity(cfg)["C4"]
@@ -239,6 +242,7 @@ def test_sensitivity_matches_finite_differences():
         )
 
 
+@pytest.mark.slow
 def test_sweep_cli_end_to_end_with_figures(tmp_path):
     proc = _cli(
         [
@@ -277,6 +281,7 @@ def test_sweep_cli_end_to_end_with_figures(tmp_path):
         assert (tmp_path / name).stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_sweep_uses_every_core_by_default(tmp_path):
     """No XLA_FLAGS: one CPU device per core; --devices N overrides; results agree."""
     args = [*CLI_SMALL[:5], "--n", "4", "--chunk", "2", "--t-final", "0.2", "--no-figures"]

@@ -117,6 +117,7 @@ def test_bounded_gains_stay_inside():
     np.testing.assert_allclose(space.to_gains(space.initial()).Kv, 100.0, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_tune_cli_writes_gains_that_reproduce_loads(tmp_path):
     from usvjax.cli import main
 
@@ -158,6 +159,8 @@ def test_tune_cli_writes_gains_that_reproduce_loads(tmp_path):
             "--no-figures",
             "--gains",
             str(out / "gains.json"),
+            "--controllers",  # the gains file holds C2's
+            "C2",
         ]
     )
     assert rc == 0
@@ -199,6 +202,7 @@ print(json.dumps({"devices": jax.local_device_count(), "value": float(value),
 """
 
 
+@pytest.mark.slow
 def test_tuning_loss_sharded_over_devices_equals_one_device():
     """The batch split over 2 devices (as usvjax tune does on 2 cores) changes nothing."""
     import os

@@ -141,6 +141,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_float32_refused_where_wrong_and_accurate_where_allowed():
     """float32 (x64 off, in a fresh process): C1/C2 within 1 % of float64, C4 refused."""
     import json

@@ -161,6 +161,7 @@ def test_fusion_boundary_copies_nothing():
     assert " copy(" not in hlo
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["continuous", "sampled"])
 def test_fusion_boundaries_do_not_change_the_numbers(mode):
     ts = 0.01 if mode == "sampled" else None

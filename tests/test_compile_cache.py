@@ -5,6 +5,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 _SCRIPT = """
 import json, sys, jax
 jax.config.update("jax_enable_x64", True)
@@ -34,6 +36,7 @@ def _run(cache):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow  # CI runs it, in the slow set that shares the fast set's cache
 def test_results_bitwise_equal_with_and_without_the_cache(tmp_path):
     off = _run("off")
     cold = _run(str(tmp_path))

@@ -15,8 +15,8 @@ reverse step against 5.3k per forward step. :func:`materialize_cotangent` places
 boundary on a cotangent only (the forward pass is unchanged). With it at each RK4
 stage's input, the batch-wide gains (``tuning.loss``) and the divergence flag of the
 rollout guard materialized, 15k per reverse step remain and value-and-grad took
-4.2-4.8x the forward time instead of 8.9x (third session; ``benchmarks/README.md``
-has the later figures: 4.1-4.3x in the sixth session).
+a fraction of the time it took without them (``benchmarks/README.md`` has the
+figures, dated and tied to commits).
 
 The boundaries still pay with the sin/cos now cheap arithmetic: without them the
 batched C4 rollout ran at 3.13e6 instead of 6.12e6 rollout-steps/s (side by side).

@@ -76,7 +76,7 @@ def tune(
     """Tune ``controller``'s gains; write results to ``out`` (if given); return the summary.
 
     Every argument is checked (types, finiteness, signs, the RK4 step size of the
-    initial gains, float32) before ``out`` is created or anything is compiled. ``out``
+    initial gains, float32) before ``out`` is created or any rollout compiled. ``out``
     records the run's configuration in ``tune.json``; a folder holding another run is
     refused, and the Adam checkpoint resumes only a run of the same configuration.
     """

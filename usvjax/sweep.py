@@ -97,8 +97,8 @@ class SweepConfig:
         """Check every field (and the RK4 step size per controller); return the run's config.
 
         Raises ``ValueError`` (one line naming the value) before anything is written or
-        compiled; the returned config has canonical labels and ``chunk <= n``. It starts
-        JAX's backend: under ``jax.distributed``, initialise that first.
+        any rollout compiled; the returned config has canonical labels and ``chunk <= n``.
+        It starts JAX's backend: under ``jax.distributed``, initialise that first.
         """
         n = integer(self.n, "n (number of samples)", minimum=1, maximum=MAX_SAMPLES)
         chunk = self.chunk
@@ -137,6 +137,15 @@ class SweepConfig:
         d = asdict(self)
         d["controllers"] = list(self.controllers)
         return d
+
+    def rollout_of(self, name: str):
+        """(gains, metrics-only rollout) of controller ``name`` on this sweep's grid."""
+        controller = get_controller(name)
+        rollout = make_rollout(
+            controller, self.trajectory, dt=self.dt, t_final=self.t_final, mode=self.mode,
+            ts=self.ts,
+        )  # fmt: skip
+        return resolve_gains(controller, (self.gains or {}).get(name)), rollout
 
     def manifest(self) -> dict:
         """The recorded configuration: the fields, the resolved gains, dtype and version."""
@@ -222,11 +231,7 @@ def _build(cfg: SweepConfig, mesh: Mesh):
 
     runners = {}
     for name in cfg.controllers:
-        controller = get_controller(name)
-        gains = resolve_gains(controller, (cfg.gains or {}).get(name))
-        rollout = make_rollout(
-            controller, traj, dt=cfg.dt, t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts
-        )
+        gains, rollout = cfg.rollout_of(name)
         # block by block: a device's chunk runs as L2-sized blocks of rollouts
         batched = batch_rollouts(rollout, in_axes=(None, 0, None, 0, 0, 0))
         # shard_map: each device compiles the very program a single device would run on

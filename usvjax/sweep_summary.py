@@ -7,11 +7,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from usvjax._xla import jit
-from usvjax.controllers import get_controller
 from usvjax.disturbances import disturbance
-from usvjax.gainfile import resolve_gains
 from usvjax.metrics import AXES
-from usvjax.simulate import make_rollout
 from usvjax.trajectories import get_trajectory
 from usvjax.variation import PERTURBED_FIELDS
 from usvjax.vessel import VesselParams, make_vessel
@@ -109,11 +106,7 @@ def sensitivity(cfg) -> dict:
     )
     out = {}
     for name in cfg.controllers:
-        controller = get_controller(name)
-        gains = resolve_gains(controller, (cfg.gains or {}).get(name))
-        rollout = make_rollout(
-            controller, traj, dt=cfg.dt, t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts
-        )
+        gains, rollout = cfg.rollout_of(name)
 
         def miac_of(plant, dm_scale, ds_scale, gains=gains, rollout=rollout):
             dist = dist0._replace(dm_scale=dm_scale, ds_scale=ds_scale)

@@ -160,7 +160,24 @@ def adam_tune(
     along the same trajectory of iterates, provided the checkpoint records the same
     ``manifest`` (the run's configuration); one of another configuration is refused,
     one that cannot be read is named and the run starts afresh. The checkpoint is data
-    only (``.npz`` of arrays, no pickle). ``stop_after`` ends early (to test resuming).
+    only (``.npz`` of arrays, no pickle).
+
+    Args:
+        loss_fn: ``theta -> (loss, aux)``, pure (jitted and differentiated here).
+        theta0: the initial parameter vector.
+        cfg: iterations and optimiser settings (:class:`AdamConfig`).
+        batch_size: rollouts per loss evaluation (for the history's rollout count).
+        state_path: the checkpoint file; None for none.
+        manifest: the run's configuration, recorded in the checkpoint and compared on
+            resume.
+        progress: a progress bar on stderr.
+        stop_after: end after this many iterations (to test resuming).
+
+    Returns:
+        The :class:`TuneHistory`, with ``final_theta``.
+
+    Raises:
+        ValueError: a bad ``cfg``, or a checkpoint of another configuration.
     """
     cfg.validate()
     schedule = optax.cosine_decay_schedule(cfg.lr, cfg.iters, alpha=cfg.final_lr_fraction)

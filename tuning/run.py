@@ -79,6 +79,35 @@ def tune(
     initial gains, float32) before ``out`` is created or any rollout compiled. ``out``
     records the run's configuration in ``tune.json``; a folder holding another run is
     refused, and the Adam checkpoint resumes only a run of the same configuration.
+
+    Args:
+        controller: the controller's label or Controller.
+        scenario: where the gains are tuned (:class:`~tuning.loss.Scenario`); None for
+            sampled control at Ts = 0.01 s on SET1.
+        method: ``"adam"``, ``"cmaes"``, ``"random"`` or ``"compare"`` (all three, the
+            gradient-free ones at Adam's wall-clock budget).
+        iters: Adam iterations (and the most generations of the others).
+        batch: perturbed vessels in the training batch.
+        heldout: vessels of the held-out set (seed + ``HELDOUT_SEED_OFFSET``).
+        seed: the training batch's seed.
+        out: the run folder (``tune.json``, ``adam_state.npz``, ``gains.json``,
+            ``history.json``, ``summary.json``, ``loss_curves.png``); None writes nothing.
+        tuned: names of the gains to tune; None for the controller's default set.
+        bounds: optional ``{gain: (lo, hi)}`` box bounds, ``0 < lo < hi``.
+        effort_weight: weight of the control-effort term (>= 0).
+        cvar: tune the mean of the worst ``cvar`` fraction of the batch; None for the mean.
+        lr: Adam's initial learning rate (> 0).
+        progress: progress bars on stderr.
+        figures: write the loss curves.
+        base: the starting gains; None for the paper's.
+
+    Returns:
+        The summary dict (also ``summary.json``): per method, held-out MIAC and effort
+        before and after, with the number of diverged held-out vessels, and the gains.
+
+    Raises:
+        ValueError: a bad argument (named in one line), a ``dt`` outside RK4's
+            stability region, or a folder holding another tuning run.
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")

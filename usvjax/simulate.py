@@ -320,19 +320,44 @@ def make_rollout(
 ):
     """Build ``rollout(gains, plant, model, disturbance, eta0, eta_dot0)``, pure and unjitted.
 
-    Returns a function giving :class:`~usvjax.metrics.Metrics` (``history=False``: memory
-    independent of the horizon, running trapezoid sums inside the scan) or
-    ``(Metrics, History)``. Every argument of the returned function is an array pytree,
-    so compose ``jax.jit``/``jax.vmap`` freely. ``abs_smoothing`` (per-axis eps) fills
-    ``Metrics.smooth_miac`` with a differentiable |e|; ``checkpoint`` wraps each step in
-    ``jax.checkpoint`` so reverse mode stores one carry (and the divergence guard's
-    flag) per step, not every RK4 stage.
-    ``fusion_boundaries`` (:mod:`usvjax._fusion`) makes each stage of the right-hand side
-    be computed once per step: 2-3x faster for a ``vmap``-ed batch on XLA:CPU, ~2x slower
-    for a single rollout (each boundary is a small fixed cost), same numbers either way;
-    :func:`simulate` turns them off. Without ``jax_enable_x64`` a controller whose
-    float32 results are wrong (``Controller.float32_ok``) is refused unless
-    ``allow_float32``. An explicit ``t_final`` must be a whole number of steps.
+    The closed loop of DESIGN.md section 7 ((7), the controller's law, d_m (44)-(46) and
+    d_s (47)) integrated by RK4 on ``t_k = k dt`` inside ``lax.scan``. Every argument of
+    the returned function is an array pytree, so compose ``jax.jit``/``jax.vmap`` freely
+    and a new gain value compiles nothing.
+
+    Args:
+        controller: a :class:`~usvjax.controllers.Controller` or its label ("C1"-"C4").
+        trajectory: a :class:`~usvjax.trajectories.Trajectory` or its name ("SET1", "SET2").
+        dt: RK4 step [s], > 0; continuous mode needs it inside RK4's stability region
+            (:func:`check_step_size`).
+        t_final: horizon [s]; None for the trajectory's own (rounded to the grid). An
+            explicit value must be a whole number of steps of ``dt`` (of ``ts`` when
+            sampled).
+        mode: ``"continuous"`` (the controller inside the right-hand side) or
+            ``"sampled"`` (the controller at ``t_k = k ts``, tau held in between).
+        ts: the sample time [s] of sampled mode, a whole multiple of ``dt``; None in
+            continuous mode.
+        history: also return the full :data:`History` (``(N + 1, 3)`` arrays); else
+            metrics only, with memory independent of the horizon.
+        divergence_threshold: a tracking error beyond this (m or rad), or a non-finite
+            state, marks the rollout diverged and freezes its state.
+        abs_smoothing: per-axis eps (three numbers > 0) filling ``Metrics.smooth_miac``
+            with the differentiable ``sqrt(e^2 + eps^2) - eps``; None for none.
+        checkpoint: wrap each step in ``jax.checkpoint``, so reverse mode stores one carry
+            (and the divergence guard's flag) per step, not every RK4 stage.
+        fusion_boundaries: compute each stage of the right-hand side once per step
+            (:mod:`usvjax._fusion`): 2-3x faster for a ``vmap``-ed batch on XLA:CPU, ~2x
+            slower for a single rollout, same numbers; :func:`simulate` turns them off.
+        allow_float32: run a controller whose float32 results are wrong
+            (``Controller.float32_ok`` false) without ``jax_enable_x64`` anyway.
+
+    Returns:
+        ``rollout(gains, plant, model, dist, eta0, eta_dot0)`` giving
+        :class:`~usvjax.metrics.Metrics`, or ``(Metrics, History)`` with ``history``. It
+        carries ``n_steps``, ``substeps`` and ``t_final`` as attributes.
+
+    Raises:
+        ValueError: a bad argument, named in one line (before anything is traced).
 
     >>> import jax, usvjax
     >>> rollout = usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0)
@@ -652,6 +677,22 @@ def check_step_size(
     a sample time ``Ts`` with ``Ts |lambda_max| > 2`` gets a warning: the held control
     then over-corrects every sample and the loop chatters (as the paper's gains do at
     Ts = 0.01 s) or diverges.
+
+    Args:
+        controller: a Controller or its label.
+        trajectory: a Trajectory or its name (the loop is linearised at its t = 0).
+        gains: the controller's gains.
+        model: the vessel both plant and model are taken to be.
+        dt: the RK4 step [s].
+        mode: ``"continuous"`` or ``"sampled"``.
+        ts: the sample time of sampled mode.
+        warn_only: warn instead of raising in continuous mode.
+
+    Returns:
+        The largest stable ``dt`` [s] (``inf`` if no mode decays).
+
+    Raises:
+        StepSizeError: continuous mode and ``dt`` above that bound.
     """
     eigs = closed_loop_eigenvalues(controller, trajectory, gains, model)
     fastest = float(np.max(np.abs(eigs)))
@@ -731,10 +772,30 @@ def simulate(
 ) -> SimulationResult:
     """Validate the inputs, then run one jitted rollout.
 
-    Defaults: the paper's section V gains, the ``cybership2`` preset for both the plant
-    and the controller's model, both disturbances on, the paper's initial state.
-    Without ``jax_enable_x64``, controllers whose float32 results are wrong (C3, C4:
-    ``Controller.float32_ok``) are refused unless ``allow_float32=True``.
+    Args:
+        controller: a :class:`~usvjax.controllers.Controller` or its label ("C1"-"C4").
+        trajectory: a :class:`~usvjax.trajectories.Trajectory` or its name.
+        gains: the controller's gain pytree; None for the paper's section V values.
+        plant: the true vessel (:class:`~usvjax.vessel.VesselParams`); None for the
+            ``cybership2`` preset.
+        model: the controller's nominal model; None for the plant itself.
+        dist: the disturbances (:func:`~usvjax.disturbances.disturbance`); None for
+            both d_m (44)-(46) and d_s (47) on.
+        eta0, eta_dot0: the initial pose and earth-frame velocity (3 components each);
+            None for the paper's initial state of the trajectory.
+        dt, t_final, mode, ts: the grid, as in :func:`make_rollout`.
+        history: return the full :data:`History` beside the metrics.
+        check_dt: refuse a ``dt`` outside RK4's stability region for these gains
+            (:func:`check_step_size`).
+        allow_float32: without ``jax_enable_x64``, run C3/C4 (``Controller.float32_ok``
+            false) anyway.
+
+    Returns:
+        :class:`SimulationResult` ``(metrics, history)``; ``history`` is None unless asked.
+
+    Raises:
+        ValueError: a bad input, named in one line; :class:`StepSizeError` (a
+            ``ValueError``) for a ``dt`` outside RK4's stability region.
 
     >>> import usvjax
     >>> res = usvjax.simulate("C2", "SET1", dt=1e-2, t_final=2.0)

@@ -264,6 +264,24 @@ def run_sweep(
 
     Everything is validated (:meth:`SweepConfig.validate`) before the folder is touched.
     Resuming adopts only chunk files of this very configuration (``sweep_store``).
+
+    Args:
+        cfg: the sweep (its ``chunk`` None: :func:`default_chunk` of n and the devices).
+        out: the run folder: ``sweep.json``, ``chunk_*.npz``, ``results.npz``,
+            ``summary.json`` and the figures.
+        progress: a progress bar on stderr.
+        figures: write the four summary figures.
+        with_sensitivity: add autodiff elasticities at the nominal point
+            (:func:`sensitivity`) and their agreement with the sweep's ranking.
+        wait_timeout_s: under ``jax.distributed``, how long process 0 waits for the
+            other processes' chunks.
+
+    Returns:
+        The summary dict (also ``summary.json``) on process 0; None on the others.
+
+    Raises:
+        ValueError: a bad configuration, an unwritable folder, or a folder holding
+            another sweep's manifest or chunks (the differing keys named).
     """
     cfg = cfg.validate()
     if cfg.chunk is None:

@@ -1,7 +1,5 @@
 """vmap equals a loop, jit equals no-jit, and a new gain value does not recompile."""
 
-import importlib
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -136,7 +134,7 @@ def test_batch_rollouts_in_blocks_equals_vmap(n):
 
 
 def test_fusion_boundary_is_the_identity_and_differentiable():
-    from usvjax._fusion import materialize
+    from usvjax.backend.fusion import materialize
 
     def f(x, t):
         return jnp.sum(materialize((jnp.sin(x), jnp.cos(x)), t)[0] * x)
@@ -150,7 +148,7 @@ def test_fusion_boundary_is_the_identity_and_differentiable():
 
 def test_fusion_boundary_copies_nothing():
     """The batched boundary is a cond that returns its operands' buffers: no copy kernels."""
-    from usvjax._fusion import materialize
+    from usvjax.backend.fusion import materialize
 
     def f(x, t):
         s, c, e = materialize((jnp.sin(x), jnp.cos(x), jnp.exp(x)), t)
@@ -180,7 +178,7 @@ def test_fusion_boundaries_do_not_change_the_numbers(mode):
 
 
 def test_boundaries_keep_booleans():
-    from usvjax._fusion import materialize
+    from usvjax.backend.fusion import materialize
 
     def f(x, t):
         flag, y = materialize((x > 0.5, 2.0 * x), t)
@@ -192,7 +190,7 @@ def test_boundaries_keep_booleans():
 
 def test_cotangent_boundary_is_the_identity_in_every_mode():
     """Values, reverse- and forward-mode derivatives as without it; a cond only under grad."""
-    from usvjax._fusion import materialize_cotangent
+    from usvjax.backend.fusion import materialize_cotangent
 
     def f(x, t):
         y = materialize_cotangent((jnp.sin(x), x * x), t)
@@ -263,15 +261,15 @@ def _assert_same_gradient(a, b, rtol=1e-12):
 def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
     """Per-axis gains split before the scan, and the sin/cos derivative coefficients
     formed once, give the same gradient with fewer pads and range reductions."""
-    import usvjax._trig as trig
-    import usvjax.vessel as vessel
-    from usvjax._fusion import materialize
+    import usvjax.backend.context as context
+    import usvjax.backend.trig as trig
+    import usvjax.rollout as rollout
+    from usvjax.backend.fusion import materialize
 
-    simulate_module = importlib.import_module("usvjax.simulate")  # usvjax.simulate: a function
     text, value, _, grad = _batched_value_and_grad("C2")
 
     with monkeypatch.context() as m:
-        m.setattr(simulate_module, "split_per_axis_gains", lambda g: g)
+        m.setattr(rollout, "split_per_axis_gains", lambda g: g)
         text_unsplit, value_unsplit, _, grad_unsplit = _batched_value_and_grad("C2")
 
     def unshared(x, token=None, *, boundary=False):  # the pair without the custom rule
@@ -280,7 +278,7 @@ def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
 
     with monkeypatch.context() as m:
         m.setattr(trig, "sin_cos", unshared)
-        m.setattr(vessel, "sin_cos", unshared)
+        m.setattr(context, "sin_cos", unshared)
         text_unshared, value_unshared, _, grad_unshared = _batched_value_and_grad("C2")
 
     np.testing.assert_allclose(value_unsplit, value, rtol=1e-13)
@@ -295,12 +293,13 @@ def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
 def test_checkpoint_saves_the_guard_flag_and_keeps_the_gradient(monkeypatch):
     """Reverse mode through the divergence guard: checkpointed (flag saved, flag
     recomputed) and not checkpointed give one gradient, also with members diverging."""
-    simulate_module = importlib.import_module("usvjax.simulate")  # usvjax.simulate: a function
+    import usvjax.modes as modes
+
     text, _, diverged, grad = _batched_value_and_grad("C2", threshold=0.3)
     assert 0 < int(np.sum(diverged)) < diverged.size  # some members freeze, some do not
     _, _, diverged_plain, grad_plain = _batched_value_and_grad("C2", False, threshold=0.3)
     with monkeypatch.context() as m:
-        m.setattr(simulate_module, "_checkpointed", jax.checkpoint)
+        m.setattr(modes, "_checkpointed", jax.checkpoint)
         text_recomputed, _, _, grad_recomputed = _batched_value_and_grad("C2", threshold=0.3)
     np.testing.assert_array_equal(diverged_plain, diverged)
     _assert_same_gradient(grad_plain, grad)

@@ -6,8 +6,8 @@ import pytest
 
 import usvjax
 import usvjax.vessel as vm
+from usvjax.closed_loop import LoopState, closed_loop_rhs
 from usvjax.controllers.smc import SMCState, saturation
-from usvjax.simulate import LoopState, closed_loop_rhs
 from usvjax.vec3 import Vec3
 
 
@@ -21,7 +21,13 @@ def _random_loop_state(rng, n_nodes=5):
 
 def _as_arrays(tree):
     """Vec3 leaves of a law's output as (3,) arrays, for the matrix-form checks below."""
-    return type(tree)(*(None if f is None else jnp.asarray(f) for f in tree))
+
+    def arr(f):
+        if isinstance(f, dict):
+            return {k: jnp.asarray(v) for k, v in f.items()}
+        return None if f is None else jnp.asarray(f)
+
+    return type(tree)(*(arr(f) for f in tree))
 
 
 @pytest.mark.parametrize("ctrl", ["C3", "C4"])
@@ -45,20 +51,21 @@ def test_sliding_dynamics_eq39(ctrl):
         s = g.K * e + e_dot
         s_dot = g.K * e_dot + eta_ddot - ref.eta_d_ddot
         M0, C0, _ = vm.earth_frame_matrices(v, eta[2], V)
+        d_m_hat = rec.estimates.get("d_m_hat", np.zeros(3))  # C3 has no network
         rhs = (
             rec.d_m
             - g.Kv * s
-            - rec.d_m_hat
+            - d_m_hat
             - g.xi * saturation(s, g.Delta)
-            - rec.d_s_hat
+            - rec.estimates["d_s_hat"]
             - C0 @ s
             + rec.d_s
         )
         np.testing.assert_allclose(M0 @ s_dot, rhs, rtol=1e-10, atol=1e-9)
         if ctrl == "C3":
-            np.testing.assert_allclose(rec.d_m_hat, 0.0)
+            assert set(rec.estimates) == {"d_s_hat"}
         else:
-            assert np.max(np.abs(np.asarray(rec.d_m_hat))) > 0
+            assert np.max(np.abs(np.asarray(d_m_hat))) > 0
 
 
 def test_observer_error_dynamics_eq35():
@@ -80,7 +87,7 @@ def test_observer_error_dynamics_eq35():
         M0 = vm.earth_frame_matrices(v, eta[2], V)[0]
         L = np.diag(1 / np.asarray(g.H)) @ np.linalg.inv(np.asarray(M0))
         np.testing.assert_allclose(
-            d_hat_dot, L @ (rec.d_s + rec.d_m - rec.d_s_hat), rtol=1e-9, atol=1e-9
+            d_hat_dot, L @ (rec.d_s + rec.d_m - rec.estimates["d_s_hat"]), rtol=1e-9, atol=1e-9
         )
 
 
@@ -95,14 +102,18 @@ def test_observer_starts_at_zero_and_rbf_weights_at_zero():
 
 def test_pid_pushes_back():
     """An error ahead in x (earth frame) gives a surge force backwards at psi = 0."""
-    ref = usvjax.Reference(jnp.zeros(3), jnp.zeros(3), jnp.zeros(3))
+    ref = usvjax.Reference(jnp.zeros(3), jnp.zeros(3), jnp.zeros(3), jnp.zeros(()))
     g = usvjax.pid_gains()
     state = usvjax.PID.init(g, None, ref, jnp.zeros(3), jnp.zeros(3))
-    out, d_state = usvjax.PID.law(g, None, state, ref, jnp.array([0.1, 0.0, 0.0]), jnp.zeros(3))
+    out, d_state = usvjax.PID.law(
+        usvjax.PLAIN, g, None, state, ref, jnp.array([0.1, 0.0, 0.0]), jnp.zeros(3)
+    )
     np.testing.assert_allclose(out.tau, [-10.0, 0.0, 0.0])
     np.testing.assert_allclose(d_state.integral, [-0.1, 0.0, 0.0])
     # rotated by psi = pi/2 the same earth-frame error is a sway force in the body frame
-    out, _ = usvjax.PID.law(g, None, state, ref, jnp.array([0.1, 0.0, np.pi / 2]), jnp.zeros(3))
+    out, _ = usvjax.PID.law(
+        usvjax.PLAIN, g, None, state, ref, jnp.array([0.1, 0.0, np.pi / 2]), jnp.zeros(3)
+    )
     np.testing.assert_allclose(out.tau[:2], [0.0, 10.0], atol=1e-12)
 
 
@@ -130,7 +141,9 @@ def test_rbf_estimate_and_adaptive_law_eq24_eq30():
     y = _random_loop_state(rng)
     ref = usvjax.SET1(2.5)
     eta_dot = Vec3.of(rng.normal(size=3))
-    out, d_state = usvjax.ASMC.law(g, usvjax.cybership2(), y.ctrl, ref, y.eta, eta_dot)
+    out, d_state = usvjax.ASMC.law(
+        usvjax.PLAIN, g, usvjax.cybership2(), y.ctrl, ref, y.eta, eta_dot
+    )
     e = np.asarray(y.eta) - np.asarray(ref.eta_d)
     e_dot = np.asarray(eta_dot) - np.asarray(ref.eta_d_dot)
     p = np.concatenate([np.asarray(ref.eta_d_dot), e_dot, np.asarray(ref.eta_d), e])
@@ -138,5 +151,5 @@ def test_rbf_estimate_and_adaptive_law_eq24_eq30():
     W = np.asarray(y.ctrl.W_hat)
     s = np.asarray(g.K) * e + e_dot
     assert W.shape == (3, 5)
-    np.testing.assert_allclose(np.asarray(out.d_m_hat), W @ h, rtol=1e-13)
+    np.testing.assert_allclose(np.asarray(out.estimates["d_m_hat"]), W @ h, rtol=1e-13)
     np.testing.assert_allclose(np.asarray(d_state.W_hat), np.outer(s, h) / 0.3, rtol=1e-13)

@@ -7,7 +7,7 @@ import pytest
 
 import usvjax
 import usvjax.vessel as vm
-from usvjax.linearise import hydrodynamic_force, linearise
+from usvjax.linear_model import hydrodynamic_force, linearise
 
 
 @pytest.fixture(params=["cybership2", "paper_table1"])

@@ -1,13 +1,13 @@
-"""The JAX rollouts against the independent NumPy loop in benchmarks/numpy_loop.py.
+"""The JAX rollouts against the independent NumPy loop in usvjax/numpy_loop.py.
 
 Tolerance: 1e-8 relative on MIAC per axis, at the same dt (observed: ~1e-13).
 """
 
 import numpy as np
 import pytest
-from numpy_loop import Sim
 
 import usvjax
+from usvjax.numpy_loop import Sim
 
 CASES = [(c, tr) for c in ("C2", "C3", "C4") for tr in ("SET1", "SET2")]
 

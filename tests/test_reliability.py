@@ -286,9 +286,7 @@ def test_json_safe_and_dumps():
 
 # 11. usvjax bench --json printed a markdown table before the JSON
 def test_bench_json_prints_json_only(monkeypatch, capsys):
-    bench_dir = Path(usvjax.__file__).parent.parent / "benchmarks"
-    monkeypatch.syspath_prepend(str(bench_dir))
-    import bench
+    from usvjax import benchmark as bench
 
     row = {
         "controller": "C2", "dtype": "float64", "devices": 1, "batch": 1, "compile_s": 1.0,

@@ -1,13 +1,13 @@
-"""The vectorizable float64 sin/cos (usvjax._trig): accuracy, derivatives, and that the
+"""The vectorizable float64 sin/cos (usvjax.backend.trig): accuracy, derivatives, and that the
 compiled batched step really has no per-element library call left."""
 
-import bench  # benchmarks/ (tests/conftest.py puts it on the path)
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from usvjax._trig import cos, sin, sin_cos
+from usvjax import benchmark as bench
+from usvjax.backend.trig import cos, sin, sin_cos
 
 
 def _ulp_error(got, want):

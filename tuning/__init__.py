@@ -8,10 +8,10 @@
 from tuning.loss import LossParts, Scenario, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, TuneHistory, adam_tune, cmaes_tune, random_search
 from tuning.run import print_table, tune
-from tuning.space import DEFAULT_TUNED, GainSpace
+from tuning.space import GainSpace, default_tuned
 
 __all__ = [
-    "AdamConfig", "DEFAULT_TUNED", "GainSpace", "LossParts", "Scenario", "TuneHistory",
+    "AdamConfig", "default_tuned", "GainSpace", "LossParts", "Scenario", "TuneHistory",
     "adam_tune", "cmaes_tune", "draw_batch", "evaluate", "make_loss", "print_table",
     "random_search", "tune",
 ]  # fmt: skip

@@ -28,7 +28,8 @@ from jax.sharding import Mesh, PartitionSpec
 
 from tuning.space import GainSpace
 from usvjax import jit
-from usvjax.simulate import _validate_static, make_rollout
+from usvjax.modes import check_grid
+from usvjax.rollout import make_rollout
 from usvjax.trajectories import get_trajectory
 from usvjax.validation import real
 from usvjax.variation import Samples, VariationSpec, sample
@@ -53,7 +54,7 @@ class Scenario:
         """Check every field; return the scenario with its canonical trajectory name."""
         traj = get_trajectory(self.trajectory)
         t_final = traj.t_final if self.t_final is None else self.t_final
-        _validate_static(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+        check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
         if self.preset not in PRESETS:
             raise ValueError(f"unknown preset {self.preset!r}; choose one of {sorted(PRESETS)}")
         if not isinstance(self.variation, VariationSpec):
@@ -74,7 +75,13 @@ class LossParts(NamedTuple):
 
 
 def draw_batch(scenario: Scenario, seed: int, size: int) -> Samples:
-    """``size`` perturbed scenarios from the variation model (reproducible by seed)."""
+    """``size`` perturbed scenarios from the variation model (reproducible by seed).
+
+    Args:
+        scenario: the tuning scenario (its variation model).
+        seed: the draw's seed.
+        size: how many.
+    """
     traj = get_trajectory(scenario.trajectory)
     return sample(
         scenario.variation,
@@ -143,6 +150,16 @@ def make_loss(
     """Return ``(loss_fn, info)``: ``loss_fn(theta) -> (loss, LossParts)``, pure and unjitted.
 
     ``info`` holds the normalisers (MIAC0, |tau|0, eps) measured at the initial gains.
+
+    Args:
+        space: the gain space.
+        scenario: the tuning scenario.
+        batch: the vessels (:func:`draw_batch`).
+        weights: per-axis weights of the MIAC terms.
+        effort_weight: weight of the control-effort term.
+        smoothing: the |e| smoothing eps, relative to each axis's initial MIAC.
+        cvar: average the worst fraction of the batch (CVaR) instead of the mean; None for the mean.
+        checkpoint: ``jax.checkpoint`` each step (memory independent of the stages).
     """
     real(smoothing, "smoothing", positive=True)
     real(effort_weight, "effort_weight", nonnegative=True)
@@ -190,7 +207,14 @@ def make_loss(
 
 
 def evaluate(space: GainSpace, scenario: Scenario, batch: Samples, theta) -> dict:
-    """Exact (non-smoothed) MIAC and effort per axis, batch means, for gains ``theta``."""
+    """Exact (non-smoothed) MIAC and effort per axis, batch means, for gains ``theta``.
+
+    Args:
+        space: the gain space.
+        scenario: the tuning scenario.
+        batch: the vessels (:func:`draw_batch`).
+        theta: the unconstrained gains.
+    """
     model = make_vessel(scenario.preset)
     fn = jit(_batched_rollout(space, scenario, None, False))
     m = fn(

@@ -270,7 +270,19 @@ def cmaes_tune(
     max_iters: int = 10_000,
     progress: bool = True,
 ) -> TuneHistory:
-    """CMA-ES (pycma) in log-gain space, run until ``wall_budget_s`` is spent."""
+    """CMA-ES (pycma) in log-gain space, run until ``wall_budget_s`` is spent.
+
+    Args:
+        loss_fn: ``loss_fn(theta) -> (loss, parts)``, jittable.
+        theta0: the initial unconstrained gains.
+        wall_budget_s: seconds to spend.
+        batch_size: rollouts per loss evaluation (for the progress line).
+        sigma0: the initial step size in log-gain units.
+        popsize: candidates per generation (None: pycma's default).
+        seed: the sampler's seed.
+        max_iters: a cap on generations.
+        progress: a progress line on stderr.
+    """
     import cma
 
     opts = {"seed": seed + 1, "verbose": -9}
@@ -301,7 +313,19 @@ def random_search(
     max_iters: int = 10_000,
     progress: bool = True,
 ) -> TuneHistory:
-    """Log-uniform candidates within a factor e^spread (4x) of the initial gains."""
+    """Log-uniform candidates within a factor e^spread (4x) of the initial gains.
+
+    Args:
+        loss_fn: ``loss_fn(theta) -> (loss, parts)``, jittable.
+        theta0: the initial unconstrained gains.
+        wall_budget_s: seconds to spend.
+        batch_size: rollouts per loss evaluation (for the progress line).
+        spread: candidates lie within a factor ``e^spread`` of the initial gains.
+        popsize: candidates per round.
+        seed: the sampler's seed.
+        max_iters: a cap on rounds.
+        progress: a progress line on stderr.
+    """
     rng = np.random.default_rng(seed)
     theta0 = np.asarray(theta0, float)
 

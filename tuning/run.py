@@ -243,7 +243,12 @@ def _figures(histories, out: Path):
 
 
 def print_table(summary: dict, file=None) -> None:
-    """Before/after on the held-out set, per method (on ``file``, default stdout)."""
+    """Before/after on the held-out set, per method (on ``file``, default stdout).
+
+    Args:
+        summary: the tuning summary (:func:`tune`'s result).
+        file: where to print (default stdout).
+    """
     file = sys.stdout if file is None else file
 
     def num(v, fmt):

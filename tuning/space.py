@@ -11,15 +11,16 @@ import numpy as np
 
 from usvjax.controllers import Controller, get_controller
 
-__all__ = ["GainSpace", "DEFAULT_TUNED"]
+__all__ = ["GainSpace", "default_tuned"]
 
-#: The gains tuned by default, per controller (everything else stays at the paper's value).
-DEFAULT_TUNED = {
-    "C1": ("k_v", "k_c1", "k_c2", "gamma"),
-    "C2": ("Kp", "Kd", "Ki"),
-    "C3": ("K", "Kv", "xi", "H"),
-    "C4": ("K", "Kv", "xi", "H", "delta"),
-}
+
+def default_tuned(controller) -> tuple[str, ...]:
+    """The gains a controller declares tuned by default (:attr:`Controller.tunable`).
+
+    Args:
+        controller: a Controller or a registered name.
+    """
+    return tuple(get_controller(controller).tunable)
 
 
 @dataclass(frozen=True)
@@ -28,7 +29,9 @@ class GainSpace:
 
     Each tuned gain g (a scalar or a per-axis 3-vector) is positive: ``g = exp(theta)``,
     or with box bounds ``(lo, hi)``: ``g = exp(log lo + (log hi - log lo) sigmoid(theta))``.
-    Gains not in ``tuned`` keep their value in ``base``.
+    Gains not in ``tuned`` keep their value in ``base``. The defaults come from the
+    controller's declaration: ``tuned`` from ``Controller.tunable``; bounds must lie
+    inside ``Controller.ranges``; ``Controller.config_fields`` are never tuned.
 
     >>> from tuning.space import GainSpace
     >>> space = GainSpace.create("C4")
@@ -46,7 +49,7 @@ class GainSpace:
     def create(cls, controller, tuned=None, bounds=None, base=None) -> GainSpace:
         controller = get_controller(controller)
         base = controller.default_gains() if base is None else controller.validate_gains(base)
-        tuned = tuple(DEFAULT_TUNED.get(controller.name, ()) if tuned is None else tuned)
+        tuned = tuple(controller.tunable if tuned is None else tuned)
         bounds = dict(bounds or {})
         fields = base._fields
         if not tuned:
@@ -56,6 +59,11 @@ class GainSpace:
             raise ValueError(
                 f"unknown gain name(s) {unknown} for {controller.name}; "
                 f"its gains are {list(fields)}"
+            )
+        config = [n for n in tuned if n in controller.config_fields]
+        if config:
+            raise ValueError(
+                f"{config} of {controller.name} are configuration, not gains; they are not tuned"
             )
         for name in tuned:
             value = np.asarray(getattr(base, name))
@@ -67,6 +75,11 @@ class GainSpace:
             lo, hi = (float(x) for x in b)
             if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
                 raise ValueError(f"bounds of {name} must satisfy 0 < lo < hi, got {b!r}")
+            valid_lo, valid_hi = controller.ranges.get(name, (-math.inf, math.inf))
+            if lo < valid_lo or hi > valid_hi:
+                raise ValueError(
+                    f"bounds of {name} ({lo}, {hi}) leave its valid range ({valid_lo}, {valid_hi})"
+                )
             value = np.asarray(getattr(base, name))
             if np.any(value <= lo) or np.any(value >= hi):
                 raise ValueError(f"initial {name} = {value} lies outside its bounds ({lo}, {hi})")
@@ -119,7 +132,7 @@ class GainSpace:
         out = {}
         for name in gains._fields:
             value = np.asarray(getattr(gains, name))
-            if name == "centres":
+            if name in self.controller.config_fields:
                 continue  # configuration, not a gain; the default is rebuilt on load
             out[name] = value.tolist()
         return out

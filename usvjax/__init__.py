@@ -7,7 +7,9 @@ parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (th
 """
 
 from usvjax._version import __version__ as __version__
-from usvjax._xla import jit
+from usvjax.backend import PLAIN, StepContext, jit
+from usvjax.batching import batch_rollouts
+from usvjax.closed_loop import History, LoopState, StepOutput
 from usvjax.controllers import (
     ASMC,
     CONTROLLERS,
@@ -22,6 +24,7 @@ from usvjax.controllers import (
     get_controller,
     linear_gains,
     pid_gains,
+    register_controller,
     smc_gains,
 )
 from usvjax.disturbances import (
@@ -30,22 +33,22 @@ from usvjax.disturbances import (
     environmental_force,
     modelling_uncertainty,
 )
-from usvjax.linearise import LinearModel, linearise
+from usvjax.linear_model import LinearModel, linearise
 from usvjax.metrics import AXES, Metrics, miac
-from usvjax.simulate import (
-    History,
-    LoopState,
-    SimulationResult,
-    StepSizeError,
-    batch_rollouts,
-    check_step_size,
-    closed_loop_eigenvalues,
-    initial_state,
-    make_rollout,
-    simulate,
-)
+from usvjax.modes import Continuous, Sampled, check_grid
+from usvjax.rollout import Rollout, make_rollout
+from usvjax.simulation import SimulationResult, initial_state, simulate
+from usvjax.stability import StepSizeError, check_step_size, closed_loop_eigenvalues
 from usvjax.sweep import SweepConfig, run_sweep, sensitivity
-from usvjax.trajectories import SET1, SET2, TRAJECTORIES, Reference, Trajectory, get_trajectory
+from usvjax.trajectories import (
+    SET1,
+    SET2,
+    TRAJECTORIES,
+    Reference,
+    Trajectory,
+    get_trajectory,
+    register_trajectory,
+)
 from usvjax.variation import VariationSpec, sample
 from usvjax.vec3 import Vec3
 from usvjax.vessel import (
@@ -55,6 +58,7 @@ from usvjax.vessel import (
     earth_frame_matrices,
     make_vessel,
     paper_table1,
+    register_vessel,
     with_nonlinear_damping,
 )
 from usvjax.waterjet import waterjet_allocation, waterjet_force
@@ -69,5 +73,7 @@ __all__ = [
     "pid_gains", "simulate", "smc_gains", "make_vessel", "with_nonlinear_damping", "LINEAR",
     "LinearGains", "LinearModel", "linear_gains", "linearise", "waterjet_allocation",
     "waterjet_force", "SweepConfig", "run_sweep", "sensitivity", "VariationSpec", "sample",
-    "Vec3", "batch_rollouts", "jit",
+    "Vec3", "batch_rollouts", "jit", "PLAIN", "StepContext", "StepOutput", "Continuous",
+    "Sampled", "Rollout", "check_grid", "register_controller", "register_trajectory",
+    "register_vessel",
 ]  # fmt: skip

@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from pathlib import Path
 
 from usvjax._version import __version__
 
@@ -157,7 +156,9 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--json", action="store_true", help="print the summary JSON")
     _devices_arg(tu)
 
-    be = sub.add_parser("bench", help="run benchmarks/bench.py (from a source checkout)")
+    be = sub.add_parser(
+        "bench", help="throughput, the NumPy baseline, gradients (usvjax.benchmark)"
+    )
     be.add_argument("--json", action="store_true")
     be.add_argument("--quick", action="store_true")
     _devices_arg(be)
@@ -279,19 +280,10 @@ def _check_processes(args) -> None:
 
 
 def _bench(args, parser) -> int:
-    import runpy
+    from usvjax.benchmark import main as bench_main
 
-    script = Path(__file__).resolve().parent.parent / "benchmarks" / "bench.py"
-    if not script.exists():
-        print(
-            "usvjax bench: error: benchmarks/bench.py not found (it ships with the source "
-            "checkout; install with pip install -e .)",
-            file=sys.stderr,
-        )
-        return 2
-    bench = runpy.run_path(str(script), run_name="usvjax_bench")
     devices = [] if args.devices is None else ["--devices", str(args.devices)]
-    bench["main"](["--json"] * args.json + ["--quick"] * args.quick + devices)
+    bench_main(["--json"] * args.json + ["--quick"] * args.quick + devices)
     return 0
 
 

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax._trig import cos, sin
+from usvjax.backend.context import PLAIN, StepContext
 from usvjax.trajectories import Reference
 from usvjax.validation import as_float_array, broadcast3, check_fields_finite
 from usvjax.vec3 import Vec3, as_vec3
@@ -47,6 +47,11 @@ def disturbance(
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
+    Args:
+        dm: d_m (44)-(46) on (True), off (False), or a scale (a number or three).
+        ds: d_s (47) likewise.
+        ds_phase: per-axis phase offsets [rad] of d_s's sinusoids (None: the paper's zero).
+
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
     [0.0, 0.0, 0.0]
@@ -61,10 +66,18 @@ def disturbance(
     return params
 
 
-def modelling_uncertainty(eta, eta_dot, ref: Reference, scale) -> Vec3:
+def modelling_uncertainty(eta, eta_dot, ref: Reference, scale, ctx: StepContext = PLAIN) -> Vec3:
     """d_m (44)-(46). The paper prints [d_mx d_my d_my]; the third entry is d_mpsi.
 
-    Returns a :class:`~usvjax.vec3.Vec3` (``jnp.asarray`` gives the (3,) array).
+    Args:
+        eta, eta_dot: the plant's pose and earth-frame velocity.
+        ref: the reference at the same time.
+        scale: per-axis factor (0 switches d_m off).
+        ctx: the evaluation's :class:`~usvjax.backend.StepContext` (for the state's
+            sin/cos); :data:`~usvjax.backend.PLAIN` outside a rollout.
+
+    Returns:
+        A :class:`~usvjax.vec3.Vec3` (``jnp.asarray`` gives the (3,) array).
     """
     qd, qd_dot = as_vec3(ref.eta_d), as_vec3(ref.eta_d_dot)
     e, e_dot = as_vec3(eta) - qd, as_vec3(eta_dot) - qd_dot
@@ -72,10 +85,9 @@ def modelling_uncertainty(eta, eta_dot, ref: Reference, scale) -> Vec3:
     b = (1.0, 1.0, 0.3)  # sin(eta_d)
     c = (2.0, 4.0, 4.0)  # sin(eta - eta_d)
     d = (2.0, 2.5, 2.0)  # cos(eta_dot - eta_d_dot)
-    # the reference terms are shared by a batch; the state terms use the vectorizable
-    # sin/cos of usvjax._trig
-    token = ref.t  # see usvjax._trig.sin_cos
-    sin_e, cos_e_dot = e.map(lambda x: sin(x, token)), e_dot.map(lambda x: cos(x, token))
+    # the reference terms are shared by a batch; the state terms are per rollout
+    sin_e = e.map(lambda x: ctx.sin_cos(x)[0])
+    cos_e_dot = e_dot.map(lambda x: ctx.sin_cos(x)[1])
     dm = a * qd_dot.map(jnp.cos) + b * qd.map(jnp.sin) + c * sin_e + d * cos_e_dot
     return dm * scale
 
@@ -87,7 +99,13 @@ _DS_COS = ((0.3, 0.3, 0.25), (0.4, 0.1, -1.0 / 6.0), (0.15, 0.2, -1.0 / 3.0))
 
 
 def environmental_force(t, scale, phase) -> Vec3:
-    """d_s(t) (47), exactly as printed when ``phase`` is zero. Returns a Vec3."""
+    """d_s(t) (47), exactly as printed when ``phase`` is zero. Returns a Vec3.
+
+    Args:
+        t: the time [s].
+        scale: per-axis factor.
+        phase: per-axis phase offsets [rad].
+    """
     phase = jnp.asarray(phase)
     return environmental_force_from_phase_trig(t, scale, jnp.cos(phase), jnp.sin(phase))
 

@@ -116,5 +116,10 @@ def trapezoid_mean(values, dt: float) -> np.ndarray:
 
 
 def miac(e_history, dt: float) -> np.ndarray:
-    """MIAC (48) per axis from an (N+1, 3) history of tracking errors on a uniform grid."""
+    """MIAC (48) per axis from an (N+1, 3) history of tracking errors on a uniform grid.
+
+    Args:
+        e_history: the tracking errors, (N + 1, 3), on the grid ``k dt``.
+        dt: the grid step [s].
+    """
     return trapezoid_mean(np.abs(np.asarray(e_history)), dt)

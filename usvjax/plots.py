@@ -10,18 +10,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from usvjax.controllers import controller_color
 from usvjax.runfiles import save_figure
 
 __all__ = ["paper_figures", "tracking_figure", "control_figure", "estimate_figure"]
 
 _AXIS_LABELS = ("x_e [m]", "y_e [m]", "psi_e [rad]")
-_COLORS = {"C1": "tab:purple", "C2": "tab:orange", "C3": "tab:green", "C4": "tab:blue"}
 
 
 def _decimate(hist, max_points: int = 4000):
     n = np.asarray(hist.t).shape[0]
     stride = max(1, n // max_points)
-    return {k: np.asarray(v)[::stride] for k, v in hist._asdict().items()}
+    out = {k: np.asarray(v)[::stride] for k, v in hist._asdict().items() if k != "estimates"}
+    estimates = hist.estimates if isinstance(hist.estimates, dict) else {}
+    out["estimates"] = {k: np.asarray(v)[::stride] for k, v in estimates.items()}
+    return out
 
 
 def tracking_figure(per_ctrl: dict, trajectory: str, path: Path) -> Path:
@@ -35,12 +38,12 @@ def tracking_figure(per_ctrl: dict, trajectory: str, path: Path) -> Path:
         if not ref_drawn:
             ax_path.plot(h["eta_d"][:, 0], h["eta_d"][:, 1], "k--", lw=1.5, label="reference")
             ref_drawn = True
-        ax_path.plot(h["eta"][:, 0], h["eta"][:, 1], color=_COLORS.get(name), lw=1, label=name)
+        ax_path.plot(h["eta"][:, 0], h["eta"][:, 1], color=controller_color(name), lw=1, label=name)
         for j, ax in enumerate(err_axes):
             ax.semilogy(
                 h["t"],
                 np.maximum(np.abs(h["e"][:, j]), 1e-9),
-                color=_COLORS.get(name),
+                color=controller_color(name),
                 lw=0.8,
                 label=name,
             )
@@ -76,24 +79,32 @@ def control_figure(res, name: str, trajectory: str, path: Path) -> Path:
     return path
 
 
-def estimate_figure(res, name: str, trajectory: str, path: Path, which: str) -> Path:
-    """Figs 6/10 (``which="dob"``) and 7/11 (``which="rbf"``): estimate against truth.
+#: How the figures name the paper's estimates; any other is drawn under its own name.
+_ESTIMATE_LABELS = {
+    "d_s_hat": ("disturbance observer", "observer d_s_hat (31)", "true d_s (47)"),
+    "d_m_hat": ("RBFNN approximation", "RBFNN d_m_hat (24)", "true d_m (44)-(46)"),
+}
 
-    The observer (31) estimates the lumped d_s + d_m (see (35)), so its figure shows
-    both the true d_s and d_s + d_m.
+
+def estimate_figure(res, name: str, trajectory: str, path: Path, estimate: str) -> Path:
+    """Figs 6/10 (``estimate="d_s_hat"``) and 7/11 (``"d_m_hat"``): estimate against truth.
+
+    An estimate named ``"<d>_hat"`` is drawn against the history's true ``<d>``. The
+    observer (31) estimates the lumped d_s + d_m (see (35)), so its figure shows both
+    the true d_s and d_s + d_m.
     """
     h = _decimate(res.history)
+    truth_name = estimate.removesuffix("_hat")
+    title, label_est, label_true = _ESTIMATE_LABELS.get(
+        estimate, (estimate, estimate, f"true {truth_name}")
+    )
     fig, axes = plt.subplots(3, 2, figsize=(12, 7), sharex=True)
     for j in range(3):
         ax, ax_err = axes[j, 0], axes[j, 1]
-        if which == "dob":
-            est, true = h["d_s_hat"][:, j], h["d_s"][:, j]
+        est, true = h["estimates"][estimate][:, j], h[truth_name][:, j]
+        if estimate == "d_s_hat":
             lumped = true + h["d_m"][:, j]
             ax.plot(h["t"], lumped, color="tab:gray", lw=0.8, label="true d_s + d_m")
-            label_est, label_true = "observer d_s_hat (31)", "true d_s (47)"
-        else:
-            est, true = h["d_m_hat"][:, j], h["d_m"][:, j]
-            label_est, label_true = "RBFNN d_m_hat (24)", "true d_m (44)-(46)"
         ax.plot(h["t"], true, color="tab:red", lw=1, label=label_true)
         ax.plot(h["t"], est, color="tab:blue", lw=1, label=label_est)
         ax_err.plot(h["t"], true - est, color="k", lw=0.8)
@@ -101,7 +112,6 @@ def estimate_figure(res, name: str, trajectory: str, path: Path, which: str) -> 
         ax.grid(alpha=0.3)
         ax_err.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    title = "disturbance observer" if which == "dob" else "RBFNN approximation"
     axes[0, 0].set_title(f"{trajectory}, {name}: {title}")
     axes[0, 1].set_title("truth - estimate")
     for ax in axes[-1]:
@@ -112,8 +122,20 @@ def estimate_figure(res, name: str, trajectory: str, path: Path, which: str) -> 
     return path
 
 
+#: File-name stems of the paper's estimate figures.
+_ESTIMATE_FILES = {"d_s_hat": "observer", "d_m_hat": "rbfnn"}
+
+
 def paper_figures(results: dict, out: Path) -> list[Path]:
-    """Write every figure of section V that the available controllers allow."""
+    """Write every figure of section V that the controllers run allow.
+
+    Args:
+        results: ``{trajectory: {controller: SimulationResult with history}}``.
+        out: the folder.
+
+    Returns:
+        The paths written.
+    """
     out = Path(out)
     paths = []
     for trajectory, per_ctrl in results.items():
@@ -123,16 +145,10 @@ def paper_figures(results: dict, out: Path) -> list[Path]:
         paths.append(
             control_figure(res, focus, trajectory, out / f"{trajectory}_control_{focus}.png")
         )
-        if focus in ("C3", "C4"):
-            paths.append(
-                estimate_figure(
-                    res, focus, trajectory, out / f"{trajectory}_observer_{focus}.png", "dob"
-                )
-            )
-        if focus == "C4":
-            paths.append(
-                estimate_figure(
-                    res, focus, trajectory, out / f"{trajectory}_rbfnn_{focus}.png", "rbf"
-                )
-            )
+        estimates = res.history.estimates if isinstance(res.history.estimates, dict) else {}
+        for est in estimates:
+            if est.endswith("_hat") and est.removesuffix("_hat") in res.history._fields:
+                stem = _ESTIMATE_FILES.get(est, est)
+                path = out / f"{trajectory}_{stem}_{focus}.png"
+                paths.append(estimate_figure(res, focus, trajectory, path, est))
     return paths

@@ -18,16 +18,21 @@ from pathlib import Path
 
 import numpy as np
 
-from usvjax.controllers import CONTROLLERS, PAPER_CONTROLLERS, get_controller
+from usvjax.controllers import get_controller, paper_controllers
 from usvjax.gainfile import resolve_gains, validate_gain_overrides
 from usvjax.metrics import AXES
+from usvjax.modes import check_grid
 from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
-from usvjax.simulate import _validate_static, check_step_size, simulate
-from usvjax.trajectories import TRAJECTORIES
+from usvjax.simulation import simulate
+from usvjax.stability import check_step_size
+from usvjax.trajectories import get_trajectory
 from usvjax.validation import float32_allowed
 from usvjax.vessel import PRESETS, make_vessel
 
 __all__ = ["PAPER_TABLE2", "PAPER_TABLE3_PERCENT", "ReproduceConfig", "reproduce"]
+
+#: The paper's two experiments.
+PAPER_TRAJECTORIES = ("SET1", "SET2")
 
 #: Table 2 (SET1) as printed: MIAC of x_e, y_e, psi_e.
 PAPER_TABLE2 = {
@@ -53,7 +58,8 @@ class ReproduceConfig:
     ts: float | None = None
     t_final: float | None = None  # truncate every trajectory (smoke tests)
     figures: bool = True
-    controllers: tuple[str, ...] = field(default_factory=lambda: tuple(CONTROLLERS))
+    #: default: the registered controllers with a row in the paper's tables
+    controllers: tuple[str, ...] = field(default_factory=paper_controllers)
     gains: dict | None = None  # per-controller overrides, {"C4": {"Kv": 50.0}}
 
     def validate(self) -> ReproduceConfig:
@@ -67,9 +73,9 @@ class ReproduceConfig:
             raise ValueError(f"controllers name one twice: {list(self.controllers)}")
         gains = validate_gain_overrides(self.gains or {})
         model = make_vessel(self.preset)
-        for tr in TRAJECTORIES.values():
+        for tr in map(get_trajectory, PAPER_TRAJECTORIES):
             t_final = tr.t_final if self.t_final is None else self.t_final
-            _validate_static(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+            check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
             for c in controllers:
                 float32_allowed(get_controller(c))
                 with warnings.catch_warnings():
@@ -94,8 +100,8 @@ def _fmt(v: float | None) -> str:
 def run_all(cfg: ReproduceConfig, quiet: bool = False):
     """Simulate every (trajectory, controller); return results with histories."""
     plant = make_vessel(cfg.preset)
-    runs = [(tr, c) for tr in TRAJECTORIES for c in cfg.controllers]
-    results: dict[str, dict[str, object]] = {tr: {} for tr in TRAJECTORIES}
+    runs = [(tr, c) for tr in PAPER_TRAJECTORIES for c in cfg.controllers]
+    results: dict[str, dict[str, object]] = {tr: {} for tr in PAPER_TRAJECTORIES}
     for i, (tr_name, c_name) in enumerate(runs, 1):
         controller = get_controller(c_name)
         gains = resolve_gains(controller, (cfg.gains or {}).get(c_name))
@@ -147,18 +153,29 @@ def miac_table(results) -> dict:
     return table
 
 
+def _table_controllers(per_ctrl: dict) -> list[str]:
+    """The paper's rows (run or not), then every other controller that ran, in run order."""
+    paper = list(paper_controllers())
+    return paper + [c for c in per_ctrl if c not in paper]
+
+
+def _paper_value(table: dict, c: str, j: int):
+    row = get_controller(c).paper_row
+    return table[row][j] if row in table else None
+
+
 def _table2_rows(miac: dict):
     rows = []
-    for c in PAPER_CONTROLLERS:
+    for c in _table_controllers(miac["SET1"]):
         ours = miac["SET1"].get(c)
         for j, a in enumerate(AXES):
-            paper = PAPER_TABLE2[c][j]
+            paper = _paper_value(PAPER_TABLE2, c, j)
             if ours is None:
                 rows.append((c, a, "not run", paper, ""))
             elif ours[a] is None:
                 rows.append((c, a, f"diverged at t={ours['diverged_at']:.2f}", paper, ""))
             else:
-                rows.append((c, a, ours[a], paper, ours[a] / paper))
+                rows.append((c, a, ours[a], paper, "" if paper is None else ours[a] / paper))
     return rows
 
 
@@ -166,10 +183,10 @@ def _table3_rows(miac: dict):
     """SET2: our MIAC, and C4 as a percentage of each controller, ours beside the paper's."""
     rows = []
     c4 = miac["SET2"].get("C4")
-    for c in PAPER_CONTROLLERS:
+    for c in _table_controllers(miac["SET2"]):
         ours = miac["SET2"].get(c)
         for j, a in enumerate(AXES):
-            paper_pct = PAPER_TABLE3_PERCENT.get(c, (None,) * 3)[j]
+            paper_pct = _paper_value(PAPER_TABLE3_PERCENT, c, j)
             if ours is None:
                 rows.append((c, a, "not run", "", paper_pct))
                 continue

@@ -37,12 +37,15 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from usvjax import sweep_store
 from usvjax._version import __version__
-from usvjax._xla import jit
+from usvjax.backend import jit
+from usvjax.batching import batch_rollouts
 from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams
 from usvjax.gainfile import gains_to_json, resolve_gains, validate_gain_overrides
+from usvjax.modes import check_grid
+from usvjax.rollout import make_rollout
 from usvjax.runfiles import atomic_write, check_manifest, dumps, prepare_output_folder, write_json
-from usvjax.simulate import _validate_static, batch_rollouts, check_step_size, make_rollout
+from usvjax.stability import check_step_size
 from usvjax.sweep_summary import ranking_check, sensitivity, summarise
 from usvjax.trajectories import get_trajectory
 from usvjax.validation import dtype_name, float32_allowed, integer
@@ -119,7 +122,7 @@ class SweepConfig:
             raise ValueError("variation must be a VariationSpec")
         gains = validate_gain_overrides(self.gains or {})
         t_final = traj.t_final if self.t_final is None else self.t_final
-        _validate_static(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+        check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
         nominal = make_vessel(self.preset)
         for name in controllers:
             controller = get_controller(name)

@@ -10,10 +10,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from usvjax.controllers import controller_color
 from usvjax.metrics import AXES  # noqa: E402
 from usvjax.runfiles import save_figure
-
-_COLORS = {"C1": "tab:purple", "C2": "tab:orange", "C3": "tab:green", "C4": "tab:blue"}
 
 
 def _finite(v):
@@ -47,7 +46,7 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
                     v,
                     np.arange(1, v.size + 1) / v.size,
                     where="post",
-                    color=_COLORS.get(n),
+                    color=controller_color(n),
                     label=n,
                 )
         ax.set_xscale("log")
@@ -69,7 +68,7 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
                 continue
             p = info["parameter"]
             x = _param_values(results, p)
-            ax.scatter(x, results[f"{n}.miac"][:, j], s=3, alpha=0.4, color=_COLORS.get(n))
+            ax.scatter(x, results[f"{n}.miac"][:, j], s=3, alpha=0.4, color=controller_color(n))
             ax.set_yscale("log")
             ax.set(xlabel=p, ylabel=f"{n} MIAC {a}", title=f"Spearman {info['spearman']:+.2f}")
             ax.grid(alpha=0.3)
@@ -88,7 +87,9 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
                 )[:12]
                 ax = axes[i, j]
                 ax.barh(
-                    [k for k, _ in items][::-1], [v for _, v in items][::-1], color=_COLORS.get(n)
+                    [k for k, _ in items][::-1],
+                    [v for _, v in items][::-1],
+                    color=controller_color(n),
                 )
                 ax.set_title(f"{n} {a}: d log MIAC / d log theta")
                 ax.grid(alpha=0.3, axis="x")

@@ -6,7 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax._xla import jit
+from usvjax.backend import jit
 from usvjax.disturbances import disturbance
 from usvjax.metrics import AXES
 from usvjax.trajectories import get_trajectory
@@ -97,6 +97,9 @@ def sensitivity(cfg) -> dict:
     theta: every vessel coefficient of the true plant (the controller's model held
     fixed) and the per-axis d_m and d_s scales. Reported as normalised elasticities
     ``d log MIAC / d log theta`` (zero where theta is zero) and as raw gradients.
+
+    Args:
+        cfg: a validated :class:`~usvjax.sweep.SweepConfig` (its trajectory, grid and controllers).
     """
     traj = get_trajectory(cfg.trajectory)
     nominal = make_vessel(cfg.preset)

@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 
 import jax.numpy as jnp
 
+from usvjax.registry import Registry
 from usvjax.vec3 import Vec3
 
 __all__ = [
@@ -26,21 +27,21 @@ __all__ = [
     "set2_reference",
     "SET2_JOINTS",
     "get_trajectory",
+    "register_trajectory",
 ]
 
 
 class Reference(NamedTuple):
     """Desired pose and its first two time derivatives, earth frame, at time ``t``.
 
-    Each field is a :class:`~usvjax.vec3.Vec3` (``jnp.asarray`` gives the (3,) array).
-    ``t`` lets a controller place fusion boundaries (:func:`usvjax._fusion.materialize`);
-    it may be None.
+    Each field is a :class:`~usvjax.vec3.Vec3` (``jnp.asarray`` gives the (3,) array);
+    ``t`` is the time [s] the reference was evaluated at.
     """
 
     eta_d: Vec3
     eta_d_dot: Vec3
     eta_d_ddot: Vec3
-    t: Any = None
+    t: Any
 
 
 @dataclass(frozen=True)
@@ -75,12 +76,11 @@ _SET1_SPEED = 3.0 * math.sqrt(2.0) / 2.0
 
 def set1_reference(t) -> Reference:
     """SET1 (50)-(52): x_d = y_d = (3 sqrt(2)/2) t, psi_d = pi/4."""
-    t_in = t
     t = jnp.asarray(t, dtype=float)
     zero = jnp.zeros_like(t)
     eta_d = Vec3(_SET1_SPEED * t, _SET1_SPEED * t, jnp.full_like(t, math.pi / 4))
     eta_d_dot = Vec3(jnp.full_like(t, _SET1_SPEED), jnp.full_like(t, _SET1_SPEED), zero)
-    return Reference(eta_d, eta_d_dot, Vec3(zero, zero, zero), t_in)
+    return Reference(eta_d, eta_d_dot, Vec3(zero, zero, zero), t)
 
 
 _PI = math.pi
@@ -108,7 +108,6 @@ def set2_reference(t) -> Reference:
 
     Pieces are closed on the right: (T_i, T_{i+1}], the first is [0, T1].
     """
-    t_in = t
     t = jnp.asarray(t, dtype=float)
     joints = jnp.array(SET2_JOINTS)
     piece = jnp.sum(t > joints[1:]).astype(jnp.int32)
@@ -118,7 +117,7 @@ def set2_reference(t) -> Reference:
     eta_d = Vec3(x0 + A * c, y0 + v0 * k + q * k**2 + A * s, psi0 + w * k)
     eta_d_dot = Vec3(-A * w * s, v0 + 2 * q * k + A * w * c, w + jnp.zeros_like(t))
     eta_d_ddot = Vec3(-A * w**2 * c, 2 * q - A * w**2 * s, jnp.zeros_like(t))
-    return Reference(eta_d, eta_d_dot, eta_d_ddot, t_in)
+    return Reference(eta_d, eta_d_dot, eta_d_ddot, t)
 
 
 SET1 = Trajectory(
@@ -132,16 +131,28 @@ SET2 = Trajectory(
     "SET2", set2_reference, _SET2_T6, (15.0, 0.0, _PI / 2), (0.0, 5.0, 0.0), SET2_JOINTS[1:]
 )
 
-TRAJECTORIES = {"SET1": SET1, "SET2": SET2}
+#: Every registered trajectory, by name (entry-point group ``usvjax.trajectories``).
+TRAJECTORIES: Registry[Trajectory] = Registry("trajectory", "usvjax.trajectories", Trajectory)
+
+
+def register_trajectory(trajectory: Trajectory, *, replace: bool = False) -> Trajectory:
+    """Make ``trajectory`` available by its name to every tool.
+
+    Args:
+        trajectory: the :class:`Trajectory`.
+        replace: allow replacing one of the same name.
+    """
+    return TRAJECTORIES.register(trajectory.name, trajectory, replace=replace)
 
 
 def get_trajectory(name: str | Trajectory) -> Trajectory:
-    """Look up a trajectory by name ("SET1", "SET2"), passing a Trajectory through."""
-    if isinstance(name, Trajectory):
-        return name
-    try:
-        return TRAJECTORIES[name.upper()]
-    except (KeyError, AttributeError):
-        raise ValueError(
-            f"unknown trajectory {name!r}; choose one of {sorted(TRAJECTORIES)}"
-        ) from None
+    """The registered trajectory named ``name`` (case-insensitive); a Trajectory passes.
+
+    Args:
+        name: a registered name ("SET1", "SET2") or a :class:`Trajectory`.
+    """
+    return TRAJECTORIES.lookup(name)
+
+
+register_trajectory(SET1)
+register_trajectory(SET2)

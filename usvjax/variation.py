@@ -164,6 +164,13 @@ def sample(
 ) -> Samples:
     """Draw the samples ``indices`` (1-D int array) of the sweep with ``seed``.
 
+    Args:
+        spec: the variation model.
+        nominal: the nominal vessel the plants vary around.
+        eta0, eta_dot0: the nominal initial state.
+        seed: the sweep's seed, in [0, 2^31 - 1].
+        indices: which samples to draw (any subset gives the same members).
+
     >>> import jax.numpy as jnp, usvjax
     >>> from usvjax.variation import VariationSpec, sample
     >>> s = sample(VariationSpec(0.2), usvjax.cybership2(), *usvjax.initial_state("SET1"),

@@ -103,6 +103,28 @@ class Vec3(NamedTuple):
     def __abs__(self):
         return self.map(jnp.abs)
 
+    # Frame-named accessors: eta = [x, y, psi] in the earth frame, V = [u, v, r] in the
+    # body frame (DESIGN.md section 1). The fields stay x, y, z so one type serves both.
+    @property
+    def psi(self):
+        """The heading, third component of an earth-frame pose."""
+        return self.z
+
+    @property
+    def u(self):
+        """Surge, first component of a body-frame velocity."""
+        return self.x
+
+    @property
+    def v(self):
+        """Sway, second component of a body-frame velocity."""
+        return self.y
+
+    @property
+    def r(self):
+        """Yaw rate, third component of a body-frame velocity."""
+        return self.z
+
     # A Vec3 beside a jax array must use our operators, not the array's.
     __array_priority__ = 100
 

@@ -15,19 +15,21 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax._trig import sin_cos
+from usvjax.registry import Registry
 from usvjax.validation import as_float_array, check_fields_finite, check_positive
 from usvjax.vec3 import Vec3, as_vec3
 
 __all__ = [
     "VesselParams",
     "PRESETS",
+    "register_vessel",
     "make_vessel",
     "cybership2",
     "paper_table1",
     "with_nonlinear_damping",
     "rotation",
     "rotation_rate_skew",
+    "skew_times",
     "Heading",
     "mass_times",
     "mass_solve",
@@ -100,7 +102,30 @@ NONLINEAR_DAMPING = dict(
     N_vv=3.95645, N_rv=0.130, N_vr=0.080, N_rr=-0.75,
 )  # fmt: skip
 
-PRESETS: dict[str, dict[str, float]] = {"cybership2": _CYBERSHIP2, "paper_table1": _PAPER_TABLE1}
+#: Vessel coefficient sets by name (entry-point group ``usvjax.vessels``: a dict of
+#: :class:`VesselParams` fields).
+PRESETS: Registry[dict] = Registry("vessel preset", "usvjax.vessels", dict)
+
+
+def register_vessel(name: str, coefficients: dict, *, replace: bool = False) -> dict:
+    """Make a vessel preset available by name (``make_vessel(name)``, ``--preset``).
+
+    Args:
+        name: the preset's name.
+        coefficients: every :class:`VesselParams` field (nonlinear damping may be left
+            out: zero).
+        replace: allow replacing a preset of the same name.
+    """
+    values = dict(_ZERO_NONLINEAR, **coefficients)
+    missing = sorted(set(VesselParams._fields) - set(values))
+    unknown = sorted(set(values) - set(VesselParams._fields))
+    if missing or unknown:
+        raise ValueError(f"vessel preset {name!r}: missing {missing}, unknown {unknown}")
+    return PRESETS.register(name, values, replace=replace)
+
+
+register_vessel("cybership2", _CYBERSHIP2)
+register_vessel("paper_table1", _PAPER_TABLE1)
 
 
 def validate_vessel(params: VesselParams, name: str = "vessel") -> VesselParams:
@@ -148,8 +173,7 @@ def make_vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
     >>> float(make_vessel("cybership2", m=25.0).m)
     25.0
     """
-    if preset not in PRESETS:
-        raise ValueError(f"unknown vessel preset {preset!r}; choose one of {sorted(PRESETS)}")
+    PRESETS.lookup(preset)  # an unknown name: ValueError naming the registered ones
     unknown = set(overrides) - set(VesselParams._fields)
     if unknown:
         raise ValueError(f"unknown vessel parameter(s) {sorted(unknown)}")
@@ -159,17 +183,29 @@ def make_vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
 
 
 def cybership2(**overrides: float) -> VesselParams:
-    """The default CyberShip II preset (DESIGN.md section 2)."""
+    """The default CyberShip II preset (DESIGN.md section 2).
+
+    Args:
+        **overrides: any :class:`VesselParams` field, e.g. ``m=25.0``.
+    """
     return make_vessel("cybership2", **overrides)
 
 
 def paper_table1(**overrides: float) -> VesselParams:
-    """Table 1 of the paper as printed (N_vdot := Y_rdot), DESIGN.md section 2."""
+    """Table 1 of the paper as printed (N_vdot := Y_rdot), DESIGN.md section 2.
+
+    Args:
+        **overrides: any :class:`VesselParams` field.
+    """
     return make_vessel("paper_table1", **overrides)
 
 
 def with_nonlinear_damping(params: VesselParams) -> VesselParams:
-    """Return ``params`` with the 2004 source's nonlinear damping switched on."""
+    """Return ``params`` with the 2004 source's nonlinear damping switched on.
+
+    Args:
+        params: the vessel (its other coefficients are kept).
+    """
     return params._replace(
         **{k: jnp.full_like(getattr(params, k), v) for k, v in NONLINEAR_DAMPING.items()}
     )
@@ -182,10 +218,18 @@ def rotation(psi: jnp.ndarray) -> jnp.ndarray:
     return jnp.array([[c, -s, zero], [s, c, zero], [zero, zero, one]])
 
 
+def skew_times(r, w) -> Vec3:
+    """S(r) w with S(r) = R^T R_dot = [[0,-r,0],[r,0,0],[0,0,0]] (DESIGN.md section 3)."""
+    w = as_vec3(w)
+    return Vec3(-r * w.y, r * w.x, 0.0 * r)
+
+
 def rotation_rate_skew(r: jnp.ndarray) -> jnp.ndarray:
-    """S(r) = R^T R_dot = [[0,-r,0],[r,0,0],[0,0,0]] (DESIGN.md section 3)."""
-    zero = jnp.zeros_like(r)
-    return jnp.array([[zero, -r, zero], [r, zero, zero], [zero, zero, zero]])
+    """S(r) as a matrix: the columns of :func:`skew_times` applied to the unit vectors."""
+    r = jnp.asarray(r)
+    one, zero = jnp.ones_like(r), jnp.zeros_like(r)
+    columns = [skew_times(r, Vec3(*(one if i == j else zero for i in range(3)))) for j in range(3)]
+    return jnp.stack([jnp.stack(tuple(c)) for c in columns], axis=1)
 
 
 class Heading(NamedTuple):
@@ -195,11 +239,10 @@ class Heading(NamedTuple):
     s: jnp.ndarray
 
     @classmethod
-    def of(cls, psi, token=None) -> Heading:
-        """Heading of ``psi``; ``token`` (the time) lets the pair be computed only once
-        per evaluation, see :func:`usvjax._fusion.materialize`."""
-        s, c = sin_cos(psi, token, boundary=True)
-        return cls(c, s)
+    def of(cls, psi) -> Heading:
+        """Heading of ``psi`` (inside a rollout, a law asks its context:
+        :meth:`usvjax.backend.StepContext.heading`)."""
+        return cls(jnp.cos(psi), jnp.sin(psi))
 
     def to_earth(self, w) -> Vec3:
         """R(psi) w: body frame to earth frame (5)."""
@@ -241,14 +284,28 @@ def mass_matrix_inverse(p: VesselParams) -> jnp.ndarray:
     )
 
 
+def _coriolis_entries(p: VesselParams, u, v, r):
+    """c13 and c23 of C'(V) (9), from the entries m11, m22, m23 of M'."""
+    m11, m22, m23, _, _ = _mass_entries(p)
+    return -m22 * v - m23 * r, m11 * u
+
+
 def coriolis_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
     """C'(V) (9), skew-symmetric, built from the entries m11, m22, m23 of M'."""
-    m11, m22, m23, _, _ = _mass_entries(p)
-    u, v, r = V[0], V[1], V[2]
-    c13 = -m22 * v - m23 * r
-    c23 = m11 * u
-    zero = jnp.zeros_like(u)
+    c13, c23 = _coriolis_entries(p, V[0], V[1], V[2])
+    zero = jnp.zeros_like(c13)
     return jnp.array([[zero, zero, c13], [zero, zero, c23], [-c13, -c23, zero]])
+
+
+def _damping_entries(p: VesselParams, u, v, r):
+    """The nonzero entries of D'(V) (10), with DESIGN.md section 2's nonlinear terms."""
+    au, av, ar = jnp.abs(u), jnp.abs(v), jnp.abs(r)
+    d11 = -p.X_u - p.X_uu * au - p.X_uuu * u**2
+    d22 = -p.Y_v - p.Y_vv * av - p.Y_rv * ar
+    d23 = -p.Y_r - p.Y_vr * av - p.Y_rr * ar
+    d32 = -p.N_v - p.N_vv * av - p.N_rv * ar
+    d33 = -p.N_r - p.N_vr * av - p.N_rr * ar
+    return d11, d22, d23, d32, d33
 
 
 def damping_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
@@ -257,13 +314,7 @@ def damping_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
     With the nonlinear coefficients zero (both presets) this is the paper's constant
     ``D' = -[[X_u,0,0],[0,Y_v,Y_r],[0,N_v,N_r]]``.
     """
-    u, v, r = V[0], V[1], V[2]
-    au, av, ar = jnp.abs(u), jnp.abs(v), jnp.abs(r)
-    d11 = -p.X_u - p.X_uu * au - p.X_uuu * u**2
-    d22 = -p.Y_v - p.Y_vv * av - p.Y_rv * ar
-    d23 = -p.Y_r - p.Y_vr * av - p.Y_rr * ar
-    d32 = -p.N_v - p.N_vv * av - p.N_rv * ar
-    d33 = -p.N_r - p.N_vr * av - p.N_rr * ar
+    d11, d22, d23, d32, d33 = _damping_entries(p, V[0], V[1], V[2])
     zero = jnp.zeros_like(d11)
     return jnp.array([[d11, zero, zero], [zero, d22, d23], [zero, d32, d33]])
 
@@ -290,22 +341,15 @@ def mass_solve(p: VesselParams, w) -> Vec3:
 
 def coriolis_times(p: VesselParams, V, w) -> Vec3:
     """C'(V) w (9)."""
-    m11, m22, m23, _, _ = _mass_entries(p)
     V, w = as_vec3(V), as_vec3(w)
-    c13 = -m22 * V.y - m23 * V.z
-    c23 = m11 * V.x
+    c13, c23 = _coriolis_entries(p, V.u, V.v, V.r)
     return Vec3(c13 * w.z, c23 * w.z, -c13 * w.x - c23 * w.y)
 
 
 def damping_times(p: VesselParams, V, w) -> Vec3:
     """D'(V) w (10), with the optional nonlinear terms of DESIGN.md section 2."""
     V, w = as_vec3(V), as_vec3(w)
-    au, av, ar = jnp.abs(V.x), jnp.abs(V.y), jnp.abs(V.z)
-    d11 = -p.X_u - p.X_uu * au - p.X_uuu * V.x**2
-    d22 = -p.Y_v - p.Y_vv * av - p.Y_rv * ar
-    d23 = -p.Y_r - p.Y_vr * av - p.Y_rr * ar
-    d32 = -p.N_v - p.N_vv * av - p.N_rv * ar
-    d33 = -p.N_r - p.N_vr * av - p.N_rr * ar
+    d11, d22, d23, d32, d33 = _damping_entries(p, V.u, V.v, V.r)
     return Vec3(d11 * w.x, d22 * w.y + d23 * w.z, d32 * w.y + d33 * w.z)
 
 
@@ -332,6 +376,11 @@ def earth_frame_matrices(p: VesselParams, psi: jnp.ndarray, V: jnp.ndarray):
     """(M0, C0, D0) of the Lagrange form (12).
 
     ``M0 = R M' R^T``, ``C0 = R (C'(V) - M' S(r)) R^T``, ``D0 = R D' R^T``.
+
+    Args:
+        p: the vessel.
+        psi: the heading [rad].
+        V: the body velocity [u, v, r], a (3,) array.
     """
     R = rotation(psi)
     Mb = mass_matrix(p)

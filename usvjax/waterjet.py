@@ -16,7 +16,13 @@ X_DELTA_R = -0.499
 
 
 def waterjet_force(thrust, nozzle_angle, x_delta_r=X_DELTA_R) -> jnp.ndarray:
-    """tau(T, delta_r) of (11), body frame [surge force, sway force, yaw moment]."""
+    """tau(T, delta_r) of (11), body frame [surge force, sway force, yaw moment].
+
+    Args:
+        thrust: T [N].
+        nozzle_angle: delta_r [rad].
+        x_delta_r: the nozzle's lever arm [m] of (11).
+    """
     c, s = jnp.cos(nozzle_angle), jnp.sin(nozzle_angle)
     return jnp.stack([thrust * c, -thrust * s, x_delta_r * thrust * s])
 
@@ -28,6 +34,10 @@ def waterjet_allocation(tau, x_delta_r=X_DELTA_R):
     the least-squares point is ``a = tau_x``, ``b = (x tau_n - tau_y) / (1 + x^2)``; then
     ``T = |(a, b)| >= 0`` and ``delta_r = atan2(b, a)``. Exact (a round trip) whenever
     ``tau`` is reachable, i.e. ``tau_n = -x tau_y``.
+
+    Args:
+        tau: the body-frame force [X, Y, N], (3,).
+        x_delta_r: the nozzle's lever arm [m] of (11).
 
     >>> import jax.numpy as jnp
     >>> T, d = waterjet_allocation(waterjet_force(10.0, 0.2))

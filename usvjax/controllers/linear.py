@@ -11,7 +11,7 @@ controller, good near the equilibrium (SET1 keeps psi = psi0) and poor away from
 
 With ``R0 = R(psi0)``, ``Kc = diag(k_c1, k_c1, k_c2)``, ``V0 = [u0, 0, 0]`` and the
 linearised hydrodynamic force ``n(V) ~ tau0 + N (V - V0)`` (``tau0``, ``N`` from
-:func:`usvjax.linearise.linearise`, i.e. ``jax.jacfwd`` of ``C'(V) V + D'(V) V``)::
+:func:`usvjax.linear_model.linearise`, i.e. ``jax.jacfwd`` of ``C'(V) V + D'(V) V``)::
 
     z1        = R0^T (eta - eta_d)                      first surface, frozen frame
     alpha     = clip(R0^T eta_d_dot - Kc z1, +-v_max)   virtual body-velocity command
@@ -42,8 +42,9 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from usvjax.backend.context import PLAIN
 from usvjax.controllers.base import Controller, ControllerOutput
-from usvjax.linearise import hydrodynamic_force
+from usvjax.linear_model import hydrodynamic_force
 from usvjax.validation import (
     as_float_array,
     broadcast3,
@@ -121,6 +122,16 @@ def linear_gains(
 ) -> LinearGains:
     """C1 gains; defaults are the paper's section V values (and ``eps_w = 0.1``).
 
+    Args:
+        k_v: velocity-error gain, > 0.
+        k_c1, k_c2: position-error gains of the virtual command (surge/sway, yaw), > 0.
+        d_w: robust-term amplitude.
+        filter_tau: time constant of the dynamic-surface filter [s], > 0.
+        gamma: per-axis adaptation gains of the disturbance estimate, > 0.
+        u0: the surge speed of the linearisation [m/s], > 0.
+        eps_w: width of the robust term's tanh.
+        v_max: per-axis limit of the virtual command.
+
     >>> from usvjax.controllers.linear import linear_gains
     >>> linear_gains().gamma.tolist()
     [0.01, 0.01, 0.01]
@@ -140,8 +151,7 @@ def linear_gains(
     return validate_linear_gains(gains)
 
 
-def _virtual_command(g: LinearGains, psi0, ref, eta) -> Vec3:
-    frozen = Heading.of(psi0)
+def _virtual_command(g: LinearGains, frozen: Heading, ref, eta) -> Vec3:
     z1 = frozen.to_body(as_vec3(eta) - ref.eta_d)
     kc = (g.k_c1, g.k_c1, g.k_c2)
     v_max = as_vec3(g.v_max)
@@ -152,14 +162,14 @@ def _virtual_command(g: LinearGains, psi0, ref, eta) -> Vec3:
 
 def _init(g: LinearGains, model, ref0, eta0, eta_dot0) -> LinearState:
     psi0 = jnp.asarray(ref0.eta_d[2])
-    alpha0 = _virtual_command(g, psi0, ref0, eta0)
+    alpha0 = _virtual_command(g, PLAIN.heading(psi0), ref0, eta0)
     return LinearState(alpha0, alpha0 * 0.0, psi0)
 
 
-def _law(g: LinearGains, model, state: LinearState, ref, eta, eta_dot):
+def _law(ctx, g: LinearGains, model, state: LinearState, ref, eta, eta_dot):
     eta = as_vec3(eta)
-    V = Heading.of(eta.z, ref.t).to_body(eta_dot)  # measured body velocity
-    alpha = _virtual_command(g, state.psi0, ref, eta)
+    V = ctx.heading(eta.psi).to_body(eta_dot)  # measured body velocity
+    alpha = _virtual_command(g, ctx.heading(state.psi0), ref, eta)
     alpha_f_dot = (alpha - state.alpha_f) / g.filter_tau
     z2 = V - state.alpha_f
     zero = jnp.zeros_like(g.u0)
@@ -175,10 +185,7 @@ def _law(g: LinearGains, model, state: LinearState, ref, eta, eta_dot):
         - z2.map(lambda a: g.d_w * jnp.tanh(a / g.eps_w))
     )
     d_hat_dot = z2 / g.gamma
-    zero3 = tau * 0.0
-    return ControllerOutput(tau, zero3, zero3), LinearState(
-        alpha_f_dot, d_hat_dot, jnp.zeros_like(state.psi0)
-    )
+    return ControllerOutput(tau), LinearState(alpha_f_dot, d_hat_dot, jnp.zeros_like(state.psi0))
 
 
 LINEAR = Controller(
@@ -188,4 +195,8 @@ LINEAR = Controller(
     law=_law,
     default_gains=linear_gains,
     validate_gains=validate_linear_gains,
+    tunable=("k_v", "k_c1", "k_c2", "gamma"),
+    ranges={g: (0.0, float("inf")) for g in ("k_v", "k_c1", "k_c2", "u0")},
+    paper_row="C1",
+    color="tab:purple",
 )

@@ -18,6 +18,7 @@ from usvjax.vessel import (
     damping_times,
     mass_solve,
     mass_times,
+    skew_times,
 )
 
 __all__ = ["observer_estimate", "observer_derivative", "observer_initial_state"]
@@ -41,7 +42,7 @@ def observer_derivative(H, model: VesselParams, heading: Heading, V, R_tau, d_s_
     (because ``R^T eta_dot = V``) and ``M0^-1 w = R M'^-1 R^T w``.
     """
     V = as_vec3(V)
-    S_V = Vec3(-V.z * V.y, V.z * V.x, 0.0 * V.z)  # S(r) V
+    S_V = skew_times(V.r, V)
     body = coriolis_times(model, V, V) - mass_times(model, S_V) + damping_times(model, V, V)
     w = heading.to_earth(body) - R_tau - d_s_hat
     return heading.to_earth(mass_solve(model, heading.to_body(w))) / H

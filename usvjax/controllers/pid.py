@@ -15,7 +15,6 @@ import jax.numpy as jnp
 from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
 from usvjax.validation import as_float_array, broadcast3, check_fields_finite
 from usvjax.vec3 import Vec3, as_vec3
-from usvjax.vessel import Heading
 
 __all__ = ["PIDGains", "PIDState", "pid_gains", "PID"]
 
@@ -46,6 +45,9 @@ def validate_pid_gains(gains: PIDGains) -> PIDGains:
 def pid_gains(Kp=100.0, Kd=100.0, Ki=20.0) -> PIDGains:
     """PID gains; scalars broadcast to the three axes. Defaults: section V.
 
+    Args:
+        Kp, Kd, Ki: the diagonals of (43), a number for all three axes or three numbers.
+
     >>> from usvjax.controllers.pid import pid_gains
     >>> pid_gains().Ki.tolist()
     [20.0, 20.0, 20.0]
@@ -57,12 +59,11 @@ def _init(gains, model, ref0, eta0, eta_dot0) -> PIDState:
     return PIDState(as_vec3(eta0).map(lambda a: jnp.zeros_like(jnp.asarray(a, dtype=float))))
 
 
-def _law(gains: PIDGains, model, state: PIDState, ref, eta, eta_dot):
+def _law(ctx, gains: PIDGains, model, state: PIDState, ref, eta, eta_dot):
     e, e_dot = tracking_errors(ref, eta, eta_dot)
-    earth_force = -e * gains.Kp - e_dot * gains.Kd + state.integral * gains.Ki
-    tau = Heading.of(as_vec3(eta).z, ref.t).to_body(earth_force)
-    zero = tau * 0.0
-    return ControllerOutput(tau, zero, zero), PIDState(-e)
+    earth_force = -e * gains.Kp - e_dot * gains.Kd + state.integral * gains.Ki  # (43)
+    tau = ctx.heading(as_vec3(eta).psi).to_body(earth_force)
+    return ControllerOutput(tau), PIDState(-e)
 
 
 PID = Controller(
@@ -72,4 +73,7 @@ PID = Controller(
     law=_law,
     default_gains=pid_gains,
     validate_gains=validate_pid_gains,
+    tunable=("Kp", "Kd", "Ki"),
+    paper_row="C2",
+    color="tab:orange",
 )

@@ -26,7 +26,6 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax._fusion import materialize
 from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
 from usvjax.controllers.observer import (
     observer_derivative,
@@ -42,7 +41,7 @@ from usvjax.validation import (
     check_positive,
 )
 from usvjax.vec3 import Vec3, as_vec3
-from usvjax.vessel import Heading, coriolis_times, damping_times, mass_times
+from usvjax.vessel import Heading, coriolis_times, damping_times, mass_times, skew_times
 
 __all__ = ["SMCGains", "SMCState", "smc_gains", "DOB_SMC", "ASMC", "saturation"]
 
@@ -73,10 +72,8 @@ class SMCState(NamedTuple):
     Z: Vec3  # observer internal state
     #: RBF output weights (24), W_hat (3 x n) by rows: a Vec3 whose components are the
     #: (n,) weight rows of the surge, sway and yaw outputs; ``()`` in C3, which has no
-    #: network. (Rows, not n Vec3 columns: three state leaves instead of 3 n. Every leaf
-    #: costs its own small loops per RK4 step, in the reverse pass most of all: on the
-    #: C4 tuning loss at 2,000 steps, side by side, value-and-grad 15-20 % faster and
-    #: the forward unchanged, benchmarks/README.md.)
+    #: network. (Rows, not n Vec3 columns: three state leaves instead of 3 n; every leaf
+    #: costs its own small loops per RK4 step, in the reverse pass most of all.)
     W_hat: Vec3 | tuple
 
 
@@ -120,6 +117,17 @@ def smc_gains(
 ) -> SMCGains:
     """Gains for C3/C4; scalars broadcast to the three axes. Defaults: section V.
 
+    Args:
+        K: surface slope (20), > 0.
+        Kv: linear gain of (22), > 0.
+        xi: switching gain of (22), >= 0.
+        H: observer gain (32)-(33), > 0.
+        delta: RBFNN adaptation constant (30), > 0.
+        Delta: boundary layer of sat (23), > 0.
+        centres: (n, 12) RBF centres; None for ``n_nodes`` evenly spaced in [-1, 1].
+        width: RBF width b (26), > 0.
+        n_nodes: the number of default centres.
+
     >>> from usvjax.controllers.smc import smc_gains
     >>> smc_gains(Kv=50.0).Kv.tolist()
     [50.0, 50.0, 50.0]
@@ -154,48 +162,51 @@ def _make_init(use_rbf: bool):
 def rho_term(model, heading: Heading, V: Vec3, a, b) -> Vec3:
     """``M0 a - C0 b - D0 eta_dot`` of (22) as products (module docstring)."""
     a_b, b_b = heading.to_body(a), heading.to_body(b)
-    S_b = Vec3(-V.z * b_b.y, V.z * b_b.x, 0.0 * V.z)  # S(r) R^T b
     body = (
         mass_times(model, a_b)
-        - (coriolis_times(model, V, b_b) - mass_times(model, S_b))
+        - (coriolis_times(model, V, b_b) - mass_times(model, skew_times(V.r, b_b)))
         - damping_times(model, V, V)
     )
     return heading.to_earth(body)
 
 
 def _make_law(use_rbf: bool):
-    def law(gains: SMCGains, model, state: SMCState, ref, eta, eta_dot):
+    def law(ctx, gains: SMCGains, model, state: SMCState, ref, eta, eta_dot):
         eta, eta_dot = as_vec3(eta), as_vec3(eta_dot)
-        # Fusion boundaries (usvjax._fusion) after each stage of the law: measured
-        # 2-3x faster under vmap on XLA:CPU, same numbers.
-        token = ref.t
-        heading = Heading.of(eta.z, token)
+        heading = ctx.heading(eta.psi)
         V = heading.to_body(eta_dot)
-        e, e_dot = materialize(tracking_errors(ref, eta, eta_dot), token)
-        s = e * gains.K + e_dot
+        e, e_dot = ctx.share(tracking_errors(ref, eta, eta_dot))  # (20)
+        s = e * gains.K + e_dot  # (20)
         a, b = e_dot * gains.K - ref.eta_d_ddot, ref.eta_d_dot - e * gains.K
-        rho = materialize(rho_term(model, heading, V, a, b), token)
-        d_s_hat = observer_estimate(state.Z, gains.H, eta_dot)
+        rho = ctx.share(rho_term(model, heading, V, a, b))  # (22)
+        d_s_hat = observer_estimate(state.Z, gains.H, eta_dot)  # (31), (33)
         if use_rbf:
-            p = rbf_input(ref, e, e_dot)
-            # h as one (n,) array, stacked after the boundary: a boundary on the stacked
-            # array fused the exps into one loop writing interleaved nodes, 1.4x slower.
-            h = jnp.stack(materialize(rbf_features(p, gains.centres, gains.width), token))
+            p = rbf_input(ref, e, e_dot)  # (25)
+            # h as one (n,) array, stacked after sharing: shared as a stacked array, the
+            # exps fused into one loop writing interleaved nodes (slower).
+            h = jnp.stack(ctx.share(rbf_features(p, gains.centres, gains.width)))  # (26)
             d_m_hat = state.W_hat.map(lambda w_row: jnp.sum(w_row * h))  # W_hat h (24)
             h_over_delta = h / gains.delta
             W_dot = s.map(lambda s_i: s_i * h_over_delta)  # s h^T / delta (30)
         else:
-            d_m_hat = s * 0.0
+            d_m_hat = 0.0
             W_dot = ()
-        R_tau = materialize(
-            -(rho + s * gains.Kv + d_m_hat + saturation(s, gains.Delta) * gains.xi + d_s_hat),
-            token,
-        )
-        Z_dot = observer_derivative(gains.H, model, heading, V, R_tau, d_s_hat)
-        return ControllerOutput(heading.to_body(R_tau), d_s_hat, d_m_hat), SMCState(Z_dot, W_dot)
+        R_tau = ctx.share(
+            -(rho + s * gains.Kv + d_m_hat + saturation(s, gains.Delta) * gains.xi + d_s_hat)
+        )  # (22)
+        Z_dot = observer_derivative(gains.H, model, heading, V, R_tau, d_s_hat)  # (31)-(32)
+        estimates = {"d_s_hat": d_s_hat, "d_m_hat": d_m_hat} if use_rbf else {"d_s_hat": d_s_hat}
+        return ControllerOutput(heading.to_body(R_tau), estimates), SMCState(Z_dot, W_dot)
 
     return law
 
+
+_INF = float("inf")
+#: Valid ranges (20), (22), (23), (26), (30), (32)-(33): see validate_smc_gains.
+_SMC_RANGES = {
+    "K": (0.0, _INF), "Kv": (0.0, _INF), "xi": (0.0, _INF), "H": (0.0, _INF),
+    "delta": (0.0, _INF), "Delta": (0.0, _INF), "width": (0.0, _INF),
+}  # fmt: skip
 
 DOB_SMC = Controller(
     name="C3",
@@ -204,6 +215,11 @@ DOB_SMC = Controller(
     law=_make_law(use_rbf=False),
     default_gains=smc_gains,
     validate_gains=validate_smc_gains,
+    tunable=("K", "Kv", "xi", "H"),
+    ranges=_SMC_RANGES,
+    config_fields=("centres",),
+    paper_row="C3",
+    color="tab:green",
     # errors of ~1e-4 m at positions of tens of metres: float32 MIAC is off by up to 85 %
     float32_ok=False,
 )
@@ -215,6 +231,11 @@ ASMC = Controller(
     law=_make_law(use_rbf=True),
     default_gains=smc_gains,
     validate_gains=validate_smc_gains,
+    tunable=("K", "Kv", "xi", "H", "delta"),
+    ranges=_SMC_RANGES,
+    config_fields=("centres",),
+    paper_row="C4",
+    color="tab:blue",
     # errors of ~1e-4 m at positions of tens of metres: float32 MIAC is off by up to 85 %
     float32_ok=False,
 )

@@ -1,12 +1,12 @@
 """usvjax benchmark: throughput, the NumPy baseline, XLA cost analysis, gradients, reproduce.
 
-    python benchmarks/bench.py [--json] [--quick]      (also: usvjax bench)
+    usvjax bench [--json] [--quick] [--devices N]     (or: python -m usvjax.benchmark)
 
 Reports, on the current machine, in one run:
 - rollout-steps/s of the metrics-only rollout for C2 and C4 on SET1 at several batch
   sizes, float64 and float32, on 1 forced host CPU device and on one per core (one child process per
   precision and device count, since both are fixed at JAX start-up), compile separately;
-- the same closed loop as a plain NumPy float64 loop (benchmarks/numpy_loop.py, one
+- the same closed loop as a plain NumPy float64 loop (usvjax/numpy_loop.py, one
   rollout) and the ratio, measured in the same run;
 - FLOPs and transcendentals per rollout-step from XLA's cost analysis of one compiled
   RK4 step of the closed loop, at batch 1 and 2: the difference is the work each extra
@@ -28,11 +28,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 from usvjax.runfiles import dumps
-
-HERE = Path(__file__).resolve().parent
 
 _CHILD = r"""
 import json, sys, time, warnings
@@ -43,7 +40,7 @@ jax.config.update("jax_enable_x64", cfg["x64"])
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 import numpy as np
 import usvjax
-from usvjax._xla import jit
+from usvjax.backend import jit
 rows = []
 devices = jax.devices()
 mesh = Mesh(np.array(devices), ("batch",))
@@ -101,8 +98,7 @@ def throughput(x64: bool, devices: int, controllers, batches, dt, t_final, repea
 
 def numpy_baseline(controller: str, dt: float, t_final: float, repeats: int = 3):
     """The NumPy loop's rollout-steps/s, best of ``repeats`` (as the JAX figures are)."""
-    sys.path.insert(0, str(HERE))
-    from numpy_loop import Sim
+    from usvjax.numpy_loop import Sim
 
     walls = []
     for _ in range(repeats):
@@ -124,7 +120,8 @@ def _one_step_program(controller: str, dt: float, batch: int):
     import jax.numpy as jnp
 
     import usvjax
-    from usvjax.simulate import closed_loop_rhs, initial_loop_state, rk4_step
+    from usvjax.closed_loop import closed_loop_rhs, initial_loop_state
+    from usvjax.integrator import rk4_step
 
     c = usvjax.get_controller(controller)
     gains, v, dist = c.default_gains(), usvjax.cybership2(), usvjax.disturbance()
@@ -180,7 +177,7 @@ def grad_cost(batch: int = 64, repeats: int = 3):
 
     from tuning.loss import Scenario, draw_batch, make_loss
     from tuning.space import GainSpace
-    from usvjax._xla import jit
+    from usvjax.backend import jit
 
     sc = Scenario(trajectory="SET1", mode="continuous", ts=None, dt=2e-3)
     space = GainSpace.create("C4")

@@ -1,26 +1,19 @@
 """A fusion boundary for XLA:CPU: compute a value once instead of once per consumer.
 
 XLA fuses elementwise work into loops and, when a fused value feeds several consumer
-loops, recomputes it inside each of them, transcendental subtrees included. Measured on
-the C4 right-hand side under ``vmap``: 43 sin/cos/exp per evaluation where the equations
-need 13, and the rollout 2-3x slower than with the boundaries below
-(``benchmarks/README.md``). ``jax.lax.optimization_barrier`` would express this, but
-XLA:CPU expands it away before fusion; a ``lax.cond`` on a runtime predicate is never
-fused, so its outputs are written to memory once and read by every consumer.
+loops, recomputes it inside each of them, transcendental subtrees included; on the
+batched C4 right-hand side that tripled the sin/cos/exp evaluated per step.
+``jax.lax.optimization_barrier`` would express a boundary, but XLA:CPU expands it away
+before fusion; a ``lax.cond`` on a runtime predicate is never fused, so its outputs are
+written to memory once and read by every consumer.
 
 The reverse pass has the same problem on cotangents: the cotangent of a value used in
-many places is a sum that XLA fused into, and so recomputed in, each consumer. Measured
-on the C4 tuning loss (64 SET1 rollouts, value-and-grad): 93k fused operations per
-reverse step against 5.3k per forward step. :func:`materialize_cotangent` places a
-boundary on a cotangent only (the forward pass is unchanged). With it at each RK4
-stage's input, the batch-wide gains (``tuning.loss``) and the divergence flag of the
-rollout guard materialized, 15k per reverse step remain and value-and-grad took
-a fraction of the time it took without them (``benchmarks/README.md`` has the
-figures, dated and tied to commits).
+many places is a sum that XLA fuses into, and so recomputes in, each consumer.
+:func:`materialize_cotangent` places a boundary on a cotangent only (the forward pass is
+unchanged). A boundary costs no copy (see :func:`_pass_through`), only the cond's
+dispatch. The measured effect of each boundary is in ``benchmarks/README.md``.
 
-The boundaries still pay with the sin/cos now cheap arithmetic: without them the
-batched C4 rollout ran at 3.13e6 instead of 6.12e6 rollout-steps/s (side by side).
-A boundary costs no copy (see :func:`_pass_through`), only the cond's dispatch.
+Only :mod:`usvjax.backend.context` uses this module; the equations never do.
 """
 
 from __future__ import annotations
@@ -36,7 +29,7 @@ def _pass_through(tree):
     # and XLA:CPU then expands the barrier to nothing, so both branches return their
     # operand buffers and the cond copies nothing. (A branch that computed `a + 0 * a`
     # made XLA give the cond fresh output buffers and copy every leaf in the taken
-    # branch: 85 copy kernels per C4 RK4 step, benchmarks/README.md.)
+    # branch.)
     return jax.lax.optimization_barrier(tree)
 
 
@@ -76,9 +69,9 @@ def _cotangent_boundary_jvp(primals, tangents):
 def materialize_cotangent(tree, token):
     """Identity in the forward pass; under differentiation a boundary on the (co)tangent.
 
-    For values whose forward boundary would cost more than it saves (measured on the
-    RK4 stage derivatives: 3.28e6 -> 2.93e6 rollout-steps/s), but whose cotangent gathers
-    contributions from many consumers in the reverse pass. ``token`` as in
+    For values whose forward boundary would cost more than it saves (the RK4 stage
+    derivatives), but whose cotangent gathers contributions from many consumers in the
+    reverse pass. ``token`` as in
     :func:`materialize`.
     """
     if token is None or not isinstance(token, jax.core.Tracer):

@@ -1,9 +1,10 @@
 """An independent plain-NumPy float64 implementation of the paper's closed loop.
 
-Written from DESIGN.md sections 2-7 without importing anything from usvjax, with Python
-loops and explicit matrices, so that a shared mistake is unlikely. Used by
+Written from DESIGN.md sections 2-7 without importing anything else of usvjax, with
+Python loops and explicit matrices, so that a shared mistake is unlikely. Used by
 ``tests/test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative, and by
-``benchmarks/bench.py`` as the hand-written-loop baseline.
+:mod:`usvjax.benchmark` as the hand-written-loop baseline (it ships in the package so
+that ``usvjax bench`` runs from an installed copy).
 """
 
 from __future__ import annotations

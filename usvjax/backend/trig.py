@@ -2,21 +2,19 @@
 
 XLA:CPU lowers ``jnp.sin``/``jnp.cos`` of float64 to one call of the C library's scalar
 ``sin``/``cos`` (or ``sincos``) per element: the relocations of the compiled kernels
-name them, while ``exp`` is inlined as a vector polynomial. A batched C4 rollout made 32
-such calls per rollout-step (heading and d_m, four RK4 stages). With the functions below
-instead, side by side on the 2-core CI machine (C4, SET1, 2 devices, batch 1024):
-3.74e6 -> 6.12e6 rollout-steps/s (``benchmarks/README.md``). The sin/cos shared by a
-batch (reference, time-only terms) stay ``jnp``: one call per step for the whole batch.
+name them, while ``exp`` is inlined as a vector polynomial, so a batched rollout spent
+much of its time in scalar calls (the figures are in ``benchmarks/README.md``). The
+sin/cos shared by a batch (reference, time-only terms) stay ``jnp``: one call per step
+for the whole batch.
 
 Method (as in FreeBSD's msun, by K.C. Ng and B. Evans): Cody-Waite reduction
 ``r = x - k pi/2`` with ``k = rint(2x/pi)`` and pi/2 split in two 33-bit parts (``k``
 times each is exact for ``|k| < 2^20``) and a tail, then the minimax polynomials of
 ``__kernel_sin``/``__kernel_cos`` on ``|r| <= pi/4`` and the quadrant ``k mod 4``.
-Measured against NumPy on 2e6 random points in each of ``|x| <= 1, 1e3, 1e5, 1e6``:
-within 2 ulp (``tests/test_trig.py`` checks 2e5 points up to 1e5), exact at the
-multiples of pi/2 tried (``|k| <= 20000``). Beyond ``|x| ~ 1.6e6`` the reduction
-loses digits (an error of about ``|x| 1e-16``); the simulator's states are far below
-that unless a rollout has diverged. Non-finite inputs give NaN, as ``jnp.sin`` does.
+Within 2 ulp of NumPy (``tests/test_trig.py`` checks 2e5 random points up to 1e5).
+Beyond ``|x| ~ 1.6e6`` the reduction loses digits (an error of about ``|x| 1e-16``);
+the simulator's states are far below that unless a rollout has diverged. Non-finite
+inputs give NaN, as ``jnp.sin`` does.
 
 The derivatives are defined as ``d sin = cos dx``, ``d cos = -sin dx`` with these same
 functions (``custom_jvp``), not by differentiating the polynomials. Other dtypes
@@ -30,7 +28,7 @@ import functools
 import jax
 import jax.numpy as jnp
 
-from usvjax._fusion import materialize
+from usvjax.backend.fusion import materialize
 
 __all__ = ["sin_cos", "sin", "cos"]
 
@@ -103,9 +101,8 @@ def _sin_cos_shared(x, token, boundary):
 @_sin_cos_shared.defjvp
 def _sin_cos_shared_jvp(boundary, primals, tangents):
     # The derivative's coefficients (cos, -sin) are a fusion boundary: fused, XLA
-    # recomputed the polynomials inside every consumer of a coefficient. Measured in
-    # the C4 tuning loss's reverse loop: 78 batched range reductions per step before,
-    # 54 after (28 in the equations), value-and-grad 4-7 % faster. The primal keeps
+    # recomputed the polynomials inside every consumer of a coefficient (the count of
+    # range reductions before and after is in benchmarks/README.md). The primal keeps
     # its own form, so the forward loop of value-and-grad, which needs no
     # coefficients, gets no extra boundary.
     (x, token), (dx, _) = primals, tangents
@@ -118,7 +115,7 @@ def sin_cos(x, token=None, *, boundary=False):
     """``(sin(x), cos(x))`` elementwise, sharing one range reduction (module docstring).
 
     ``token`` (a traced unbatched scalar, the simulation time; see
-    :func:`usvjax._fusion.materialize`) puts a fusion boundary on the derivative's
+    :func:`usvjax.backend.fusion.materialize`) puts a fusion boundary on the derivative's
     coefficients when the pair is differentiated, and with ``boundary=True`` on the
     pair itself. Same values either way.
     """

@@ -71,6 +71,13 @@ def hydrodynamic_force(params: VesselParams, V):
 def linearise(params: VesselParams, u0=3.0, psi0=0.0, T0=10.0, x_delta_r=X_DELTA_R) -> LinearModel:
     """Linearise (5)-(7) and (11) about the equilibrium (13) with ``jax.jacfwd``.
 
+    Args:
+        params: the vessel.
+        u0: equilibrium surge speed [m/s] (13).
+        psi0: equilibrium heading [rad].
+        T0: equilibrium thrust [N].
+        x_delta_r: the nozzle's lever arm [m] of (11).
+
     >>> from usvjax import cybership2
     >>> lin = linearise(cybership2())
     >>> round(float(lin.a_u), 6)  # X_u / (m - X_udot) = -0.72253 / 25.8

@@ -1,0 +1,67 @@
+"""The one thing the equations see of the performance devices: a :class:`StepContext`.
+
+A controller law, a disturbance model or the closed loop asks the context for the
+heading's cos/sin pair (:meth:`StepContext.heading`), for other sines and cosines
+(:meth:`StepContext.sin_cos`), and to share an intermediate value among its consumers
+(:meth:`StepContext.share`, :meth:`StepContext.share_cotangent`). What that costs or
+saves is the backend's business: on XLA:CPU inside a batched rollout, sharing is a
+fusion boundary (:mod:`usvjax.backend.fusion`) and the trig is vectorisable
+polynomials (:mod:`usvjax.backend.trig`); with :data:`PLAIN` sharing is the identity.
+The numbers are the same either way (tests check it), so a law reads as its equations
+with ``ctx.share(...)`` marking where a value is reused.
+
+Why a context object and not flags: the equations then never name a token, a fusion
+pass or XLA, and a new performance device changes this module, not every law (the
+same split as equinox's ``filter_jit`` beside plain modules, or diffrax's solvers beside
+its terms).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from usvjax.backend.fusion import materialize, materialize_cotangent
+from usvjax.backend.trig import sin_cos
+from usvjax.vessel import Heading
+
+__all__ = ["StepContext", "PLAIN"]
+
+
+class StepContext:
+    """What one evaluation of the right-hand side offers the equations.
+
+    Args:
+        token: an unbatched traced scalar that is finite at run time (the stage's time)
+            to turn the boundaries on, or None for none.
+    """
+
+    __slots__ = ("_token",)
+
+    def __init__(self, token: Any = None):
+        self._token = token
+
+    @property
+    def boundaries(self) -> bool:
+        """Whether :meth:`share` places real boundaries."""
+        return self._token is not None
+
+    def heading(self, psi) -> Heading:
+        """cos and sin of ``psi``, computed once for every rotation (5)-(6) that uses them."""
+        s, c = sin_cos(psi, self._token, boundary=True)
+        return Heading(c, s)
+
+    def sin_cos(self, x):
+        """``(sin(x), cos(x))`` elementwise, one range reduction for both."""
+        return sin_cos(x, self._token)
+
+    def share(self, tree):
+        """``tree`` unchanged; computed once however many consumers read it."""
+        return materialize(tree, self._token)
+
+    def share_cotangent(self, tree):
+        """``tree`` unchanged; under differentiation its (co)tangent is formed once."""
+        return materialize_cotangent(tree, self._token)
+
+
+#: No boundaries: for a single rollout, for tests, and outside ``jit``.
+PLAIN = StepContext()

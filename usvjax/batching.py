@@ -1,0 +1,65 @@
+"""Many rollouts at once: ``vmap`` evaluated block by block.
+
+Why blocks: a block's working set (a few hundred ``(block,)`` float64 arrays per step)
+then stays in a core's L2 cache, where one ``vmap`` over a large batch streams through
+memory at every step (the block-size measurements are in ``benchmarks/README.md``).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+__all__ = ["batch_rollouts", "BLOCK_SIZE"]
+
+#: Rollouts advanced together by :func:`batch_rollouts`.
+BLOCK_SIZE = 256
+
+
+def batch_rollouts(fn, in_axes, block_size: int = BLOCK_SIZE):
+    """``jax.vmap(fn, in_axes)`` evaluated block by block (``lax.map`` over blocks).
+
+    Same results as the plain ``vmap`` (each rollout is independent); for a batch larger
+    than ``block_size`` the batch is padded (with copies of its last member, dropped
+    again) to whole blocks. ``in_axes`` entries must be 0 or None; outputs are batched
+    on axis 0.
+
+    Args:
+        fn: the function of one rollout.
+        in_axes: per argument, 0 (batched on axis 0) or None (shared).
+        block_size: rollouts per block, > 0.
+    """
+    if not (isinstance(block_size, int) and block_size > 0):
+        raise ValueError(f"block_size must be a positive integer, got {block_size!r}")
+    if any(a not in (0, None) for a in in_axes):
+        raise ValueError(f"batch_rollouts supports in_axes of 0 or None, got {in_axes!r}")
+    vf = jax.vmap(fn, in_axes=in_axes)
+
+    def run(*args):
+        mapped = [a for a, ax in zip(args, in_axes, strict=True) if ax == 0]
+        n = jax.tree_util.tree_leaves(mapped)[0].shape[0]
+        if n <= block_size:
+            return vf(*args)
+        n_blocks = -(-n // block_size)
+        pad = n_blocks * block_size - n
+
+        def to_blocks(a):
+            if pad:
+                a = jnp.concatenate([a, jnp.repeat(a[-1:], pad, axis=0)])
+            return a.reshape((n_blocks, block_size) + a.shape[1:])
+
+        blocked = [
+            jax.tree_util.tree_map(to_blocks, a) if ax == 0 else None
+            for a, ax in zip(args, in_axes, strict=True)
+        ]
+
+        def one_block(xs):
+            full = [x if ax == 0 else a for a, x, ax in zip(args, xs, in_axes, strict=True)]
+            return vf(*full)
+
+        out = jax.lax.map(one_block, blocked)
+        return jax.tree_util.tree_map(
+            lambda o: o.reshape((n_blocks * block_size,) + o.shape[2:])[:n], out
+        )
+
+    return run

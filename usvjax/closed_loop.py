@@ -1,0 +1,199 @@
+"""The closed loop of DESIGN.md section 7: plant (7), controller law, disturbances (44)-(47).
+
+:class:`ClosedLoop` bundles what one rollout integrates (controller, reference, gains,
+true plant, nominal model, disturbances) and gives the right-hand sides the modes step:
+:meth:`ClosedLoop.rhs` for the whole loop (continuous mode), :meth:`ClosedLoop.plant_rhs`
+with the control held (sampled mode), :meth:`ClosedLoop.sample` for the controller alone.
+Every evaluation gets a :class:`~usvjax.backend.StepContext` from
+:meth:`ClosedLoop.context`; the performance devices stay behind it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from usvjax.backend.context import PLAIN, StepContext
+from usvjax.controllers.base import Controller
+from usvjax.disturbances import (
+    DisturbanceParams,
+    environmental_force_from_phase_trig,
+    modelling_uncertainty,
+)
+from usvjax.trajectories import Trajectory
+from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vessel import VesselParams, body_acceleration
+
+__all__ = [
+    "LoopState", "StepOutput", "History", "ClosedLoop", "closed_loop_rhs",
+    "initial_loop_state", "split_per_axis_gains",
+]  # fmt: skip
+
+
+class LoopState(NamedTuple):
+    """Closed-loop state: plant pose, plant body velocity (Vec3s), controller state."""
+
+    eta: Vec3
+    V: Vec3
+    ctrl: Any
+
+
+class StepOutput(NamedTuple):
+    """Everything recorded at one grid point (all earth frame except ``tau``).
+
+    Inside a rollout each field is a Vec3; in a returned :data:`History` each is an
+    ``(N + 1, 3)`` array (time first, then the axis). ``estimates`` is the controller's
+    own pytree of estimates (:class:`~usvjax.controllers.ControllerOutput`), for C3/C4
+    ``{"d_s_hat": ..., "d_m_hat": ...}``.
+    """
+
+    t: jnp.ndarray
+    eta: jnp.ndarray
+    eta_dot: jnp.ndarray
+    eta_d: jnp.ndarray
+    e: jnp.ndarray
+    tau: jnp.ndarray
+    d_s: jnp.ndarray
+    d_m: jnp.ndarray
+    estimates: Any
+
+
+History = StepOutput  # with a leading time axis
+
+
+def initial_loop_state(controller: Controller, gains, model, ref0, eta0, eta_dot0) -> LoopState:
+    """The closed loop's state at t = 0: pose, body velocity ``R^T eta_dot0``, controller state.
+
+    Args:
+        controller: the controller (its ``init`` gives the controller state).
+        gains: its gains.
+        model: the controller's nominal vessel.
+        ref0: the reference at t = 0.
+        eta0, eta_dot0: the initial pose and earth-frame velocity.
+    """
+    eta0, eta_dot0 = as_vec3(eta0), as_vec3(eta_dot0)
+    ctrl0 = controller.init(gains, model, ref0, eta0, eta_dot0)
+    return LoopState(eta0, PLAIN.heading(eta0.psi).to_body(eta_dot0), ctrl0)
+
+
+def split_per_axis_gains(gains):
+    """Every per-axis ``(3,)`` gain as a :class:`Vec3` of its components, split once.
+
+    The laws use a per-axis gain only componentwise, and a ``Vec3`` gain gives the same
+    numbers. Split before the scan, not inside the step: under ``vmap`` a ``(3,)`` gain
+    is a strided ``(batch, 3)`` array, and in reverse mode the cotangent of each in-step
+    slice of it is a pad into that array, summed over every use. Split, each component's
+    cotangent is a contiguous ``(batch,)`` sum, padded back once after the scan.
+    """
+    return jax.tree_util.tree_map(lambda g: Vec3.of(g) if jnp.shape(g) == (3,) else g, gains)
+
+
+class ClosedLoop(NamedTuple):
+    """One rollout's closed loop. The plant integrates (7) with the true ``plant``; the
+    controller sees only ``model`` (the nominal M0, C0, D0 of (12)).
+
+    Attributes:
+        controller, trajectory: the law and the reference.
+        gains: the controller's gains (per-axis gains split, :func:`split_per_axis_gains`).
+        plant, model: the true vessel and the controller's nominal one.
+        dist: d_m (44)-(46) and d_s (47).
+        boundaries: give each evaluation a context with sharing on (batched rollouts on
+            XLA:CPU) or :data:`~usvjax.backend.PLAIN`.
+        ds_phase_trig: cos and sin of d_s's phases (47), time-invariant, so computed
+            once per rollout (:meth:`build`), not per evaluation.
+    """
+
+    controller: Controller
+    trajectory: Trajectory
+    gains: Any
+    plant: VesselParams
+    model: VesselParams
+    dist: DisturbanceParams
+    boundaries: bool = True
+    ds_phase_trig: Any = None
+
+    @classmethod
+    def build(cls, controller, trajectory, gains, plant, model, dist, boundaries=True):
+        """The loop, with its time-invariant terms computed (call it outside the scan)."""
+        trig = (jnp.cos(dist.ds_phase), jnp.sin(dist.ds_phase))
+        return cls(controller, trajectory, gains, plant, model, dist, boundaries, trig)
+
+    def context(self, t) -> StepContext:
+        """The context of an evaluation at time ``t``."""
+        return StepContext(t) if self.boundaries else PLAIN
+
+    def plant_forces(self, t, eta, eta_dot, ref, ctx: StepContext):
+        """d_m (44)-(46) and d_s (47) on the plant, earth frame."""
+        d_m = ctx.share(modelling_uncertainty(eta, eta_dot, ref, self.dist.dm_scale, ctx))
+        d_s = environmental_force_from_phase_trig(t, self.dist.ds_scale, *self.ds_phase_trig)
+        return d_m, d_s
+
+    def record(self, t, y: LoopState, eta_dot, ref, out, d_m, d_s) -> StepOutput:
+        return StepOutput(t, y.eta, eta_dot, ref.eta_d, y.eta - ref.eta_d, out.tau, d_s, d_m,
+                          out.estimates)  # fmt: skip
+
+    def rhs(self, t, y: LoopState):
+        """Continuous mode: ``f(t, LoopState) -> (LoopState_dot, StepOutput)``."""
+        ctx = self.context(t)
+        ref = self.trajectory(t)
+        # In reverse mode the cotangents of the stage input (a sum over every use) and of
+        # its derivative are formed once.
+        y = ctx.share_cotangent(y)
+        heading = ctx.heading(y.eta.psi)
+        eta_dot = heading.to_earth(y.V)  # (5)
+        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.eta,
+                                            eta_dot)  # fmt: skip
+        d_m, d_s = self.plant_forces(t, y.eta, eta_dot, ref, ctx)
+        V_dot = body_acceleration(self.plant, heading, y.V, out.tau, d_m + d_s)  # (7)
+        y_dot = ctx.share_cotangent(LoopState(eta_dot, V_dot, ctrl_dot))
+        return y_dot, self.record(t, y, eta_dot, ref, out, d_m, d_s)
+
+    def plant_rhs(self, t, y, tau):
+        """Sampled mode, the plant alone with ``tau`` held: ``f(t, (eta, V), tau)``."""
+        ctx = self.context(t)
+        ref = self.trajectory(t)
+        eta, V = ctx.share_cotangent(y)  # as in rhs
+        heading = ctx.heading(eta.psi)
+        eta_dot = heading.to_earth(V)
+        d_m, d_s = self.plant_forces(t, eta, eta_dot, ref, ctx)
+        V_dot = body_acceleration(self.plant, heading, V, tau, d_m + d_s)
+        return (eta_dot, V_dot), ref
+
+    def sample(self, t, y: LoopState):
+        """Sampled mode, the controller at a sample: ``(output, state_dot, ref, eta_dot)``."""
+        ctx = self.context(t)
+        ref = self.trajectory(t)
+        eta_dot = ctx.heading(y.eta.psi).to_earth(y.V)
+        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.eta,
+                                            eta_dot)  # fmt: skip
+        return out, ctrl_dot, ref, eta_dot
+
+    def sample_record(self, t, y: LoopState, out, ref, eta_dot) -> StepOutput:
+        """The record at a sample of sampled mode."""
+        d_m, d_s = self.plant_forces(t, y.eta, eta_dot, ref, self.context(t))
+        return self.record(t, y, eta_dot, ref, out, d_m, d_s)
+
+
+def closed_loop_rhs(
+    controller: Controller,
+    trajectory: Trajectory,
+    gains,
+    plant: VesselParams,
+    model: VesselParams,
+    dist: DisturbanceParams,
+    fusion_boundaries: bool = True,
+):
+    """The continuous-mode right-hand side ``f(t, LoopState) -> (LoopState_dot, StepOutput)``.
+
+    Args:
+        controller, trajectory: the law and the reference.
+        gains: the controller's gains.
+        plant: the true vessel of (7).
+        model: the controller's nominal vessel (M0, C0, D0 of (12)).
+        dist: the disturbances.
+        fusion_boundaries: evaluate with sharing on (see :class:`ClosedLoop`).
+    """
+    loop = ClosedLoop.build(controller, trajectory, gains, plant, model, dist, fusion_boundaries)
+    return loop.rhs

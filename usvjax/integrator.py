@@ -1,0 +1,89 @@
+"""Fixed-step classical RK4, and the step that splits at a right-hand side's joints.
+
+Why fixed-step: every rollout of a batch then takes the same steps, so ``vmap`` and
+``lax.scan`` stay dense and a gradient through the loop is the gradient of one fixed
+program (DESIGN.md section 7). The joints of a piecewise reference (SET2's T1..T5) are
+handled by splitting the step there, which keeps RK4's fourth order.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+__all__ = ["rk4_step", "rk4_step_with_breaks"]
+
+
+def rk4_step(f, t, y, dt):
+    """One classical RK4 step of ``dy/dt = f(t, y)[0]``.
+
+    Args:
+        f: the right-hand side ``f(t, y) -> (dy/dt, aux)``; ``dy/dt`` has ``y``'s structure.
+        t: the step's start time.
+        y: the state pytree at ``t``.
+        dt: the step.
+
+    Returns:
+        ``(y at t + dt, aux of f at (t, y))``.
+    """
+    k1, aux = f(t, y)
+
+    def stage(y0, k, c):
+        return jax.tree_util.tree_map(lambda a, b: a + c * b, y0, k)
+
+    k2, _ = f(t + 0.5 * dt, stage(y, k1, 0.5 * dt))
+    k3, _ = f(t + 0.5 * dt, stage(y, k2, 0.5 * dt))
+    k4, _ = f(t + dt, stage(y, k3, dt))
+    y_next = jax.tree_util.tree_map(
+        lambda y0, a, b, c, d: y0 + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + d), y, k1, k2, k3, k4
+    )
+    return y_next, aux
+
+
+def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
+    """RK4 step that splits at a breakpoint of the right-hand side inside (t, t + dt).
+
+    SET2's reference changes its heading rate and acceleration at its joints, which fall
+    between grid points (T2 = 10 + 5 pi is irrational). Stepping across such a jump costs
+    RK4 its order; splitting there keeps RK4's order. The grid (and so every metric) is
+    unchanged. A part that starts at a joint starts just right of it, so that its first
+    stage sees the new piece: this holds for the second part of a split step and for a
+    step whose grid point is the joint (SET2's T1 = 10 is one at dt = 1e-3), whose first
+    stage would otherwise use the old piece's acceleration and cost RK4 its order
+    (``tests/test_scipy_reference.py`` checks both against ``solve_ivp``). ``t`` is the
+    same for every member of a batch, so under ``vmap`` the loop's trip count stays
+    unbatched.
+
+    Args:
+        f: the right-hand side ``f(t, y) -> (dy/dt, aux)``.
+        t: the step's start time (a traced scalar).
+        y: the state pytree at ``t``.
+        dt: the step.
+        breakpoints: the times where ``f`` jumps, sorted (static).
+
+    Returns:
+        ``(y at t + dt, aux of f at the step's start)``.
+    """
+    if not breakpoints:
+        return rk4_step(f, t, y, dt)
+    bps = jnp.asarray(breakpoints, dtype=jnp.result_type(t))
+    inf = jnp.asarray(jnp.inf, bps.dtype)
+    t0 = jnp.where(jnp.any(bps == t), jnp.nextafter(t, inf), t)
+    inside = (bps > t) & (bps < t + dt)
+    split = jnp.any(inside)
+    b = jnp.min(jnp.where(inside, bps, jnp.inf))
+    b_right = jnp.nextafter(b, inf)
+    # One RK4 body in a loop of one or two parts (not a cond of two copies): the
+    # compiled program stays small.
+    starts = jnp.stack([t0, jnp.where(split, b_right, t + dt)])
+    ends = jnp.stack([jnp.where(split, b, t + dt), t + dt])
+    _, aux0 = jax.eval_shape(f, t, y)
+    aux0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), aux0)
+
+    def part(i, carry):
+        y, aux = carry
+        y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i])
+        aux = jax.tree_util.tree_map(lambda a, b: jnp.where(i == 0, b, a), aux, aux_i)
+        return y_next, aux
+
+    return jax.lax.fori_loop(0, jnp.where(split, 2, 1), part, (y, aux0))

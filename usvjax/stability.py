@@ -1,0 +1,133 @@
+"""Whether RK4 with a given dt is stable for a closed loop: :func:`check_step_size`.
+
+The sliding-mode loops are stiff inside sat's boundary layer, (Kv + xi/Delta) over the
+inertia, and an RK4 step outside the stability region there silently gives garbage (or
+a divergence far from its cause). The check linearises the loop at t = 0 and compares
+dt with RK4's stability region along the eigenvalues, before anything is compiled.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+
+import jax
+import jax.flatten_util
+import jax.numpy as jnp
+import numpy as np
+
+from usvjax.closed_loop import closed_loop_rhs, initial_loop_state
+from usvjax.controllers import Controller, get_controller
+from usvjax.disturbances import disturbance
+from usvjax.modes import Continuous, Sampled, as_mode
+from usvjax.trajectories import Trajectory, get_trajectory
+
+__all__ = ["StepSizeError", "check_step_size", "closed_loop_eigenvalues"]
+
+
+class StepSizeError(ValueError):
+    """dt is outside RK4's stability region for the closed loop's fastest mode."""
+
+
+def _rk4_amplification(z: np.ndarray) -> np.ndarray:
+    return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+
+
+def _max_stable_dt(eigs: np.ndarray) -> float:
+    """Largest dt for which every decaying mode stays inside RK4's stability region."""
+    eigs = eigs[eigs.real < -1e-12]
+    if eigs.size == 0:
+        return math.inf
+    lo, hi = 0.0, 3.0 / np.max(np.abs(eigs))
+    while np.all(_rk4_amplification(eigs * hi) <= 1.0):
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if np.all(_rk4_amplification(eigs * mid) <= 1.0):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def closed_loop_eigenvalues(controller, trajectory, gains, model) -> np.ndarray:
+    """Eigenvalues of the closed loop's Jacobian on the reference at t = 0.
+
+    Linearised with the nominal model as plant and no disturbance, inside sat's boundary
+    layer: this is where the sliding-mode loop is fastest, (Kv + xi/Delta) over the inertia.
+
+    Args:
+        controller: a Controller or its name.
+        trajectory: a Trajectory or its name.
+        gains: the controller's gains.
+        model: the vessel taken as both plant and model.
+    """
+    controller = get_controller(controller)
+    trajectory = get_trajectory(trajectory)
+    jac = _closed_loop_jacobian(controller, trajectory)(gains, model)
+    return np.linalg.eigvals(np.asarray(jac, dtype=float))
+
+
+@functools.lru_cache(maxsize=32)
+def _closed_loop_jacobian(controller: Controller, trajectory: Trajectory):
+    @jax.jit
+    def jacobian(gains, model):
+        ref0 = trajectory(jnp.zeros(()))
+        y0 = initial_loop_state(controller, gains, model, ref0, ref0.eta_d, ref0.eta_d_dot)
+        f = closed_loop_rhs(controller, trajectory, gains, model, model, disturbance(False, False))
+        flat, unravel = jax.flatten_util.ravel_pytree(y0)
+        return jax.jacfwd(lambda z: jax.flatten_util.ravel_pytree(f(0.0, unravel(z))[0])[0])(flat)
+
+    return jacobian
+
+
+def check_step_size(
+    controller, trajectory, gains, model, dt, mode="continuous", ts=None, warn_only=False
+) -> float:
+    """Refuse a dt outside RK4's stability region for the closed loop; return the bound.
+
+    In continuous mode the whole loop is integrated by RK4, so ``dt`` must resolve the
+    fastest closed-loop mode. In sampled mode RK4 integrates the plant alone (slow), and
+    a sample time ``Ts`` with ``Ts |lambda_max| > 2`` gets a warning: the held control
+    then over-corrects every sample and the loop chatters (as the paper's gains do at
+    Ts = 0.01 s) or diverges.
+
+    Args:
+        controller: a Controller or its label.
+        trajectory: a Trajectory or its name (the loop is linearised at its t = 0).
+        gains: the controller's gains.
+        model: the vessel both plant and model are taken to be.
+        dt: the RK4 step [s].
+        mode: ``"continuous"``, ``"sampled"`` or a mode object.
+        ts: the sample time of sampled mode.
+        warn_only: warn instead of raising in continuous mode.
+
+    Returns:
+        The largest stable ``dt`` [s] (``inf`` if no mode decays).
+
+    Raises:
+        StepSizeError: continuous mode and ``dt`` above that bound.
+    """
+    mode = as_mode(mode, ts)
+    eigs = closed_loop_eigenvalues(controller, trajectory, gains, model)
+    fastest = float(np.max(np.abs(eigs)))
+    bound = _max_stable_dt(eigs)
+    if isinstance(mode, Continuous) and dt > bound:
+        msg = (
+            f"dt = {dt:g} s is outside RK4's stability region for these gains: the fastest "
+            f"closed-loop eigenvalue has |lambda| = {fastest:.4g} 1/s, so dt must be "
+            f"<= {bound:.3g} s (use a smaller dt or mode='sampled')"
+        )
+        if warn_only:
+            warnings.warn(msg, stacklevel=2)
+        else:
+            raise StepSizeError(msg)
+    if isinstance(mode, Sampled) and mode.ts * fastest > 2.0:
+        ts = mode.ts
+        warnings.warn(
+            f"ts = {ts:g} s with the fastest closed-loop mode |lambda| = {fastest:.4g} 1/s "
+            f"(ts*|lambda| = {ts * fastest:.2f} > 2): expect chattering or divergence",
+            stacklevel=2,
+        )
+    return bound

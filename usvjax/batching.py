@@ -7,6 +7,8 @@ memory at every step (the block-size measurements are in ``benchmarks/README.md`
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import jax
 import jax.numpy as jnp
 
@@ -16,7 +18,9 @@ __all__ = ["batch_rollouts", "BLOCK_SIZE"]
 BLOCK_SIZE = 256
 
 
-def batch_rollouts(fn, in_axes, block_size: int = BLOCK_SIZE):
+def batch_rollouts(
+    fn: Callable, in_axes: Sequence[int | None], block_size: int = BLOCK_SIZE
+) -> Callable:
     """``jax.vmap(fn, in_axes)`` evaluated block by block (``lax.map`` over blocks).
 
     Same results as the plain ``vmap`` (each rollout is independent); for a batch larger

@@ -12,11 +12,12 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
 from usvjax.backend.context import PLAIN, StepContext
 from usvjax.trajectories import Reference
 from usvjax.validation import as_float_array, broadcast3, check_fields_finite
-from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vec3 import Vec3, Vec3Like, as_vec3
 
 __all__ = [
     "DisturbanceParams",
@@ -66,7 +67,13 @@ def disturbance(
     return params
 
 
-def modelling_uncertainty(eta, eta_dot, ref: Reference, scale, ctx: StepContext = PLAIN) -> Vec3:
+def modelling_uncertainty(
+    eta: Vec3Like,
+    eta_dot: Vec3Like,
+    ref: Reference,
+    scale: Vec3Like,
+    ctx: StepContext = PLAIN,
+) -> Vec3:
     """d_m (44)-(46). The paper prints [d_mx d_my d_my]; the third entry is d_mpsi.
 
     Args:
@@ -98,7 +105,7 @@ _DS_SIN = ((0.2, 0.1, -1.0 / 3.0), (0.3, 0.2, 0.25), (0.5, 0.3, 1.0 / 6.0))  # (
 _DS_COS = ((0.3, 0.3, 0.25), (0.4, 0.1, -1.0 / 6.0), (0.15, 0.2, -1.0 / 3.0))
 
 
-def environmental_force(t, scale, phase) -> Vec3:
+def environmental_force(t: ArrayLike, scale: Vec3Like, phase: ArrayLike) -> Vec3:
     """d_s(t) (47), exactly as printed when ``phase`` is zero. Returns a Vec3.
 
     Args:

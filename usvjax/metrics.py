@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from usvjax.vec3 import Vec3, as_vec3, to_array
 
@@ -115,7 +116,7 @@ def trapezoid_mean(values, dt: float) -> np.ndarray:
     return integral / (n * dt)
 
 
-def miac(e_history, dt: float) -> np.ndarray:
+def miac(e_history: ArrayLike, dt: float) -> np.ndarray:
     """MIAC (48) per axis from an (N+1, 3) history of tracking errors on a uniform grid.
 
     Args:

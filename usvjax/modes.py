@@ -126,7 +126,7 @@ class Sampled:
         return loop.sample_record(t_n, y_n, out, ref, eta_dot)
 
 
-def as_mode(mode, ts=None):
+def as_mode(mode: str | Continuous | Sampled, ts: float | None = None) -> Continuous | Sampled:
     """A mode object from ``"continuous"``, ``"sampled"`` (with ``ts``) or a mode object."""
     if isinstance(mode, (Continuous, Sampled)):
         if ts is not None:
@@ -148,7 +148,13 @@ def grid_size(t_final: float, dt: float, mode="continuous", ts: float | None = N
     return as_mode(mode, ts).periods(t_final, dt)
 
 
-def check_grid(dt, t_final, mode="continuous", ts=None, explicit_horizon: bool = True):
+def check_grid(
+    dt: float,
+    t_final: float,
+    mode: str | Continuous | Sampled = "continuous",
+    ts: float | None = None,
+    explicit_horizon: bool = True,
+) -> Continuous | Sampled:
     """Check the grid of DESIGN.md section 7 before anything is built; return the mode.
 
     An explicit ``t_final`` must be a whole number of periods (``dt``, or ``ts`` when

@@ -9,9 +9,10 @@ sweeps and tuning build their own programs from :func:`~usvjax.rollout.make_roll
 from __future__ import annotations
 
 import functools
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
 from usvjax.backend.compile import jit
 from usvjax.closed_loop import History
@@ -35,7 +36,7 @@ class SimulationResult(NamedTuple):
     history: History | None
 
 
-def initial_state(trajectory: Trajectory | str):
+def initial_state(trajectory: Trajectory | str) -> tuple[jnp.ndarray, jnp.ndarray]:
     """(eta0, eta_dot0) of the paper for a trajectory, as arrays.
 
     Args:
@@ -77,12 +78,12 @@ def simulate(
     controller: Controller | str = "C4",
     trajectory: Trajectory | str = "SET1",
     *,
-    gains=None,
+    gains: Any = None,
     plant: VesselParams | None = None,
     model: VesselParams | None = None,
     dist: DisturbanceParams | None = None,
-    eta0=None,
-    eta_dot0=None,
+    eta0: ArrayLike | None = None,
+    eta_dot0: ArrayLike | None = None,
     dt: float = 1e-3,
     t_final: float | None = None,
     mode: str | Continuous | Sampled = "continuous",

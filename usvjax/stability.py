@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import math
 import warnings
+from typing import Any
 
 import jax
 import jax.flatten_util
@@ -22,6 +23,7 @@ from usvjax.controllers import Controller, get_controller
 from usvjax.disturbances import disturbance
 from usvjax.modes import Continuous, Sampled, as_mode
 from usvjax.trajectories import Trajectory, get_trajectory
+from usvjax.vessel import VesselParams
 
 __all__ = ["StepSizeError", "check_step_size", "closed_loop_eigenvalues"]
 
@@ -51,7 +53,9 @@ def _max_stable_dt(eigs: np.ndarray) -> float:
     return lo
 
 
-def closed_loop_eigenvalues(controller, trajectory, gains, model) -> np.ndarray:
+def closed_loop_eigenvalues(
+    controller: Controller | str, trajectory: Trajectory | str, gains: Any, model: VesselParams
+) -> np.ndarray:
     """Eigenvalues of the closed loop's Jacobian on the reference at t = 0.
 
     Linearised with the nominal model as plant and no disturbance, inside sat's boundary
@@ -83,7 +87,14 @@ def _closed_loop_jacobian(controller: Controller, trajectory: Trajectory):
 
 
 def check_step_size(
-    controller, trajectory, gains, model, dt, mode="continuous", ts=None, warn_only=False
+    controller: Controller | str,
+    trajectory: Trajectory | str,
+    gains: Any,
+    model: VesselParams,
+    dt: float,
+    mode: str | Continuous | Sampled = "continuous",
+    ts: float | None = None,
+    warn_only: bool = False,
 ) -> float:
     """Refuse a dt outside RK4's stability region for the closed loop; return the bound.
 

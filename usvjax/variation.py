@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
 from usvjax.disturbances import DisturbanceParams
 from usvjax.validation import real
@@ -160,7 +161,12 @@ def _one_sample(spec: VariationSpec, nominal: VesselParams, eta0, eta_dot0, key)
 
 
 def sample(
-    spec: VariationSpec, nominal: VesselParams, eta0, eta_dot0, seed: int, indices
+    spec: VariationSpec,
+    nominal: VesselParams,
+    eta0: ArrayLike,
+    eta_dot0: ArrayLike,
+    seed: int,
+    indices: ArrayLike,
 ) -> Samples:
     """Draw the samples ``indices`` (1-D int array) of the sweep with ``seed``.
 

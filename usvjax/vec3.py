@@ -23,11 +23,13 @@ scalar.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from collections.abc import Sequence
+from typing import Any, NamedTuple, Union
 
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
-__all__ = ["Vec3", "as_vec3", "to_array"]
+__all__ = ["Vec3", "Vec3Like", "as_vec3", "to_array"]
 
 
 def _parts(other):
@@ -132,7 +134,11 @@ class Vec3(NamedTuple):
         return [float(c) for c in self]
 
 
-def as_vec3(value) -> Vec3:
+#: What the functions taking a 3-vector accept: a Vec3, or a (3, ...) array or sequence.
+Vec3Like = Union[Vec3, ArrayLike, Sequence[Any]]  # noqa: UP007 (a runtime alias, py3.10)
+
+
+def as_vec3(value: Vec3Like) -> Vec3:
     """``Vec3.of``: accept a ``Vec3``, a sequence of three, or an array with 3 rows."""
     return Vec3.of(value)
 

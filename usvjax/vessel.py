@@ -14,10 +14,11 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
+from jax.typing import ArrayLike
 
 from usvjax.registry import Registry
 from usvjax.validation import as_float_array, check_fields_finite, check_positive
-from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vec3 import Vec3, Vec3Like, as_vec3
 
 __all__ = [
     "VesselParams",
@@ -218,7 +219,7 @@ def rotation(psi: jnp.ndarray) -> jnp.ndarray:
     return jnp.array([[c, -s, zero], [s, c, zero], [zero, zero, one]])
 
 
-def skew_times(r, w) -> Vec3:
+def skew_times(r: ArrayLike, w: Vec3Like) -> Vec3:
     """S(r) w with S(r) = R^T R_dot = [[0,-r,0],[r,0,0],[0,0,0]] (DESIGN.md section 3)."""
     w = as_vec3(w)
     return Vec3(-r * w.y, r * w.x, 0.0 * r)
@@ -324,14 +325,14 @@ def damping_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
 # against the matrix form.
 
 
-def mass_times(p: VesselParams, w) -> Vec3:
+def mass_times(p: VesselParams, w: Vec3Like) -> Vec3:
     """M' w (8)."""
     m11, m22, m23, m32, m33 = _mass_entries(p)
     w = as_vec3(w)
     return Vec3(m11 * w.x, m22 * w.y + m23 * w.z, m32 * w.y + m33 * w.z)
 
 
-def mass_solve(p: VesselParams, w) -> Vec3:
+def mass_solve(p: VesselParams, w: Vec3Like) -> Vec3:
     """M'^-1 w in closed form (surge decoupled, a 2x2 block in sway-yaw)."""
     m11, m22, m23, m32, m33 = _mass_entries(p)
     w = as_vec3(w)
@@ -339,21 +340,23 @@ def mass_solve(p: VesselParams, w) -> Vec3:
     return Vec3(w.x / m11, (m33 * w.y - m23 * w.z) / det, (m22 * w.z - m32 * w.y) / det)
 
 
-def coriolis_times(p: VesselParams, V, w) -> Vec3:
+def coriolis_times(p: VesselParams, V: Vec3Like, w: Vec3Like) -> Vec3:
     """C'(V) w (9)."""
     V, w = as_vec3(V), as_vec3(w)
     c13, c23 = _coriolis_entries(p, V.u, V.v, V.r)
     return Vec3(c13 * w.z, c23 * w.z, -c13 * w.x - c23 * w.y)
 
 
-def damping_times(p: VesselParams, V, w) -> Vec3:
+def damping_times(p: VesselParams, V: Vec3Like, w: Vec3Like) -> Vec3:
     """D'(V) w (10), with the optional nonlinear terms of DESIGN.md section 2."""
     V, w = as_vec3(V), as_vec3(w)
     d11, d22, d23, d32, d33 = _damping_entries(p, V.u, V.v, V.r)
     return Vec3(d11 * w.x, d22 * w.y + d23 * w.z, d32 * w.y + d33 * w.z)
 
 
-def body_acceleration(p: VesselParams, psi, V, tau, d_earth):
+def body_acceleration(
+    p: VesselParams, psi: ArrayLike | Heading, V: Vec3Like, tau: Vec3Like, d_earth: Vec3Like
+) -> Vec3 | jnp.ndarray:
     """V_dot from the body-frame ODE (7): M' V_dot + C'V + D'V = tau + R^T d.
 
     ``d_earth`` is the earth-frame disturbance d_m + d_s added on the right of (12).
@@ -372,7 +375,9 @@ def body_acceleration(p: VesselParams, psi, V, tau, d_earth):
     return V_dot if isinstance(V, Vec3) else jnp.asarray(V_dot)
 
 
-def earth_frame_matrices(p: VesselParams, psi: jnp.ndarray, V: jnp.ndarray):
+def earth_frame_matrices(
+    p: VesselParams, psi: ArrayLike, V: ArrayLike
+) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
     """(M0, C0, D0) of the Lagrange form (12).
 
     ``M0 = R M' R^T``, ``C0 = R (C'(V) - M' S(r)) R^T``, ``D0 = R D' R^T``.

@@ -8,6 +8,7 @@ nozzle angle delta_r. The nozzle lever arm x_delta_r is not printed in the paper
 from __future__ import annotations
 
 import jax.numpy as jnp
+from jax.typing import ArrayLike
 
 __all__ = ["X_DELTA_R", "waterjet_force", "waterjet_allocation"]
 
@@ -15,7 +16,9 @@ __all__ = ["X_DELTA_R", "waterjet_force", "waterjet_allocation"]
 X_DELTA_R = -0.499
 
 
-def waterjet_force(thrust, nozzle_angle, x_delta_r=X_DELTA_R) -> jnp.ndarray:
+def waterjet_force(
+    thrust: ArrayLike, nozzle_angle: ArrayLike, x_delta_r: float = X_DELTA_R
+) -> jnp.ndarray:
     """tau(T, delta_r) of (11), body frame [surge force, sway force, yaw moment].
 
     Args:
@@ -27,7 +30,9 @@ def waterjet_force(thrust, nozzle_angle, x_delta_r=X_DELTA_R) -> jnp.ndarray:
     return jnp.stack([thrust * c, -thrust * s, x_delta_r * thrust * s])
 
 
-def waterjet_allocation(tau, x_delta_r=X_DELTA_R):
+def waterjet_allocation(
+    tau: ArrayLike, x_delta_r: float = X_DELTA_R
+) -> tuple[jnp.ndarray, jnp.ndarray]:
     """(T, delta_r) whose (11) force is closest to ``tau`` in least squares.
 
     With a = T cos(delta_r), b = T sin(delta_r) the map is linear, ``[a, -b, x b]``, so

@@ -9,6 +9,7 @@ LLVM, which cannot use vectors wider than the CPU has. Other backends get no opt
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
 import jax
 
@@ -23,7 +24,7 @@ def compiler_options() -> dict:
     return {}
 
 
-def jit(fn, **kwargs):
+def jit(fn: Callable, **kwargs) -> Callable:
     """``jax.jit(fn, **kwargs)`` with :func:`compiler_options`.
 
     Args:

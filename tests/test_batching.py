@@ -306,3 +306,24 @@ def test_checkpoint_saves_the_guard_flag_and_keeps_the_gradient(monkeypatch):
     _assert_same_gradient(grad_recomputed, grad)
     # the saved flag spares the reverse loop the finiteness test of every state leaf
     assert text.count(" is-finite(") < text_recomputed.count(" is-finite(")
+
+
+def test_generic_devices_give_the_cpu_devices_numbers():
+    """The plain formulation a GPU or TPU gets (jnp sin/cos, no fusion boundaries) gives
+    the numbers of the XLA:CPU devices, to the trig's rounding."""
+    # the batch of test_vmap_over_plant_parameters: its CPU program is compiled once
+    rollout, gains, v, dist, eta0, eta_dot0 = _setup()
+    generic = usvjax.make_rollout("C4", "SET1", dt=DT, t_final=T_FINAL, backend="gpu")
+    assert (rollout.devices, generic.devices) == ("cpu", "generic")
+    plants = _stack([v._replace(m=v.m * s, N_r=v.N_r * (2 - s)) for s in (0.8, 1.0, 1.2)])
+    in_axes = (None, 0, None, None, None, None)
+    args = (gains, plants, v, dist, eta0, eta_dot0)
+    cpu_fn, generic_fn = (jax.jit(jax.vmap(r, in_axes=in_axes)) for r in (rollout, generic))
+    a, b = cpu_fn(*args), generic_fn(*args)
+    np.testing.assert_allclose(b.miac, a.miac, rtol=1e-11, atol=0)
+    np.testing.assert_allclose(b.mean_abs_tau, a.mean_abs_tau, rtol=1e-11, atol=0)
+
+    def conds(fn):  # lax.cond lowers to stablehlo.case
+        return fn.lower(*args).as_text().count("stablehlo.case")
+
+    assert conds(cpu_fn) > 0 and conds(generic_fn) == 0

@@ -67,8 +67,10 @@ def test_no_diary_text_anywhere():
 
 
 #: A benchmark figure in code (throughputs, speed-ups): they belong in benchmarks/README.md.
-FIGURE = re.compile(r"\d(\.\d+)?e\d+ (rollout-)?steps/s|\d+(\.\d+)? ?% (faster|slower)|"
-                    r"\d+(\.\d+)?x (faster|slower)|\d(\.\d+)?e\d+ ?-> ?\d")  # fmt: skip
+FIGURE = re.compile(
+    r"\d(\.\d+)?e\d+ (rollout-)?steps/s|\d+(\.\d+)? ?% (faster|slower)|"
+    r"\d+(\.\d+)?x (faster|slower)|\d(\.\d+)?e\d+ ?-> ?\d|\d+k ?-> ?\d+k"
+)
 
 
 def test_no_benchmark_figures_in_code():

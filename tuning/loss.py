@@ -17,6 +17,7 @@ mean of the worst ``ceil(alpha * batch)`` samples (conditional value at risk).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass, replace
 from typing import NamedTuple
@@ -29,7 +30,7 @@ from jax.sharding import Mesh, PartitionSpec
 from tuning.space import GainSpace
 from usvjax import jit
 from usvjax.modes import check_grid
-from usvjax.rollout import make_rollout
+from usvjax.rollout import Rollout, make_rollout
 from usvjax.trajectories import get_trajectory
 from usvjax.validation import real
 from usvjax.variation import Samples, VariationSpec, sample
@@ -93,17 +94,8 @@ def draw_batch(scenario: Scenario, seed: int, size: int) -> Samples:
     )
 
 
-def _batched_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool):
-    """``rollout(gains, plants, model, dists, eta0s, eta_dot0s)`` over a batch of samples.
-
-    The gains are copied to every batch member (``in_axes=0``), not shared
-    (``in_axes=None``): a shared input's cotangent is a sum over the batch at every use in
-    every step of the reverse pass (~180 small reductions per C4 step), and XLA fused
-    the work feeding each of them separately. Per-member copies accumulate elementwise
-    and are summed once, after the scan. Measured on the compiled C4 value-and-grad (64
-    SET1 rollouts): 93k -> 49k fused operations per reverse step.
-    """
-    rollout = make_rollout(
+def _scenario_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool) -> Rollout:
+    return make_rollout(
         space.controller,
         scenario.trajectory,
         dt=scenario.dt,
@@ -113,6 +105,17 @@ def _batched_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool
         abs_smoothing=eps,
         checkpoint=checkpoint,
     )
+
+
+def _batched(rollout: Rollout):
+    """``run(gains, plants, model, dists, eta0s, eta_dot0s)`` over a batch of samples.
+
+    The gains are copied to every batch member (``in_axes=0``), not shared
+    (``in_axes=None``): a shared input's cotangent is a sum over the batch at every use in
+    every step of the reverse pass, and XLA fused the work feeding each of them
+    separately. Per-member copies accumulate elementwise and are summed once, after the
+    scan (the operation counts are in benchmarks/README.md).
+    """
     batched = jax.vmap(rollout, in_axes=(0, 0, None, 0, 0, 0))
     devices = jax.local_devices()
     P = PartitionSpec
@@ -134,6 +137,23 @@ def _batched_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool
         return fn(copies, plants, model, dists, eta0s, eta_dot0s)
 
     return run
+
+
+def _batched_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool):
+    return _batched(_scenario_rollout(space, scenario, eps, checkpoint))
+
+
+@functools.lru_cache(maxsize=16)
+def _exact_program(rollout: Rollout, devices: tuple):
+    # One compiled exact-metrics program per configuration (a Rollout compares by
+    # value): make_loss and every evaluate() of a run, before and after, share it.
+    return jit(_batched(rollout))
+
+
+def _exact(space: GainSpace, scenario: Scenario):
+    return _exact_program(
+        _scenario_rollout(space, scenario, None, False), tuple(jax.local_devices())
+    )
 
 
 def make_loss(
@@ -170,7 +190,7 @@ def make_loss(
     for w_j in weights:
         real(w_j, "weights", nonnegative=True)
     model = make_vessel(scenario.preset)
-    exact = jit(_batched_rollout(space, scenario, None, False))
+    exact = _exact(space, scenario)
     m0 = exact(space.base, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
     if bool(np.any(np.asarray(m0.diverged))):
         raise ValueError("the initial gains diverge on part of the training batch")
@@ -216,7 +236,7 @@ def evaluate(space: GainSpace, scenario: Scenario, batch: Samples, theta) -> dic
         theta: the unconstrained gains.
     """
     model = make_vessel(scenario.preset)
-    fn = jit(_batched_rollout(space, scenario, None, False))
+    fn = _exact(space, scenario)
     m = fn(
         space.to_gains(jnp.asarray(theta)),
         batch.plant,

@@ -141,6 +141,24 @@ def _load_state(path: Path, theta0, opt_state0, manifest):
     return jnp.asarray(theta), opt_state, history, iteration, wall
 
 
+def _jitted_value_and_grad(loss_fn):
+    """``jit(value_and_grad(loss_fn))``, built once per loss function.
+
+    A resumed or repeated run on the same loss then traces and compiles nothing again.
+    Kept on the function itself (a cycle the garbage collector frees with it), not in a
+    global cache that would keep every loss and its batch alive.
+    """
+    cached = getattr(loss_fn, "_usvjax_value_and_grad", None)
+    if cached is not None:
+        return cached
+    value_and_grad = jit(jax.value_and_grad(loss_fn, has_aux=True))
+    try:
+        loss_fn._usvjax_value_and_grad = value_and_grad
+    except (AttributeError, TypeError):  # a callable without a __dict__: no cache
+        pass
+    return value_and_grad
+
+
 def adam_tune(
     loss_fn,
     theta0,
@@ -182,7 +200,7 @@ def adam_tune(
     cfg.validate()
     schedule = optax.cosine_decay_schedule(cfg.lr, cfg.iters, alpha=cfg.final_lr_fraction)
     opt = optax.chain(optax.clip_by_global_norm(cfg.clip_norm), optax.adam(schedule))
-    value_and_grad = jit(jax.value_and_grad(loss_fn, has_aux=True))
+    value_and_grad = _jitted_value_and_grad(loss_fn)
     theta = jnp.asarray(theta0)
     opt_state = opt.init(theta)
     history = TuneHistory("adam")

@@ -12,14 +12,27 @@ from collections.abc import Callable, Sequence
 import jax
 import jax.numpy as jnp
 
-__all__ = ["batch_rollouts", "BLOCK_SIZE"]
+from usvjax.backend.context import devices_for
+
+__all__ = ["batch_rollouts", "default_block_size", "BLOCK_SIZE"]
 
 #: Rollouts advanced together by :func:`batch_rollouts`.
 BLOCK_SIZE = 256
 
 
+def default_block_size(backend: str | None = None) -> int | None:
+    """:data:`BLOCK_SIZE` on XLA:CPU; None (one ``vmap`` over the batch) elsewhere.
+
+    A GPU or TPU wants the whole batch in one kernel: blocks would run one after another.
+
+    Args:
+        backend: a JAX platform name, or None for JAX's default backend.
+    """
+    return BLOCK_SIZE if devices_for(backend) == "cpu" else None
+
+
 def batch_rollouts(
-    fn: Callable, in_axes: Sequence[int | None], block_size: int = BLOCK_SIZE
+    fn: Callable, in_axes: Sequence[int | None], block_size: int | None = BLOCK_SIZE
 ) -> Callable:
     """``jax.vmap(fn, in_axes)`` evaluated block by block (``lax.map`` over blocks).
 
@@ -31,10 +44,11 @@ def batch_rollouts(
     Args:
         fn: the function of one rollout.
         in_axes: per argument, 0 (batched on axis 0) or None (shared).
-        block_size: rollouts per block, > 0.
+        block_size: rollouts per block, > 0; None for one plain ``vmap``
+            (:func:`default_block_size` picks per backend).
     """
-    if not (isinstance(block_size, int) and block_size > 0):
-        raise ValueError(f"block_size must be a positive integer, got {block_size!r}")
+    if block_size is not None and not (isinstance(block_size, int) and block_size > 0):
+        raise ValueError(f"block_size must be a positive integer or None, got {block_size!r}")
     if any(a not in (0, None) for a in in_axes):
         raise ValueError(f"batch_rollouts supports in_axes of 0 or None, got {in_axes!r}")
     vf = jax.vmap(fn, in_axes=in_axes)
@@ -42,7 +56,7 @@ def batch_rollouts(
     def run(*args):
         mapped = [a for a, ax in zip(args, in_axes, strict=True) if ax == 0]
         n = jax.tree_util.tree_leaves(mapped)[0].shape[0]
-        if n <= block_size:
+        if block_size is None or n <= block_size:
             return vf(*args)
         n_blocks = -(-n // block_size)
         pad = n_blocks * block_size - n

@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from usvjax.backend.context import PLAIN, StepContext
+from usvjax.backend.context import GENERIC, PLAIN, StepContext
 from usvjax.controllers.base import Controller
 from usvjax.disturbances import (
     DisturbanceParams,
@@ -103,6 +103,9 @@ class ClosedLoop(NamedTuple):
             XLA:CPU) or :data:`~usvjax.backend.PLAIN`.
         ds_phase_trig: cos and sin of d_s's phases (47), time-invariant, so computed
             once per rollout (:meth:`build`), not per evaluation.
+        devices: ``"cpu"`` (the XLA:CPU devices) or ``"generic"`` (the plain
+            formulation, :data:`~usvjax.backend.GENERIC`); see
+            :func:`~usvjax.backend.devices_for`.
     """
 
     controller: Controller
@@ -113,15 +116,20 @@ class ClosedLoop(NamedTuple):
     dist: DisturbanceParams
     boundaries: bool = True
     ds_phase_trig: Any = None
+    devices: str = "cpu"
 
     @classmethod
-    def build(cls, controller, trajectory, gains, plant, model, dist, boundaries=True):
+    def build(
+        cls, controller, trajectory, gains, plant, model, dist, boundaries=True, devices="cpu"
+    ):
         """The loop, with its time-invariant terms computed (call it outside the scan)."""
         trig = (jnp.cos(dist.ds_phase), jnp.sin(dist.ds_phase))
-        return cls(controller, trajectory, gains, plant, model, dist, boundaries, trig)
+        return cls(controller, trajectory, gains, plant, model, dist, boundaries, trig, devices)
 
     def context(self, t) -> StepContext:
         """The context of an evaluation at time ``t``."""
+        if self.devices == "generic":
+            return GENERIC
         return StepContext(t) if self.boundaries else PLAIN
 
     def plant_forces(self, t, eta, eta_dot, ref, ctx: StepContext):

@@ -18,6 +18,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from usvjax.backend.context import devices_for
 from usvjax.closed_loop import ClosedLoop, initial_loop_state, split_per_axis_gains
 from usvjax.controllers import Controller, get_controller
 from usvjax.metrics import Metrics, finish_metrics
@@ -47,6 +48,8 @@ class Rollout:
         substeps: RK4 steps per period (``ts / dt``, or 1).
         history, divergence_threshold, abs_smoothing, checkpoint, fusion_boundaries:
             as in :func:`make_rollout`.
+        devices: ``"cpu"`` or ``"generic"``, the performance devices
+            (:func:`~usvjax.backend.devices_for`).
     """
 
     controller: Controller
@@ -61,6 +64,7 @@ class Rollout:
     abs_smoothing: tuple[float, float, float] | None = None
     checkpoint: bool = False
     fusion_boundaries: bool = True
+    devices: str = "cpu"
 
     def __call__(self, gains, plant, model, dist, eta0, eta_dot0) -> Any:
         """Metrics (and with ``history`` the :data:`~usvjax.closed_loop.History`).
@@ -82,8 +86,9 @@ class Rollout:
         ref0 = self.trajectory(jnp.zeros((), dtype))
         y0 = initial_loop_state(self.controller, gains, model, ref0, eta0, eta_dot0)
         loop = ClosedLoop.build(
-            self.controller, self.trajectory, gains, plant, model, dist, self.fusion_boundaries
-        )
+            self.controller, self.trajectory, gains, plant, model, dist,
+            self.fusion_boundaries, self.devices,
+        )  # fmt: skip
         opts = Options(
             dtype, self.history, self.divergence_threshold, self.abs_smoothing, self.checkpoint
         )
@@ -114,6 +119,7 @@ def make_rollout(
     checkpoint: bool = False,
     fusion_boundaries: bool = True,
     allow_float32: bool = False,
+    backend: str | None = None,
 ) -> Rollout:
     """Build ``rollout(gains, plant, model, disturbance, eta0, eta_dot0)``, pure and unjitted.
 
@@ -143,6 +149,9 @@ def make_rollout(
             turns them off.
         allow_float32: run a controller whose float32 results are wrong
             (``Controller.float32_ok`` false) without ``jax_enable_x64`` anyway.
+        backend: the platform the rollout is built for ("cpu", "gpu", "tpu"), which
+            picks its performance devices (:func:`~usvjax.backend.devices_for`); None for
+            JAX's default backend.
 
     Returns:
         A :class:`Rollout`; calling it gives :class:`~usvjax.metrics.Metrics`, or
@@ -175,4 +184,5 @@ def make_rollout(
     return Rollout(
         controller, trajectory, mode, float(dt), t_final, n_steps, substeps, bool(history),
         float(divergence_threshold), eps, bool(checkpoint), bool(fusion_boundaries),
+        devices_for(backend),
     )  # fmt: skip

@@ -38,7 +38,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from usvjax import sweep_store
 from usvjax._version import __version__
 from usvjax.backend import jit
-from usvjax.batching import batch_rollouts
+from usvjax.batching import batch_rollouts, default_block_size
 from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams
 from usvjax.gainfile import gains_to_json, resolve_gains, validate_gain_overrides
@@ -236,7 +236,9 @@ def _build(cfg: SweepConfig, mesh: Mesh):
     for name in cfg.controllers:
         gains, rollout = cfg.rollout_of(name)
         # block by block: a device's chunk runs as L2-sized blocks of rollouts
-        batched = batch_rollouts(rollout, in_axes=(None, 0, None, 0, 0, 0))
+        batched = batch_rollouts(
+            rollout, in_axes=(None, 0, None, 0, 0, 0), block_size=default_block_size()
+        )
         # shard_map: each device compiles the very program a single device would run on
         # one chunk, so results are bitwise independent of the device count.
         P = PartitionSpec

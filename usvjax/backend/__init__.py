@@ -9,11 +9,17 @@ readably; how they run fast lives here and only here:
 - :mod:`usvjax.backend.trig`: float64 sin/cos as vectorisable polynomials;
 - :mod:`usvjax.backend.compile`: ``jit`` with the backend's compiler options.
 
+The CPU devices apply only on XLA:CPU (:func:`devices_for`): on a GPU or TPU a rollout
+gets :data:`GENERIC`, the plain formulation (``jnp`` trig, no boundaries), and ``jit``
+passes no compiler options.
+
 The structure-of-arrays :class:`~usvjax.vec3.Vec3` is the one device the equations see,
 as their vector type (with frame-named accessors).
 """
 
 from usvjax.backend.compile import compiler_options, jit
-from usvjax.backend.context import PLAIN, StepContext
+from usvjax.backend.context import GENERIC, PLAIN, GenericContext, StepContext, devices_for
 
-__all__ = ["PLAIN", "StepContext", "compiler_options", "jit"]
+__all__ = [
+    "GENERIC", "PLAIN", "GenericContext", "StepContext", "compiler_options", "devices_for", "jit",
+]  # fmt: skip

@@ -20,11 +20,13 @@ from __future__ import annotations
 
 from typing import Any
 
+import jax.numpy as jnp
+
 from usvjax.backend.fusion import materialize, materialize_cotangent
 from usvjax.backend.trig import sin_cos
 from usvjax.vessel import Heading
 
-__all__ = ["StepContext", "PLAIN"]
+__all__ = ["StepContext", "GenericContext", "PLAIN", "GENERIC", "devices_for"]
 
 
 class StepContext:
@@ -65,3 +67,51 @@ class StepContext:
 
 #: No boundaries: for a single rollout, for tests, and outside ``jit``.
 PLAIN = StepContext()
+
+
+class GenericContext(StepContext):
+    """The plain formulation: ``jnp`` sin/cos and no sharing devices.
+
+    For GPU and TPU, where sin/cos are native vector instructions and a ``lax.cond``
+    boundary would split every step into many small kernels instead of saving work.
+    The numbers equal the CPU devices' to rounding (the trig differs by <= 2 ulp).
+    """
+
+    __slots__ = ()
+
+    @property
+    def boundaries(self) -> bool:
+        return False
+
+    def heading(self, psi) -> Heading:
+        return Heading.of(psi)
+
+    def sin_cos(self, x):
+        return jnp.sin(x), jnp.cos(x)
+
+    def share(self, tree):
+        return tree
+
+    def share_cotangent(self, tree):
+        return tree
+
+
+#: The plain formulation (see :class:`GenericContext`).
+GENERIC = GenericContext()
+
+
+def devices_for(backend: str | None = None) -> str:
+    """Which performance devices a backend gets: ``"cpu"`` (fusion boundaries,
+    polynomial trig) on XLA:CPU, ``"generic"`` (the plain formulation) elsewhere.
+
+    Args:
+        backend: a JAX platform name ("cpu", "gpu", "cuda", "rocm", "tpu"), ``"generic"``,
+            or None for JAX's default backend.
+    """
+    if backend is None:
+        import jax
+
+        backend = jax.default_backend()
+    if not isinstance(backend, str):
+        raise ValueError(f"backend must be a platform name, got {backend!r}")
+    return "cpu" if backend.lower() == "cpu" else "generic"

@@ -105,10 +105,11 @@ def test_new_gain_values_do_not_recompile():
 
 
 def test_metrics_only_equals_history_trapezoid():
-    res = usvjax.simulate("C4", "SET2", dt=DT, t_final=12.0, history=True)
-    metrics_only = usvjax.simulate("C4", "SET2", dt=DT, t_final=12.0, history=False).metrics
+    # past SET2's joint T1 = 10; the metrics-only program is test_numpy_reference's
+    res = usvjax.simulate("C4", "SET2", dt=DT, t_final=14.0, history=True)
+    metrics_only = usvjax.simulate("C4", "SET2", dt=DT, t_final=14.0, history=False).metrics
     hist = res.history
-    assert hist.t.shape[0] == round(12.0 / DT) + 1
+    assert hist.t.shape[0] == round(14.0 / DT) + 1
     np.testing.assert_allclose(usvjax.miac(hist.e, DT), metrics_only.miac, rtol=1e-12)
     np.testing.assert_allclose(res.metrics.miac, metrics_only.miac, rtol=1e-14)
     np.testing.assert_allclose(np.max(np.abs(hist.e), axis=0), metrics_only.max_abs_e, rtol=1e-14)
@@ -117,10 +118,12 @@ def test_metrics_only_equals_history_trapezoid():
     )
 
 
-@pytest.mark.parametrize("n", [5, pytest.param(8, marks=pytest.mark.slow)])
-def test_batch_rollouts_in_blocks_equals_vmap(n):
+@pytest.mark.parametrize(
+    "ctrl,n", [("C2", 5), pytest.param("C4", 8, marks=pytest.mark.slow)]
+)  # fmt: skip
+def test_batch_rollouts_in_blocks_equals_vmap(ctrl, n):
     """Blocks of 4 (with padding when n is not a multiple) give the plain vmap's numbers."""
-    rollout, gains, v, dist, eta0, eta_dot0 = _setup("C4", "SET2")
+    rollout, gains, v, dist, eta0, eta_dot0 = _setup(ctrl, "SET2")
     plants = [v._replace(m=v.m * (0.9 + 0.05 * i)) for i in range(n)]
     stacked = _stack(plants)
     in_axes = (None, 0, None, None, None, None)
@@ -308,6 +311,7 @@ def test_checkpoint_saves_the_guard_flag_and_keeps_the_gradient(monkeypatch):
     assert text.count(" is-finite(") < text_recomputed.count(" is-finite(")
 
 
+@pytest.mark.slow
 def test_generic_devices_give_the_cpu_devices_numbers():
     """The plain formulation a GPU or TPU gets (jnp sin/cos, no fusion boundaries) gives
     the numbers of the XLA:CPU devices, to the trig's rounding."""
@@ -318,12 +322,10 @@ def test_generic_devices_give_the_cpu_devices_numbers():
     plants = _stack([v._replace(m=v.m * s, N_r=v.N_r * (2 - s)) for s in (0.8, 1.0, 1.2)])
     in_axes = (None, 0, None, None, None, None)
     args = (gains, plants, v, dist, eta0, eta_dot0)
-    cpu_fn, generic_fn = (jax.jit(jax.vmap(r, in_axes=in_axes)) for r in (rollout, generic))
-    a, b = cpu_fn(*args), generic_fn(*args)
+    cpu, gen = (jax.jit(jax.vmap(r, in_axes=in_axes)).lower(*args) for r in (rollout, generic))
+    a, b = cpu.compile()(*args), gen.compile()(*args)
     np.testing.assert_allclose(b.miac, a.miac, rtol=1e-11, atol=0)
     np.testing.assert_allclose(b.mean_abs_tau, a.mean_abs_tau, rtol=1e-11, atol=0)
-
-    def conds(fn):  # lax.cond lowers to stablehlo.case
-        return fn.lower(*args).as_text().count("stablehlo.case")
-
-    assert conds(cpu_fn) > 0 and conds(generic_fn) == 0
+    # the boundaries are lax.conds (stablehlo.case); the plain formulation has none
+    assert cpu.as_text().count("stablehlo.case") > 0
+    assert gen.as_text().count("stablehlo.case") == 0

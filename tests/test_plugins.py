@@ -93,7 +93,8 @@ def test_controller_declarations_are_checked():
 
 
 def test_pd_plugin_in_reproduce_tables_and_json(pd_registered, tmp_path, capsys):
-    args = ["reproduce", "--controllers", "C2,PD", "--t-final", "0.5", "--dt", "5e-3",
+    # C2's programs are those of test_cli.py's reproduce test (gains are arguments)
+    args = ["reproduce", "--controllers", "C2,PD", "--t-final", "3", "--dt", "2e-3",
             "--no-figures", "--json", "--out", str(tmp_path)]  # fmt: skip
     assert main(args) == 0
     miac = json.loads(capsys.readouterr().out)

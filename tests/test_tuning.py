@@ -2,7 +2,6 @@
 
 import json
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -25,11 +24,23 @@ def small_loss():
     return space, batch, loss_fn, info
 
 
+def _value_and_grad(loss_fn):
+    """The compiled ``value_and_grad`` adam_tune uses on this loss: one program for every
+    test of this module (the loss value, its parts and its gradient)."""
+    from tuning.optimise import _jitted_value_and_grad
+
+    return _jitted_value_and_grad(loss_fn)
+
+
 def test_gradient_matches_central_differences(small_loss):
     space, _, loss_fn, _ = small_loss
     theta = space.initial() + 0.05 * jnp.sin(jnp.arange(space.size))  # a generic point
-    f = jax.jit(lambda th: loss_fn(th)[0])
-    grad = np.asarray(jax.jit(jax.grad(lambda th: loss_fn(th)[0]))(theta))
+    vg = _value_and_grad(loss_fn)
+
+    def f(th):
+        return vg(th)[0][0]
+
+    grad = np.asarray(vg(theta)[1])
     labels = space.labels()
     checked = 0
     for name in ("K[x]", "Kv[y]", "xi[psi]", "H[x]", "delta"):
@@ -44,14 +55,14 @@ def test_gradient_matches_central_differences(small_loss):
 
 def test_smoothed_miac_within_one_percent(small_loss):
     space, _, loss_fn, _ = small_loss
-    _, parts = loss_fn(space.initial())
+    (_, parts), _ = _value_and_grad(loss_fn)(space.initial())
     ratio = np.asarray(parts.smooth_miac) / np.asarray(parts.miac)
     assert np.all((ratio > 0.99) & (ratio <= 1.0))
 
 
 def test_initial_loss_is_normalised(small_loss):
     space, _, loss_fn, info = small_loss
-    loss, _ = loss_fn(space.initial())
+    (loss, _), _ = _value_and_grad(loss_fn)(space.initial())
     # three tracking terms at ~1 (smoothing takes <= 1 %) plus the effort term at 1
     assert 3.95 < float(loss) <= 4.0 + 1e-12
     assert all(e > 0 for e in info["eps"])

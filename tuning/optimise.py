@@ -221,7 +221,10 @@ def adam_tune(
         history.record(it, wall, (it + 1) * batch_size, loss, theta, gnorm)
         if math.isfinite(loss) and math.isfinite(gnorm):
             updates, opt_state = opt.update(grad, opt_state, theta)
-            theta = optax.apply_updates(theta, updates)
+            # back to a plain array: the gradient of a loss sharded over devices carries
+            # the mesh in its type, and a theta of that type made value_and_grad trace
+            # and compile a second time at the second iteration
+            theta = jnp.asarray(np.asarray(optax.apply_updates(theta, updates)))
         else:
             history.rejected += 1
         if progress:

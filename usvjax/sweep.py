@@ -23,6 +23,7 @@ or ``usvjax sweep ... --coordinator 127.0.0.1:12355 --num-processes 2 --process-
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
@@ -220,13 +221,34 @@ def _flatten_samples(s) -> dict[str, np.ndarray]:
     return flat
 
 
+@functools.lru_cache(maxsize=16)
+def _runner(rollout, mesh: Mesh, block_size: int | None):
+    """The jitted chunk program of one rollout configuration, built once per process
+    (a Rollout compares by value): a resumed or repeated sweep traces nothing again."""
+    # block by block: a device's chunk runs as L2-sized blocks of rollouts
+    batched = batch_rollouts(rollout, in_axes=(None, 0, None, 0, 0, 0), block_size=block_size)
+    # shard_map: each device compiles the very program a single device would run on
+    # one chunk, so results are bitwise independent of the device count.
+    P = PartitionSpec
+    per_device = jax.shard_map(
+        batched,
+        mesh=mesh,
+        in_specs=(P(), P("batch"), P(), P("batch"), P("batch"), P("batch")),
+        out_specs=P("batch"),
+        check_vma=False,
+    )
+    batch, repl = NamedSharding(mesh, P("batch")), NamedSharding(mesh, P())
+    return jit(
+        per_device, in_shardings=(repl, batch, repl, batch, batch, batch), out_shardings=batch
+    )
+
+
 def _build(cfg: SweepConfig, mesh: Mesh):
     """Jitted sampler and per-controller batched rollouts, sharded over ``mesh``."""
     traj = get_trajectory(cfg.trajectory)
     nominal = make_vessel(cfg.preset)
     eta0, eta_dot0 = (jnp.asarray(traj.eta0, float), jnp.asarray(traj.eta_dot0, float))
     batch = NamedSharding(mesh, PartitionSpec("batch"))
-    repl = NamedSharding(mesh, PartitionSpec())
 
     @jax.jit
     def draw(indices):
@@ -235,23 +257,7 @@ def _build(cfg: SweepConfig, mesh: Mesh):
     runners = {}
     for name in cfg.controllers:
         gains, rollout = cfg.rollout_of(name)
-        # block by block: a device's chunk runs as L2-sized blocks of rollouts
-        batched = batch_rollouts(
-            rollout, in_axes=(None, 0, None, 0, 0, 0), block_size=default_block_size()
-        )
-        # shard_map: each device compiles the very program a single device would run on
-        # one chunk, so results are bitwise independent of the device count.
-        P = PartitionSpec
-        per_device = jax.shard_map(
-            batched,
-            mesh=mesh,
-            in_specs=(P(), P("batch"), P(), P("batch"), P("batch"), P("batch")),
-            out_specs=P("batch"),
-            check_vma=False,
-        )
-        fn = jit(
-            per_device, in_shardings=(repl, batch, repl, batch, batch, batch), out_shardings=batch
-        )
+        fn = _runner(rollout, mesh, default_block_size())
         runners[name] = (fn, gains, rollout.n_steps * rollout.substeps)
     return draw, runners, nominal, batch
 

@@ -48,7 +48,7 @@ def _tracked_text_files():
 
 #: Development-diary phrases: the repo speaks of the project, not of how it was written.
 DIARY = re.compile(
-    r"not implemented yet|later issues?\b|not re-run|\bnot yet\b|\bsession\b|"
+    r"not\s+implemented\s+yet|later\s+issues?\b|not\s+re-run|\bnot\s+yet\b|\bsession\b|"
     r"\bthe (third|fourth|fifth|sixth|seventh|eighth|ninth|tenth) (work|period|pass|round)\b|"
     r"first recorded",
     re.IGNORECASE,

@@ -32,7 +32,7 @@ from usvjax.integrator import rk4_step_with_breaks
 from usvjax.metrics import init_accumulator, update_accumulator
 from usvjax.validation import real
 
-__all__ = ["Continuous", "Sampled", "MODES", "MAX_STEPS", "as_mode", "check_grid", "grid_size"]
+__all__ = ["Continuous", "Sampled", "MODES", "MAX_STEPS", "as_mode", "check_grid"]
 
 MODES = ("continuous", "sampled")
 
@@ -53,8 +53,6 @@ class Options(NamedTuple):
 @dataclass(frozen=True)
 class Continuous:
     """The controller inside the right-hand side; one RK4 step of ``dt`` per period."""
-
-    name = "continuous"
 
     def periods(self, t_final: float, dt: float) -> tuple[int, int]:
         """(number of periods, fine steps per period)."""
@@ -87,7 +85,6 @@ class Sampled:
     """
 
     ts: float
-    name = "sampled"
 
     def periods(self, t_final: float, dt: float) -> tuple[int, int]:
         return int(round(t_final / self.ts)), int(round(self.ts / dt))
@@ -141,11 +138,6 @@ def as_mode(mode: str | Continuous | Sampled, ts: float | None = None) -> Contin
     if ts is None:
         raise ValueError("sampled mode needs a positive sample time ts, got None")
     return Sampled(real(ts, "ts (sample time)", positive=True))
-
-
-def grid_size(t_final: float, dt: float, mode="continuous", ts: float | None = None):
-    """(number of periods, fine steps per period) of DESIGN.md section 7."""
-    return as_mode(mode, ts).periods(t_final, dt)
 
 
 def check_grid(

@@ -90,12 +90,6 @@ class Registry(Mapping, Generic[T]):
                     stacklevel=2,
                 )
 
-    def get(self, name, default=None):
-        try:
-            return self[name]
-        except KeyError:
-            return default
-
     def lookup(self, name) -> T:
         """The object named ``name``; an instance of the type passes through.
 

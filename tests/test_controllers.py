@@ -11,12 +11,13 @@ from usvjax.controllers.smc import SMCState, saturation
 from usvjax.vec3 import Vec3
 
 
-def _random_loop_state(rng, n_nodes=5):
-    eta = Vec3.of(rng.normal(size=3) * [0.05, 0.05, 0.02] + [15.0, 3.0, np.pi / 2])
+def _random_loop_state(rng, ref, n_nodes=5):
+    """A random state near ``ref``: the loop's state (with e = eta - eta_d) and eta."""
+    eta = Vec3.of(rng.normal(size=3) * [0.05, 0.05, 0.02] + np.asarray(ref.eta_d))
     V = Vec3.of(rng.normal(size=3) * [0.3, 0.3, 0.1] + [4.5, 0.0, 0.0])
     W_hat = Vec3.of(rng.normal(size=(n_nodes, 3)).T)  # rows (3, n) of the node columns
     ctrl = SMCState(Vec3.of(rng.normal(size=3) * 20), W_hat)
-    return LoopState(eta, V, ctrl)
+    return LoopState(eta - ref.eta_d, V, ctrl), eta
 
 
 def _as_arrays(tree):
@@ -40,14 +41,15 @@ def test_sliding_dynamics_eq39(ctrl):
     f = closed_loop_rhs(controller, usvjax.SET2, g, v, v, usvjax.disturbance())
     for _ in range(10):
         t = jnp.asarray(rng.uniform(0.5, 9.5))
-        y = _random_loop_state(rng)
+        y, eta = _random_loop_state(rng, usvjax.SET2(t))
         dy, rec = f(t, y)
         rec, ref = _as_arrays(rec), _as_arrays(usvjax.SET2(t))
-        eta, V, V_dot = jnp.asarray(y.eta), jnp.asarray(y.V), jnp.asarray(dy.V)
+        eta, V, V_dot = jnp.asarray(eta), jnp.asarray(y.V), jnp.asarray(dy.V)
         R = vm.rotation(eta[2])
         eta_dot = R @ V
         eta_ddot = R @ (V_dot + vm.rotation_rate_skew(V[2]) @ V)
         e, e_dot = eta - ref.eta_d, eta_dot - ref.eta_d_dot
+        np.testing.assert_allclose(jnp.asarray(dy.e), e_dot, rtol=1e-12, atol=1e-12)
         s = g.K * e + e_dot
         s_dot = g.K * e_dot + eta_ddot - ref.eta_d_ddot
         M0, C0, _ = vm.earth_frame_matrices(v, eta[2], V)
@@ -77,10 +79,10 @@ def test_observer_error_dynamics_eq35():
     f = closed_loop_rhs(controller, usvjax.SET1, g, v, v, usvjax.disturbance())
     for _ in range(10):
         t = jnp.asarray(rng.uniform(0, 40))
-        y = _random_loop_state(rng)
+        y, eta = _random_loop_state(rng, usvjax.SET1(t))
         dy, rec = f(t, y)
         rec = _as_arrays(rec)
-        eta, V, V_dot = jnp.asarray(y.eta), jnp.asarray(y.V), jnp.asarray(dy.V)
+        eta, V, V_dot = jnp.asarray(eta), jnp.asarray(y.V), jnp.asarray(dy.V)
         R = vm.rotation(eta[2])
         eta_ddot = R @ (V_dot + vm.rotation_rate_skew(V[2]) @ V)
         d_hat_dot = jnp.asarray(dy.ctrl.Z) + eta_ddot / g.H
@@ -101,8 +103,11 @@ def test_observer_starts_at_zero_and_rbf_weights_at_zero():
 
 
 def test_pid_pushes_back():
-    """An error ahead in x (earth frame) gives a surge force backwards at psi = 0."""
-    ref = usvjax.Reference(jnp.zeros(3), jnp.zeros(3), jnp.zeros(3), jnp.zeros(()))
+    """An error ahead in x (earth frame) gives a surge force backwards at psi = 0.
+
+    The reference is at rest at the origin, so e = eta and e_dot = eta_dot."""
+    zero = Vec3.of(jnp.zeros(3))
+    ref = usvjax.Reference(zero, zero, zero, jnp.zeros(()))
     g = usvjax.pid_gains()
     state = usvjax.PID.init(g, None, ref, jnp.zeros(3), jnp.zeros(3))
     out, d_state = usvjax.PID.law(
@@ -138,14 +143,16 @@ def test_rbf_estimate_and_adaptive_law_eq24_eq30():
 
     rng = np.random.default_rng(3)
     g = usvjax.smc_gains(K=[8.0, 10.0, 12.0], delta=0.3)
-    y = _random_loop_state(rng)
     ref = usvjax.SET1(2.5)
+    y, eta = _random_loop_state(rng, ref)
     eta_dot = Vec3.of(rng.normal(size=3))
-    out, d_state = usvjax.ASMC.law(
-        usvjax.PLAIN, g, usvjax.cybership2(), y.ctrl, ref, y.eta, eta_dot
+    e, e_dot = (
+        np.asarray(eta) - np.asarray(ref.eta_d),
+        np.asarray(eta_dot) - np.asarray(ref.eta_d_dot),
     )
-    e = np.asarray(y.eta) - np.asarray(ref.eta_d)
-    e_dot = np.asarray(eta_dot) - np.asarray(ref.eta_d_dot)
+    out, d_state = usvjax.ASMC.law(
+        usvjax.PLAIN, g, usvjax.cybership2(), y.ctrl, ref, Vec3.of(e), Vec3.of(e_dot)
+    )
     p = np.concatenate([np.asarray(ref.eta_d_dot), e_dot, np.asarray(ref.eta_d), e])
     h = np.asarray(rbf_features(p, g.centres, g.width))
     W = np.asarray(y.ctrl.W_hat)

@@ -308,16 +308,20 @@ def test_bench_json_prints_json_only(monkeypatch, capsys):
     assert "| controller |" in captured.err
 
 
-# 12. float32 ran silently from Python; sweep.json recorded no dtype
+# 12. float32 ran silently from Python; sweep.json recorded no dtype. C1-C4 are accurate in
+# float32 (error coordinates, test_float32.py); a controller that declares itself not
+# (float32_ok false) is refused by every entry point.
 _FLOAT32 = """
 import sys, tempfile
 import usvjax
 from tuning.run import tune
 from usvjax.sweep import SweepConfig, run_sweep
+usvjax.register_controller(usvjax.ASMC.replace(name="C4F64", float32_ok=False))
 for call in (
+    lambda: usvjax.make_rollout("C4F64", "SET1", t_final=0.1),
+    lambda: run_sweep(SweepConfig(controllers=("C4F64",), n=1, t_final=0.1), tempfile.mkdtemp()),
+    lambda: tune("C4F64", iters=1, batch=1, heldout=1, out=None),
     lambda: usvjax.make_rollout("C4", "SET1", t_final=0.1),
-    lambda: run_sweep(SweepConfig(controllers=("C3",), n=1, t_final=0.1), tempfile.mkdtemp()),
-    lambda: tune("C4", iters=1, batch=1, heldout=1, out=None),
 ):
     try:
         call()
@@ -328,14 +332,14 @@ print(SweepConfig(controllers=("C2",), n=1, t_final=0.1).validate().manifest()["
 """
 
 
-def test_float32_refused_everywhere_simulate_refuses_it():
+def test_float32_refused_where_declared_inaccurate_and_recorded():
     env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
     proc = subprocess.run(
         [sys.executable, "-c", _FLOAT32], capture_output=True, text=True, env=env, check=True
     )
     lines = proc.stdout.split("\n")
-    assert lines[:3] == [f"float32 is refused for {c}" for c in ("C4", "C3", "C4")]
-    assert lines[3] == "float32"
+    assert lines[:3] == ["float32 is refused for C4F64"] * 3
+    assert lines[3:5] == ["ran", "float32"]
 
 
 # 13. tuning options were not validated

@@ -1,5 +1,5 @@
-"""The vectorizable float64 sin/cos (usvjax.backend.trig): accuracy, derivatives, and that the
-compiled batched step really has no per-element library call left."""
+"""The vectorizable float64/float32 sin/cos (usvjax.backend.trig): accuracy, derivatives,
+and that the compiled batched step really has no per-element library call left."""
 
 import jax
 import jax.numpy as jnp
@@ -54,10 +54,30 @@ def test_derivatives_are_cos_and_minus_sin():
     np.testing.assert_array_equal(np.asarray(dc), -2.0 * np.asarray(s))
 
 
-def test_float32_falls_back_to_jnp():
-    x = jnp.linspace(-3.0, 3.0, 11, dtype=jnp.float32)
+@pytest.mark.parametrize("limit", [1.0, 1e2, 3e3])
+def test_float32_within_two_ulp_of_numpy(limit):
+    """float32 (Cephes' sinf/cosf) against the correctly rounded float32 of the float64 value."""
+    x = np.random.default_rng(1).uniform(-limit, limit, 200_000).astype(np.float32)
+    s, c = map(np.asarray, jax.jit(sin_cos)(jnp.asarray(x, dtype=jnp.float32)))
+    assert s.dtype == np.float32 and c.dtype == np.float32
+    want_s = np.sin(x.astype(np.float64)).astype(np.float32)
+    want_c = np.cos(x.astype(np.float64)).astype(np.float32)
+    assert _ulp_error(s, want_s) <= 2.0
+    assert _ulp_error(c, want_c) <= 2.0
+    # beyond |k| = 2^12 the second part's product rounds: absolute, not relative, accuracy
+    big = np.random.default_rng(2).uniform(-1e4, 1e4, 200_000).astype(np.float32)
+    s_big, c_big = map(np.asarray, jax.jit(sin_cos)(jnp.asarray(big)))
+    assert np.max(np.abs(s_big - np.sin(big.astype(np.float64)))) <= 2.4e-7
+    assert np.max(np.abs(c_big - np.cos(big.astype(np.float64)))) <= 2.4e-7
+    # and its compiled form has no library call either
+    text = _compiled_text(sin_cos, jnp.ones(256, dtype=jnp.float32))
+    assert "sine(" not in text and "cosine(" not in text
+
+
+def test_other_dtypes_fall_back_to_jnp():
+    x = jnp.linspace(-3.0, 3.0, 11, dtype=jnp.float16)
     s, c = sin_cos(x)
-    assert s.dtype == jnp.float32
+    assert s.dtype == jnp.float16
     np.testing.assert_array_equal(np.asarray(s), np.asarray(jnp.sin(x)))
     np.testing.assert_array_equal(np.asarray(c), np.asarray(jnp.cos(x)))
 

@@ -127,35 +127,31 @@ def test_healthy_run_has_no_divergence_time():
     assert not bool(m.diverged) and math.isnan(float(m.t_diverged))
 
 
-_FLOAT32_SCRIPT = """
-import json, sys, numpy as np, usvjax
-out = {}
-for c in ("C1", "C2"):
-    out[c] = np.asarray(usvjax.simulate(c, "SET2", history=False).metrics.miac).tolist()
-try:
-    usvjax.simulate("C4", "SET1", t_final=0.1)
-    out["C4"] = "ran"
-except ValueError as err:
-    out["C4"] = str(err)
-print(json.dumps(out))
-"""
-
-
 @pytest.mark.slow
-def test_float32_refused_where_wrong_and_accurate_where_allowed():
-    """float32 (x64 off, in a fresh process): C1/C2 within 1 % of float64, C4 refused."""
+@pytest.mark.parametrize("mode", ["continuous", "sampled"])
+def test_float32_miac_within_one_percent_of_float64(tmp_path, mode, capsys):
+    """``usvjax reproduce --dtype float32`` (a fresh process, x64 off) against float64:
+    C1-C4 on SET1 and SET2 within 1 % on every axis. The loop carries the tracking error,
+    not the pose (usvjax/closed_loop.py); with absolute positions C3/C4 were off by up
+    to 85 %."""
     import json
     import os
     import subprocess
     import sys
 
+    from usvjax.cli import main
+
+    args = ["reproduce", "--no-figures", "--json", "--mode", mode]
     env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
     proc = subprocess.run(
-        [sys.executable, "-c", _FLOAT32_SCRIPT], capture_output=True, text=True, env=env, check=True
-    )
-    got = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert "float32 is refused for C4" in got["C4"]
-    for c in ("C1", "C2"):
-        f64 = np.asarray(usvjax.simulate(c, "SET2", history=False).metrics.miac)
-        np.testing.assert_allclose(got[c], f64, rtol=1e-2)
-        assert np.asarray(got[c]).dtype == np.float64  # JSON floats; values came from float32
+        [sys.executable, "-m", "usvjax", *args, "--dtype", "float32", "--out", str(tmp_path / "a")],
+        capture_output=True, text=True, env=env, check=True,
+    )  # fmt: skip
+    assert json.loads((tmp_path / "a" / "config.json").read_text())["dtype"] == "float32"
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0
+    f64, f32 = json.loads(capsys.readouterr().out), json.loads(proc.stdout)
+    for traj in ("SET1", "SET2"):
+        assert set(f32[traj]) == {"C1", "C2", "C3", "C4"}
+        for c, axes in f64[traj].items():
+            for axis, ref in axes.items():
+                assert f32[traj][c][axis] == pytest.approx(ref, rel=1e-2), (traj, c, axis)

@@ -42,6 +42,16 @@ def _gains_arg(rep):
     )
 
 
+def _dtype_arg(p):
+    p.add_argument(
+        "--dtype",
+        default="float64",
+        choices=["float64", "float32"],
+        help="floating type of every rollout (default float64; float32 MIAC is within "
+        "1 %% of it for C1-C4, README)",
+    )
+
+
 def _devices_arg(p):
     p.add_argument(
         "--devices",
@@ -84,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--controllers", default=None, help="comma-separated labels (default: C1,C2,C3,C4)"
     )
     _gains_arg(rep)
+    _dtype_arg(rep)
     rep.add_argument("--json", action="store_true", help="print miac.json to stdout")
 
     sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over perturbed vessels")
@@ -131,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--num-processes", type=int, default=None)
     sw.add_argument("--process-id", type=int, default=None)
+    _dtype_arg(sw)
     _devices_arg(sw)
 
     tu = sub.add_parser("tune", help="tune controller gains against a differentiable MIAC loss")
@@ -154,6 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--out", required=True)
     tu.add_argument("--no-figures", action="store_true")
     tu.add_argument("--json", action="store_true", help="print the summary JSON")
+    _dtype_arg(tu)
     _devices_arg(tu)
 
     be = sub.add_parser(
@@ -186,9 +199,9 @@ def main(argv: list[str] | None = None) -> int:
 
     import jax
 
-    # The application wants float64: the sliding-mode errors (~1e-4 m) sit far below
-    # float32's resolution at positions of tens of metres. The library never does this.
-    jax.config.update("jax_enable_x64", True)
+    # The application's choice (the library never flips it): float64 unless --dtype
+    # float32; the benchmark sets it per measurement itself.
+    jax.config.update("jax_enable_x64", getattr(args, "dtype", "float64") == "float64")
 
     commands = {"sweep": _sweep, "tune": _tune, "bench": _bench, "reproduce": _reproduce}
     try:

@@ -1,5 +1,24 @@
 """The closed loop of DESIGN.md section 7: plant (7), controller law, disturbances (44)-(47).
 
+The loop's state is in error coordinates: the pose enters as the tracking error
+``e = eta - eta_d`` (20), the velocity as the body velocity V, and the reference is
+evaluated analytically at every stage. Why: tracking errors are ~1e-4 m where positions
+are tens of metres, and float32 resolves a position of 50 m only to 4e-6 m, so a state
+of absolute positions loses the error to rounding in every RK4 update (float32 C3/C4
+MIAC was off by up to 85 %). Carried as itself, e keeps float32's full relative
+precision. The rates are derived without cancellation of large parts::
+
+    eta     = eta_d + e                         psi = psi_d + e_psi, only for R(psi)
+    eta_dot = R(psi) V                          (5), O(1) m/s, no cancellation
+    e_dot   = eta_dot - eta_d_dot               the integrated rate of the state e
+
+``e_dot`` is a difference of two O(1) velocities: its absolute rounding is that of a
+velocity (6e-8 m/s in float32), which the loop's feedback turns into a position error
+of order 6e-8 / K m, three orders below the errors measured. V is O(1) and needs no
+shift. d_m (44)-(46) is a function of (e, e_dot) and of the reference alone, so it is
+evaluated from the errors directly; d_s (47) depends on time only. The plant's absolute
+pose ``eta_d + e`` is formed only for the history.
+
 :class:`ClosedLoop` bundles what one rollout integrates (controller, reference, gains,
 true plant, nominal model, disturbances) and gives the right-hand sides the modes step:
 :meth:`ClosedLoop.rhs` for the whole loop (continuous mode), :meth:`ClosedLoop.plant_rhs`
@@ -20,7 +39,7 @@ from usvjax.controllers.base import Controller
 from usvjax.disturbances import (
     DisturbanceParams,
     environmental_force_from_phase_trig,
-    modelling_uncertainty,
+    modelling_uncertainty_of_errors,
 )
 from usvjax.trajectories import Trajectory
 from usvjax.vec3 import Vec3, as_vec3
@@ -33,9 +52,10 @@ __all__ = [
 
 
 class LoopState(NamedTuple):
-    """Closed-loop state: plant pose, plant body velocity (Vec3s), controller state."""
+    """Closed-loop state: tracking error e = eta - eta_d (20), plant body velocity V
+    (Vec3s), controller state (module docstring: why the error and not the pose)."""
 
-    eta: Vec3
+    e: Vec3
     V: Vec3
     ctrl: Any
 
@@ -64,7 +84,7 @@ History = StepOutput  # with a leading time axis
 
 
 def initial_loop_state(controller: Controller, gains, model, ref0, eta0, eta_dot0) -> LoopState:
-    """The closed loop's state at t = 0: pose, body velocity ``R^T eta_dot0``, controller state.
+    """The closed loop's state at t = 0: ``eta0 - eta_d(0)``, ``R^T eta_dot0``, controller state.
 
     Args:
         controller: the controller (its ``init`` gives the controller state).
@@ -75,7 +95,7 @@ def initial_loop_state(controller: Controller, gains, model, ref0, eta0, eta_dot
     """
     eta0, eta_dot0 = as_vec3(eta0), as_vec3(eta_dot0)
     ctrl0 = controller.init(gains, model, ref0, eta0, eta_dot0)
-    return LoopState(eta0, PLAIN.heading(eta0.psi).to_body(eta_dot0), ctrl0)
+    return LoopState(eta0 - ref0.eta_d, PLAIN.heading(eta0.psi).to_body(eta_dot0), ctrl0)
 
 
 def split_per_axis_gains(gains):
@@ -132,14 +152,20 @@ class ClosedLoop(NamedTuple):
             return GENERIC
         return StepContext(t) if self.boundaries else PLAIN
 
-    def plant_forces(self, t, eta, eta_dot, ref, ctx: StepContext):
+    def plant_forces(self, t, e, e_dot, ref, ctx: StepContext):
         """d_m (44)-(46) and d_s (47) on the plant, earth frame."""
-        d_m = ctx.share(modelling_uncertainty(eta, eta_dot, ref, self.dist.dm_scale, ctx))
+        d_m = ctx.share(modelling_uncertainty_of_errors(e, e_dot, ref, self.dist.dm_scale, ctx))
         d_s = environmental_force_from_phase_trig(t, self.dist.ds_scale, *self.ds_phase_trig)
         return d_m, d_s
 
+    def kinematics(self, ref, e, V, ctx: StepContext):
+        """The heading R(psi_d + e_psi), ``eta_dot = R V`` (5) and ``e_dot`` (module docstring)."""
+        heading = ctx.heading(ref.eta_d.psi + e.psi)
+        eta_dot = heading.to_earth(V)
+        return heading, eta_dot, eta_dot - ref.eta_d_dot
+
     def record(self, t, y: LoopState, eta_dot, ref, out, d_m, d_s) -> StepOutput:
-        return StepOutput(t, y.eta, eta_dot, ref.eta_d, y.eta - ref.eta_d, out.tau, d_s, d_m,
+        return StepOutput(t, ref.eta_d + y.e, eta_dot, ref.eta_d, y.e, out.tau, d_s, d_m,
                           out.estimates)  # fmt: skip
 
     def rhs(self, t, y: LoopState):
@@ -149,38 +175,37 @@ class ClosedLoop(NamedTuple):
         # In reverse mode the cotangents of the stage input (a sum over every use) and of
         # its derivative are formed once.
         y = ctx.share_cotangent(y)
-        heading = ctx.heading(y.eta.psi)
-        eta_dot = heading.to_earth(y.V)  # (5)
-        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.eta,
-                                            eta_dot)  # fmt: skip
-        d_m, d_s = self.plant_forces(t, y.eta, eta_dot, ref, ctx)
+        heading, eta_dot, e_dot = self.kinematics(ref, y.e, y.V, ctx)
+        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.e,
+                                            e_dot)  # fmt: skip
+        d_m, d_s = self.plant_forces(t, y.e, e_dot, ref, ctx)
         V_dot = body_acceleration(self.plant, heading, y.V, out.tau, d_m + d_s)  # (7)
-        y_dot = ctx.share_cotangent(LoopState(eta_dot, V_dot, ctrl_dot))
+        y_dot = ctx.share_cotangent(LoopState(e_dot, V_dot, ctrl_dot))
         return y_dot, self.record(t, y, eta_dot, ref, out, d_m, d_s)
 
     def plant_rhs(self, t, y, tau):
-        """Sampled mode, the plant alone with ``tau`` held: ``f(t, (eta, V), tau)``."""
+        """Sampled mode, the plant alone with ``tau`` held: ``f(t, (e, V), tau)``."""
         ctx = self.context(t)
         ref = self.trajectory(t)
-        eta, V = ctx.share_cotangent(y)  # as in rhs
-        heading = ctx.heading(eta.psi)
-        eta_dot = heading.to_earth(V)
-        d_m, d_s = self.plant_forces(t, eta, eta_dot, ref, ctx)
+        e, V = ctx.share_cotangent(y)  # as in rhs
+        heading, _, e_dot = self.kinematics(ref, e, V, ctx)
+        d_m, d_s = self.plant_forces(t, e, e_dot, ref, ctx)
         V_dot = body_acceleration(self.plant, heading, V, tau, d_m + d_s)
-        return (eta_dot, V_dot), ref
+        return (e_dot, V_dot), ref
 
     def sample(self, t, y: LoopState):
         """Sampled mode, the controller at a sample: ``(output, state_dot, ref, eta_dot)``."""
         ctx = self.context(t)
         ref = self.trajectory(t)
-        eta_dot = ctx.heading(y.eta.psi).to_earth(y.V)
-        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.eta,
-                                            eta_dot)  # fmt: skip
+        _, eta_dot, e_dot = self.kinematics(ref, y.e, y.V, ctx)
+        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.e,
+                                            e_dot)  # fmt: skip
         return out, ctrl_dot, ref, eta_dot
 
     def sample_record(self, t, y: LoopState, out, ref, eta_dot) -> StepOutput:
         """The record at a sample of sampled mode."""
-        d_m, d_s = self.plant_forces(t, y.eta, eta_dot, ref, self.context(t))
+        ctx = self.context(t)
+        d_m, d_s = self.plant_forces(t, y.e, eta_dot - ref.eta_d_dot, ref, ctx)
         return self.record(t, y, eta_dot, ref, out, d_m, d_s)
 
 

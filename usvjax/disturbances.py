@@ -23,6 +23,7 @@ __all__ = [
     "DisturbanceParams",
     "disturbance",
     "modelling_uncertainty",
+    "modelling_uncertainty_of_errors",
     "environmental_force",
     "environmental_force_from_phase_trig",
 ]
@@ -86,8 +87,27 @@ def modelling_uncertainty(
     Returns:
         A :class:`~usvjax.vec3.Vec3` (``jnp.asarray`` gives the (3,) array).
     """
+    e, e_dot = as_vec3(eta) - ref.eta_d, as_vec3(eta_dot) - ref.eta_d_dot
+    return modelling_uncertainty_of_errors(e, e_dot, ref, scale, ctx)
+
+
+def modelling_uncertainty_of_errors(
+    e: Vec3Like,
+    e_dot: Vec3Like,
+    ref: Reference,
+    scale: Vec3Like,
+    ctx: StepContext = PLAIN,
+) -> Vec3:
+    """d_m (44)-(46) from the tracking errors: the closed loop's form (it carries e).
+
+    Args:
+        e, e_dot: ``eta - eta_d`` and ``eta_dot - eta_d_dot`` (20).
+        ref: the reference at the same time.
+        scale: per-axis factor (0 switches d_m off).
+        ctx: the evaluation's :class:`~usvjax.backend.StepContext`.
+    """
+    e, e_dot = as_vec3(e), as_vec3(e_dot)
     qd, qd_dot = as_vec3(ref.eta_d), as_vec3(ref.eta_d_dot)
-    e, e_dot = as_vec3(eta) - qd, as_vec3(eta_dot) - qd_dot
     a = (2.0, 3.0, 0.4)  # cos(eta_d_dot) amplitudes
     b = (1.0, 1.0, 0.3)  # sin(eta_d)
     c = (2.0, 4.0, 4.0)  # sin(eta - eta_d)

@@ -104,19 +104,19 @@ class Sampled:
         out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y)
 
         def substep(inner, j):
-            (eta, V), acc = inner
+            (e, V), acc = inner
             t = t_k + j.astype(opts.dtype) * dt
-            (eta_n, V_n), ref_j = rk4_step_with_breaks(
-                lambda tt, yy: loop.plant_rhs(tt, yy, out.tau), t, (eta, V), dt,
+            (e_n, V_n), _ = rk4_step_with_breaks(
+                lambda tt, yy: loop.plant_rhs(tt, yy, out.tau), t, (e, V), dt,
                 loop.trajectory.breakpoints,
             )  # fmt: skip
-            acc = update_accumulator(acc, eta - ref_j.eta_d, out.tau, opts.eps)
-            return ((eta_n, V_n), acc), None
+            acc = update_accumulator(acc, e, out.tau, opts.eps)
+            return ((e_n, V_n), acc), None
 
-        ((eta_n, V_n), acc), _ = jax.lax.scan(substep, ((y.eta, y.V), acc), jnp.arange(substeps))
+        ((e_n, V_n), acc), _ = jax.lax.scan(substep, ((y.e, y.V), acc), jnp.arange(substeps))
         ctrl_n = jax.tree_util.tree_map(lambda c, cd: c + ts * cd, y.ctrl, ctrl_dot)
         rec = loop.sample_record(t_k, y, out, ref, eta_dot) if opts.history else None
-        return LoopState(eta_n, V_n, ctrl_n), acc, y.eta - ref.eta_d, t_k, t_k + ts, rec
+        return LoopState(e_n, V_n, ctrl_n), acc, y.e, t_k, t_k + ts, rec
 
     def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
         out, _, ref, eta_dot = loop.sample(t_n, y_n)

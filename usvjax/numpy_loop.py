@@ -5,6 +5,15 @@ Python loops and explicit matrices, so that a shared mistake is unlikely. Used b
 ``tests/test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative, and by
 :mod:`usvjax.benchmark` as the hand-written-loop baseline (it ships in the package so
 that ``usvjax bench`` runs from an installed copy).
+
+``Sim(..., coordinates="error")`` integrates the same equations with the pose replaced by
+the tracking error e = eta - eta_d, as usvjax's loop does (usvjax/closed_loop.py): the
+same ODE, a different RK4 discretisation. Their MIAC agree to 3e-11 relative where the
+right-hand side is smooth (C2 on SET1/SET2, C3/C4 on SET1, dt = 2e-3). C3/C4 on SET2 differ
+by up to 4e-8 (14 s) and 2e-7 (full horizon): their right-hand side jumps at SET2's joints
+(the feedforward eta_d_ddot) and has sat's kinks (23) where the joints push s out of the
+boundary layer (1e-9 with the layer widened to Delta = 1e3); there RK4 is off its order
+and both are 4e-5 from the solve_ivp reference (tests/test_scipy_reference.py).
 """
 
 from __future__ import annotations
@@ -142,9 +151,13 @@ def dist_s(t):
 
 
 class Sim:
-    """One closed loop; state vector = [eta(3), V(3), controller states...]."""
+    """One closed loop; state vector = [eta(3), V(3), controller states...], or with
+    ``coordinates="error"`` [e(3), V(3), controller states...] (module docstring)."""
 
-    def __init__(self, ctrl, traj, dm=True, ds=True):
+    def __init__(self, ctrl, traj, dm=True, ds=True, coordinates="pose"):
+        if coordinates not in ("pose", "error"):
+            raise ValueError(f"coordinates must be 'pose' or 'error', got {coordinates!r}")
+        self.coordinates = coordinates
         self.ctrl, self.traj = ctrl, set1 if traj == "SET1" else set2
         self.M, self.D, self.mm = matrices(P)
         self.Minv = np.linalg.inv(self.M)
@@ -168,7 +181,23 @@ class Sim:
             c0 = np.zeros(3)
         else:
             c0 = np.concatenate([-self.eta_dot0 / self.H, np.zeros(15)])
-        return np.concatenate([self.eta0, V0, c0])
+        x = np.concatenate([self.eta0, V0, c0])
+        return self.from_pose(0.0, x)
+
+    def from_pose(self, t, x):
+        """The integrated state vector from the pose-coordinates one."""
+        if self.coordinates == "pose":
+            return x
+        return np.concatenate([x[0:3] - self.traj(t)[0], x[3:]])
+
+    def tracking_error(self, t, q):
+        """e from the integrated position part q (eta, or e itself)."""
+        return q - self.traj(t)[0] if self.coordinates == "pose" else q
+
+    def to_pose(self, t, x):
+        if self.coordinates == "pose":
+            return x
+        return np.concatenate([x[0:3] + self.traj(t)[0], x[3:]])
 
     def control(self, t, x):
         """(tau, controller-state derivative, e) at time t from the state vector x."""
@@ -221,9 +250,18 @@ class Sim:
         return eta_dot, V_dot
 
     def rhs(self, t, x):
+        """d/dt of the integrated state vector, and e."""
+        x = self.to_pose(t, x)
         tau, cdot, e = self.control(t, x)
-        eta_dot, V_dot = self.plant(t, x[0:3], x[3:6], tau)
+        eta_dot, V_dot = self.plant_rates(t, x[0:3], x[3:6], tau)
         return np.concatenate([eta_dot, V_dot, cdot]), e
+
+    def plant_rates(self, t, eta, V, tau):
+        """d/dt of the integrated plant state (eta or e, V) at the pose (eta, V)."""
+        eta_dot, V_dot = self.plant(t, eta, V, tau)
+        if self.coordinates == "error":
+            eta_dot = eta_dot - self.traj(t)[1]
+        return eta_dot, V_dot
 
     def joint_in(self, t, dt):
         """SET2's joint strictly inside (t, t + dt), else None: steps split there."""
@@ -273,17 +311,20 @@ class Sim:
         abs_e = []
         for k in range(n):
             tk = k * ts
-            tau, cdot, _ = self.control(tk, x)
-            eta, V = x[0:3].copy(), x[3:6].copy()
+            tau, cdot, _ = self.control(tk, self.to_pose(tk, x))
+            eta, V = x[0:3].copy(), x[3:6].copy()  # e in place of eta in error coordinates
             for j in range(sub):
                 t = tk + j * dt
-                abs_e.append(np.abs(eta - self.traj(t)[0]))
+                abs_e.append(np.abs(self.tracking_error(t, eta)))
+
+                def plant(t, q, V, tau):
+                    return self.plant_rates(t, self.to_pose(t, np.concatenate([q, V]))[0:3], V, tau)
 
                 def rk4(t, eta, V, h, tau=tau):
-                    a1, b1 = self.plant(t, eta, V, tau)
-                    a2, b2 = self.plant(t + h / 2, eta + h / 2 * a1, V + h / 2 * b1, tau)
-                    a3, b3 = self.plant(t + h / 2, eta + h / 2 * a2, V + h / 2 * b2, tau)
-                    a4, b4 = self.plant(t + h, eta + h * a3, V + h * b3, tau)
+                    a1, b1 = plant(t, eta, V, tau)
+                    a2, b2 = plant(t + h / 2, eta + h / 2 * a1, V + h / 2 * b1, tau)
+                    a3, b3 = plant(t + h / 2, eta + h / 2 * a2, V + h / 2 * b2, tau)
+                    a4, b4 = plant(t + h, eta + h * a3, V + h * b3, tau)
                     return (
                         eta + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4),
                         V + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4),
@@ -298,7 +339,7 @@ class Sim:
                     b_right = np.nextafter(b, np.inf)
                     eta, V = rk4(b_right, eta, V, t + dt - b_right)
             x = np.concatenate([eta, V, x[6:] + ts * cdot])
-        abs_e.append(np.abs(x[0:3] - self.traj(n * ts)[0]))
+        abs_e.append(np.abs(self.tracking_error(n * ts, x[0:3])))
         return trapezoid_miac(np.array(abs_e)), x
 
 

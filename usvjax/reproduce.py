@@ -26,7 +26,7 @@ from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.simulation import simulate
 from usvjax.stability import check_step_size
 from usvjax.trajectories import get_trajectory
-from usvjax.validation import float32_allowed
+from usvjax.validation import dtype_name, float32_allowed
 from usvjax.vessel import PRESETS, make_vessel
 
 __all__ = ["PAPER_TABLE2", "PAPER_TABLE3_PERCENT", "ReproduceConfig", "reproduce"]
@@ -226,6 +226,7 @@ def write_tables(miac: dict, out: Path, cfg: ReproduceConfig) -> str:
         f"Setup: preset `{cfg.preset}`, dt = {cfg.dt:g} s, mode `{cfg.mode}`"
         + (f", Ts = {cfg.ts:g} s" if cfg.ts else "")
         + (f", horizon truncated to {cfg.t_final:g} s" if cfg.t_final else "")
+        + ("" if dtype_name() == "float64" else f", {dtype_name()}")
         + "; RBFNN n = 5, c_j = (-1 + 0.5 (j-1)) * ones(12), b = 10, W_hat(0) = 0; "
         "observer Z(0) = -H^-1 eta_dot(0); C1 is our documented reconstruction "
         "(usvjax/controllers/linear.py), linearised at u0 = 3, psi0 = psi_d(0), "
@@ -270,7 +271,7 @@ def reproduce(cfg: ReproduceConfig, quiet: bool = False, print_tables: bool = Tr
         paths = plots.paper_figures(results, out)
         _progress(f"wrote {len(paths)} figures to {out}", quiet)
     wall = time.perf_counter() - t0
-    meta = asdict(cfg) | {"wall_time_s": wall}
+    meta = asdict(cfg) | {"dtype": dtype_name(), "wall_time_s": wall}
     write_json(out / "config.json", meta)
     if print_tables:
         print(tables)

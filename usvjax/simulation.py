@@ -109,8 +109,8 @@ def simulate(
         history: return the full :data:`History` beside the metrics.
         check_dt: refuse a ``dt`` outside RK4's stability region for these gains
             (:func:`check_step_size`).
-        allow_float32: without ``jax_enable_x64``, run C3/C4 (``Controller.float32_ok``
-            false) anyway.
+        allow_float32: without ``jax_enable_x64``, run a controller that declares its
+            float32 results inaccurate (``Controller.float32_ok`` false) anyway.
 
     Returns:
         :class:`SimulationResult` ``(metrics, history)``; ``history`` is None unless asked.

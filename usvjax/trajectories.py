@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import jax.numpy as jnp
 
 from usvjax.registry import Registry
-from usvjax.vec3 import Vec3
+from usvjax.vec3 import Vec3, as_vec3
 
 __all__ = [
     "Reference",
@@ -62,7 +62,9 @@ class Trajectory:
     breakpoints: tuple[float, ...] = ()
 
     def __call__(self, t) -> Reference:
-        return self.reference(t)
+        # the laws read components (ref.eta_d.psi): a plugin's arrays become Vec3s here
+        ref = self.reference(t)
+        return Reference(*map(as_vec3, ref[:3]), ref.t)
 
     def with_horizon(self, t_final: float) -> Trajectory:
         """The same reference over a different (e.g. shorter) horizon."""

@@ -142,10 +142,10 @@ def float32_allowed(controller, allow_float32: bool = False) -> None:
     """Refuse float32 (x64 off) for a controller whose float32 results are wrong."""
     if not jax.config.jax_enable_x64 and not controller.float32_ok and not allow_float32:
         raise ValueError(
-            f"float32 is refused for {controller.name}: its tracking errors (~1e-4 m) are below "
-            "float32's resolution at positions of tens of metres, so MIAC would be wrong by up "
-            "to 85 %; enable jax_enable_x64 (jax.config.update('jax_enable_x64', True)) or "
-            "pass allow_float32=True to accept that"
+            f"float32 is refused for {controller.name}: it declares its float32 results "
+            "inaccurate (Controller.float32_ok is false); enable jax_enable_x64 "
+            "(jax.config.update('jax_enable_x64', True)) or pass allow_float32=True to "
+            "accept that"
         )
 
 

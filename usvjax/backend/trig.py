@@ -1,6 +1,6 @@
-"""sin and cos of float64 arrays from elementwise arithmetic, so XLA:CPU can vectorize them.
+"""sin and cos from elementwise arithmetic, so XLA:CPU can vectorize them.
 
-XLA:CPU lowers ``jnp.sin``/``jnp.cos`` of float64 to one call of the C library's scalar
+XLA:CPU lowers ``jnp.sin``/``jnp.cos`` (float64 and float32) to one call of the C library's scalar
 ``sin``/``cos`` (or ``sincos``) per element: the relocations of the compiled kernels
 name them, while ``exp`` is inlined as a vector polynomial, so a batched rollout spent
 much of its time in scalar calls (the figures are in ``benchmarks/README.md``). The
@@ -16,9 +16,16 @@ Beyond ``|x| ~ 1.6e6`` the reduction loses digits (an error of about ``|x| 1e-16
 the simulator's states are far below that unless a rollout has diverged. Non-finite
 inputs give NaN, as ``jnp.sin`` does.
 
+float32 (x64 off) uses Cephes' ``sinf``/``cosf`` (S. L. Moshier): the same reduction with
+pi/2 in three float32 parts (the first of 8 bits, so ``k`` times it is exact for
+``|k| < 2^16``) and degree-7/8 polynomials on ``|r| <= pi/4``; within 2 ulp of the
+correctly rounded float32 sin/cos up to ``|x| = 3e3``, and within 2.4e-7 absolute up to
+``1e4`` (``tests/test_trig.py``); the simulator's per-rollout arguments (heading, errors)
+are far below that. Other dtypes fall back to
+``jnp.sin``/``jnp.cos``.
+
 The derivatives are defined as ``d sin = cos dx``, ``d cos = -sin dx`` with these same
-functions (``custom_jvp``), not by differentiating the polynomials. Other dtypes
-(float32 without x64) fall back to ``jnp.sin``/``jnp.cos``.
+functions (``custom_jvp``), not by differentiating the polynomials.
 """
 
 from __future__ import annotations
@@ -67,10 +74,30 @@ def _kernels(r):
     return sin_r, cos_r
 
 
-def _sin_cos_f64(x):
-    k = jnp.round(x * _TWO_OVER_PI)
-    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
-    sin_r, cos_r = _kernels(r)
+# Cephes sinf.c: pi/2 = _PIO2_F1 + _PIO2_F2 + _PIO2_F3 (Cephes' DP1..DP3, doubled)
+_PIO2_F1 = 1.5703125
+_PIO2_F2 = 4.837512969970703125e-4
+_PIO2_F3 = 7.54978995489188216e-8
+
+
+def _kernels_f32(r):
+    """sin(r), cos(r) for |r| <= pi/4 in float32 (Cephes sinf.c, cosf.c polynomials)."""
+    z = r * r
+    sin_r = r + (z * r) * (-1.6666654611e-1 + z * (8.3321608736e-3 + z * -1.9515295891e-4))
+    poly_c = 4.166664568298827e-2 + z * (-1.388731625493765e-3 + z * 2.443315711809948e-5)
+    cos_r = (1.0 - 0.5 * z) + (z * z) * poly_c
+    return sin_r, cos_r
+
+
+def _sin_cos_poly(x):
+    if x.dtype == jnp.float32:
+        k = jnp.round(x * jnp.float32(_TWO_OVER_PI))
+        r = ((x - k * _PIO2_F1) - k * _PIO2_F2) - k * _PIO2_F3
+        sin_r, cos_r = _kernels_f32(r)
+    else:
+        k = jnp.round(x * _TWO_OVER_PI)
+        r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+        sin_r, cos_r = _kernels(r)
     quadrant = k - 4.0 * jnp.floor(k * 0.25)  # k mod 4 in {0, 1, 2, 3}, exact
     odd = (quadrant == 1.0) | (quadrant == 3.0)
     s = jnp.where(odd, cos_r, sin_r)
@@ -82,7 +109,7 @@ def _sin_cos_f64(x):
 
 @jax.custom_jvp
 def _sin_cos(x):
-    return _sin_cos_f64(x)
+    return _sin_cos_poly(x)
 
 
 @_sin_cos.defjvp
@@ -120,7 +147,7 @@ def sin_cos(x, token=None, *, boundary=False):
     pair itself. Same values either way.
     """
     x = jnp.asarray(x)
-    if x.dtype != jnp.float64:
+    if x.dtype not in (jnp.float64, jnp.float32):
         s_c = jnp.sin(x), jnp.cos(x)
         return materialize(s_c, token) if boundary else s_c
     if token is None or not isinstance(token, jax.core.Tracer):

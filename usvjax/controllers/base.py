@@ -48,11 +48,15 @@ class Controller:
         description: one line for tables and figures.
         init: ``init(gains, model, ref0, eta0, eta_dot0) -> state`` (a pytree); ``ref0``
             is the reference at t = 0.
-        law: ``law(ctx, gains, model, state, ref, eta, eta_dot) -> (ControllerOutput,
-            state_dot)``, ``state_dot`` with the structure of ``state``. ``ctx`` is the
-            evaluation's :class:`~usvjax.backend.StepContext`: ask it for the heading
-            (``ctx.heading(eta.psi)``) and wrap a value many terms reuse in
-            ``ctx.share(...)``. ``eta``, ``eta_dot`` and the outputs are
+        law: ``law(ctx, gains, model, state, ref, e, e_dot) -> (ControllerOutput,
+            state_dot)``, ``state_dot`` with the structure of ``state``. ``e`` and
+            ``e_dot`` are the tracking errors ``eta - eta_d`` and ``eta_dot - eta_d_dot``
+            (20), the small numbers the loop carries (:mod:`usvjax.closed_loop`); form the
+            pose and velocity as ``ref.eta_d + e`` and ``ref.eta_d_dot + e_dot`` where a
+            law needs them, never a difference of them. ``ctx`` is the evaluation's
+            :class:`~usvjax.backend.StepContext`: ask it for the heading
+            (``ctx.heading(ref.eta_d.psi + e.psi)``) and wrap a value many terms reuse in
+            ``ctx.share(...)``. ``e``, ``e_dot`` and the outputs are
             :class:`~usvjax.vec3.Vec3`; keep states as Vec3s or scalars too, so a batch
             stays structure-of-arrays. Inside a rollout every per-axis ``(3,)`` gain
             arrives as a ``Vec3`` (:func:`usvjax.closed_loop.split_per_axis_gains`), so
@@ -66,8 +70,8 @@ class Controller:
             (C4's RBF ``centres``): never tuned by default, not written by the tuner.
         paper_row: the row of the paper's Tables 2 and 3, or None.
         color: a matplotlib colour for figures, or None for the next in the cycle.
-        float32_ok: whether float32 reproduces float64 MIAC within 1 % on SET1/SET2;
-            :func:`usvjax.simulate` refuses float32 where it does not.
+        float32_ok: whether float32 reproduces float64 MIAC within 1 % on SET1/SET2
+            (true for C1-C4, tested); float32 is refused where it is false.
     """
 
     name: str

@@ -151,8 +151,8 @@ def linear_gains(
     return validate_linear_gains(gains)
 
 
-def _virtual_command(g: LinearGains, frozen: Heading, ref, eta) -> Vec3:
-    z1 = frozen.to_body(as_vec3(eta) - ref.eta_d)
+def _virtual_command(g: LinearGains, frozen: Heading, ref, e) -> Vec3:
+    z1 = frozen.to_body(as_vec3(e))
     kc = (g.k_c1, g.k_c1, g.k_c2)
     v_max = as_vec3(g.v_max)
     return (frozen.to_body(ref.eta_d_dot) - z1 * kc).map(
@@ -162,14 +162,15 @@ def _virtual_command(g: LinearGains, frozen: Heading, ref, eta) -> Vec3:
 
 def _init(g: LinearGains, model, ref0, eta0, eta_dot0) -> LinearState:
     psi0 = jnp.asarray(ref0.eta_d[2])
-    alpha0 = _virtual_command(g, PLAIN.heading(psi0), ref0, eta0)
+    alpha0 = _virtual_command(g, PLAIN.heading(psi0), ref0, as_vec3(eta0) - ref0.eta_d)
     return LinearState(alpha0, alpha0 * 0.0, psi0)
 
 
-def _law(ctx, g: LinearGains, model, state: LinearState, ref, eta, eta_dot):
-    eta = as_vec3(eta)
-    V = ctx.heading(eta.psi).to_body(eta_dot)  # measured body velocity
-    alpha = _virtual_command(g, ctx.heading(state.psi0), ref, eta)
+def _law(ctx, g: LinearGains, model, state: LinearState, ref, e, e_dot):
+    e = as_vec3(e)
+    # the measured body velocity, from eta_dot = eta_d_dot + e_dot and psi = psi_d + e_psi
+    V = ctx.heading(ref.eta_d.psi + e.psi).to_body(ref.eta_d_dot + e_dot)
+    alpha = _virtual_command(g, ctx.heading(state.psi0), ref, e)
     alpha_f_dot = (alpha - state.alpha_f) / g.filter_tau
     z2 = V - state.alpha_f
     zero = jnp.zeros_like(g.u0)

@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
+from usvjax.controllers.base import Controller, ControllerOutput
 from usvjax.validation import as_float_array, broadcast3, check_fields_finite
 from usvjax.vec3 import Vec3, as_vec3
 
@@ -59,10 +59,10 @@ def _init(gains, model, ref0, eta0, eta_dot0) -> PIDState:
     return PIDState(as_vec3(eta0).map(lambda a: jnp.zeros_like(jnp.asarray(a, dtype=float))))
 
 
-def _law(ctx, gains: PIDGains, model, state: PIDState, ref, eta, eta_dot):
-    e, e_dot = tracking_errors(ref, eta, eta_dot)
+def _law(ctx, gains: PIDGains, model, state: PIDState, ref, e, e_dot):
+    e, e_dot = as_vec3(e), as_vec3(e_dot)
     earth_force = -e * gains.Kp - e_dot * gains.Kd + state.integral * gains.Ki  # (43)
-    tau = ctx.heading(as_vec3(eta).psi).to_body(earth_force)
+    tau = ctx.heading(ref.eta_d.psi + e.psi).to_body(earth_force)  # R^T at psi = psi_d + e_psi
     return ControllerOutput(tau), PIDState(-e)
 
 

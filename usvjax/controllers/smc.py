@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax.controllers.base import Controller, ControllerOutput, tracking_errors
+from usvjax.controllers.base import Controller, ControllerOutput
 from usvjax.controllers.observer import (
     observer_derivative,
     observer_estimate,
@@ -171,11 +171,11 @@ def rho_term(model, heading: Heading, V: Vec3, a, b) -> Vec3:
 
 
 def _make_law(use_rbf: bool):
-    def law(ctx, gains: SMCGains, model, state: SMCState, ref, eta, eta_dot):
-        eta, eta_dot = as_vec3(eta), as_vec3(eta_dot)
-        heading = ctx.heading(eta.psi)
+    def law(ctx, gains: SMCGains, model, state: SMCState, ref, e, e_dot):
+        e, e_dot = ctx.share((as_vec3(e), as_vec3(e_dot)))  # (20)
+        heading = ctx.heading(ref.eta_d.psi + e.psi)  # R(psi), psi = psi_d + e_psi
+        eta_dot = ref.eta_d_dot + e_dot
         V = heading.to_body(eta_dot)
-        e, e_dot = ctx.share(tracking_errors(ref, eta, eta_dot))  # (20)
         s = e * gains.K + e_dot  # (20)
         a, b = e_dot * gains.K - ref.eta_d_ddot, ref.eta_d_dot - e * gains.K
         rho = ctx.share(rho_term(model, heading, V, a, b))  # (22)
@@ -220,8 +220,6 @@ DOB_SMC = Controller(
     config_fields=("centres",),
     paper_row="C3",
     color="tab:green",
-    # errors of ~1e-4 m at positions of tens of metres: float32 MIAC is off by up to 85 %
-    float32_ok=False,
 )
 
 ASMC = Controller(
@@ -236,6 +234,4 @@ ASMC = Controller(
     config_fields=("centres",),
     paper_row="C4",
     color="tab:blue",
-    # errors of ~1e-4 m at positions of tens of metres: float32 MIAC is off by up to 85 %
-    float32_ok=False,
 )

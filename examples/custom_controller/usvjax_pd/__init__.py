@@ -21,7 +21,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from usvjax import Controller, ControllerOutput
-from usvjax.controllers import tracking_errors
 from usvjax.vec3 import as_vec3
 
 __all__ = ["PD", "PDGains", "pd_gains"]
@@ -68,10 +67,10 @@ def _init(gains, model, ref0, eta0, eta_dot0) -> PDState:
     return PDState()
 
 
-def _law(ctx, gains: PDGains, model, state: PDState, ref, eta, eta_dot):
-    e, e_dot = tracking_errors(ref, eta, eta_dot)
+def _law(ctx, gains: PDGains, model, state: PDState, ref, e, e_dot):
+    e, e_dot = as_vec3(e), as_vec3(e_dot)
     earth_force = -e * gains.Kp - e_dot * gains.Kd
-    tau = ctx.heading(as_vec3(eta).psi).to_body(earth_force)  # R^T
+    tau = ctx.heading(ref.eta_d.psi + e.psi).to_body(earth_force)  # R^T at psi = psi_d + e_psi
     return ControllerOutput(tau), PDState()
 
 

@@ -1,5 +1,7 @@
 """vmap equals a loop, jit equals no-jit, and a new gain value does not recompile."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -23,44 +25,50 @@ def _stack(items):
     return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *items)
 
 
-def _check_vmap_equals_loop(rollout, args, axis_index, batch):
-    in_axes = [None] * len(args)
-    in_axes[axis_index] = 0
-    batched_args = list(args)
+@functools.lru_cache(maxsize=1)
+def _programs():
+    """C4 on SET1 as one rollout and batched over every argument (``in_axes=0``): one
+    compiled pair for all the vmap tests below, each of which varies one argument and
+    repeats the others (the program is then the same, only the values differ)."""
+    rollout = _setup()[0]
+    return jax.jit(rollout), jax.jit(jax.vmap(rollout))
+
+
+def _check_vmap_equals_loop(axis_index, batch):
+    _, g, v, d, e0, ed0 = _setup()
+    args = [g, v, v, d, e0, ed0]
+    one_fn, batched_fn = _programs()
+    batched_args = [_stack([a] * len(batch)) for a in args]
     batched_args[axis_index] = _stack(batch)
-    got = jax.jit(jax.vmap(rollout, in_axes=tuple(in_axes)))(*batched_args)
-    fn = jax.jit(rollout)
+    got = batched_fn(*batched_args)
     for i, item in enumerate(batch):
         one = list(args)
         one[axis_index] = item
-        want = fn(*one)
+        want = one_fn(*one)
         np.testing.assert_allclose(got.miac[i], want.miac, rtol=1e-12, atol=0)
         np.testing.assert_allclose(got.mean_abs_tau[i], want.mean_abs_tau, rtol=1e-12)
     assert np.unique(np.asarray(got.miac[:, 0])).size == len(batch)  # the batch really varies
 
 
 def test_vmap_over_plant_parameters():
-    rollout, g, v, d, e0, ed0 = _setup()
+    v = usvjax.cybership2()
     plants = [v._replace(m=v.m * s, N_r=v.N_r * (2 - s)) for s in (0.8, 1.0, 1.2)]
-    _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 1, plants)
+    _check_vmap_equals_loop(1, plants)
 
 
 def test_vmap_over_gains():
-    rollout, g, v, d, e0, ed0 = _setup()
-    batch = [g._replace(Kv=g.Kv * s, delta=g.delta * s) for s in (0.5, 1.0, 2.0)]
-    _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 0, batch)
+    g = usvjax.smc_gains()
+    gains = [g._replace(Kv=g.Kv * s, delta=g.delta * s) for s in (0.5, 1.0, 2.0)]
+    _check_vmap_equals_loop(0, gains)
 
 
 def test_vmap_over_disturbances():
-    rollout, g, v, d, e0, ed0 = _setup("C2")
-    batch = [usvjax.disturbance(dm=s, ds=2 - s) for s in (0.0, 0.5, 1.0, 1.5)]
-    _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 3, batch)
+    _check_vmap_equals_loop(3, [usvjax.disturbance(dm=s, ds=2 - s) for s in (0.0, 0.5, 1.5)])
 
 
 def test_vmap_over_initial_states():
-    rollout, g, v, d, e0, ed0 = _setup("C3", "SET2")
-    batch = [e0 + jnp.array([dx, -dx, 0.1 * dx]) for dx in (0.0, 0.2, 0.5)]
-    _check_vmap_equals_loop(rollout, (g, v, v, d, e0, ed0), 4, batch)
+    e0, _ = usvjax.initial_state("SET1")
+    _check_vmap_equals_loop(4, [e0 + jnp.array([dx, -dx, 0.1 * dx]) for dx in (0.0, 0.2, 0.5)])
 
 
 @pytest.mark.slow

@@ -65,10 +65,11 @@ def test_bad_simulation_settings(kwargs, match):
 def test_dt_too_large_for_gains_is_refused():
     # the section V gains put the fastest mode near 400 1/s: RK4 needs dt <= ~6.9e-3
     with pytest.raises(usvjax.StepSizeError, match=r"dt must be <= 0\.0068"):
-        usvjax.simulate("C4", "SET1", dt=1e-2, t_final=0.5)
-    # softer gains allow the same dt
+        usvjax.simulate("C4", "SET1", dt=1e-2, t_final=5.0)
+    # softer gains allow the same dt (the grid of test_divergence_is_flagged_not_nan: one
+    # compiled program for both)
     res = usvjax.simulate(
-        "C4", "SET1", dt=1e-2, t_final=0.5, gains=usvjax.smc_gains(Kv=10.0, xi=5.0)
+        "C4", "SET1", dt=1e-2, t_final=5.0, gains=usvjax.smc_gains(Kv=10.0, xi=5.0)
     )
     assert not bool(res.metrics.diverged)
 
@@ -123,7 +124,8 @@ def test_unstable_gains_flag_divergence_time():
 
 
 def test_healthy_run_has_no_divergence_time():
-    m = usvjax.simulate("C2", "SET1", t_final=1.0, history=False).metrics
+    # the grid of test_unstable_gains_flag_divergence_time: one compiled program for both
+    m = usvjax.simulate("C2", "SET1", t_final=40.0, history=False).metrics
     assert not bool(m.diverged) and math.isnan(float(m.t_diverged))
 
 

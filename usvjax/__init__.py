@@ -62,6 +62,7 @@ from usvjax.vessel import (
     with_nonlinear_damping,
 )
 from usvjax.waterjet import waterjet_allocation, waterjet_force
+from usvjax.waypoints import waypoint_trajectory
 
 __all__ = [
     "ASMC", "AXES", "CONTROLLERS", "DOB_SMC", "PID", "PRESETS", "SET1", "SET2", "TRAJECTORIES",
@@ -75,5 +76,5 @@ __all__ = [
     "waterjet_force", "SweepConfig", "run_sweep", "sensitivity", "VariationSpec", "sample",
     "Vec3", "batch_rollouts", "jit", "PLAIN", "StepContext", "StepOutput", "Continuous",
     "Sampled", "Rollout", "check_grid", "register_controller", "register_trajectory",
-    "register_vessel",
+    "register_vessel", "waypoint_trajectory",
 ]  # fmt: skip

@@ -1,4 +1,4 @@
-"""Command line: ``usvjax reproduce | sweep | tune | bench``.
+"""Command line: ``usvjax reproduce | run | sweep | tune | bench``.
 
 Every flag is checked before any file is written or any rollout compiled; a bad value
 is one line on stderr naming it, exit code 2, no traceback. ``--json`` prints strict
@@ -96,6 +96,12 @@ def build_parser() -> argparse.ArgumentParser:
     _gains_arg(rep)
     _dtype_arg(rep)
     rep.add_argument("--json", action="store_true", help="print miac.json to stdout")
+
+    run = sub.add_parser("run", help="run a scenario file (TOML): metrics and figures")
+    run.add_argument("scenario", help="the scenario file (README, Scenario files)")
+    run.add_argument("--out", default=None, help="output folder (default: results/<name>)")
+    run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--json", action="store_true", help="print the metrics JSON to stdout")
 
     sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over perturbed vessels")
     sw.add_argument("--trajectory", default="SET2")
@@ -199,12 +205,17 @@ def main(argv: list[str] | None = None) -> int:
 
     import jax
 
-    # The application's choice (the library never flips it): float64 unless --dtype
-    # float32; the benchmark sets it per measurement itself.
-    jax.config.update("jax_enable_x64", getattr(args, "dtype", "float64") == "float64")
-
-    commands = {"sweep": _sweep, "tune": _tune, "bench": _bench, "reproduce": _reproduce}
+    commands = {"sweep": _sweep, "tune": _tune, "bench": _bench, "reproduce": _reproduce,
+                "run": _run}  # fmt: skip
     try:
+        # The application's choice (the library never flips it): float64 unless --dtype
+        # float32 or the scenario file's dtype; the benchmark sets it per measurement.
+        dtype = getattr(args, "dtype", "float64")
+        if args.command == "run":
+            from usvjax.scenario import scenario_dtype
+
+            dtype = scenario_dtype(args.scenario)
+        jax.config.update("jax_enable_x64", dtype == "float64")
         if args.command in ("sweep", "tune", "bench"):
             from usvjax.devices import use_host_devices
 
@@ -213,6 +224,23 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:  # bad input: one line naming it, not a traceback
         print(f"usvjax {args.command}: error: {err}", file=sys.stderr)
         return 2
+
+
+def _run(args, parser) -> int:
+    from pathlib import Path
+
+    from usvjax.runfiles import dumps
+    from usvjax.scenario import load_scenario
+    from usvjax.scenario_run import run_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = args.out or str(Path("results") / Path(args.scenario).stem)
+    entries = run_scenario(scenario, out, figures=not args.no_figures)
+    if args.json:
+        print(dumps(entries))
+    else:
+        print(f"results in {out}/", file=sys.stderr)
+    return 0
 
 
 def _reproduce(args, parser) -> int:

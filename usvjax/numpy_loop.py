@@ -194,10 +194,12 @@ class Sim:
         """e from the integrated position part q (eta, or e itself)."""
         return q - self.traj(t)[0] if self.coordinates == "pose" else q
 
-    def to_pose(self, t, x):
+    def to_pose(self, t, x, ref=None):
+        """The pose-coordinates state vector (``ref``: the reference at t, if computed)."""
         if self.coordinates == "pose":
             return x
-        return np.concatenate([x[0:3] + self.traj(t)[0], x[3:]])
+        qd = (self.traj(t) if ref is None else ref)[0]
+        return np.concatenate([x[0:3] + qd, x[3:]])
 
     def control(self, t, x):
         """(tau, controller-state derivative, e) at time t from the state vector x."""
@@ -251,16 +253,17 @@ class Sim:
 
     def rhs(self, t, x):
         """d/dt of the integrated state vector, and e."""
-        x = self.to_pose(t, x)
+        ref = self.traj(t) if self.coordinates == "error" else None  # evaluated once
+        x = self.to_pose(t, x, ref)
         tau, cdot, e = self.control(t, x)
-        eta_dot, V_dot = self.plant_rates(t, x[0:3], x[3:6], tau)
+        eta_dot, V_dot = self.plant_rates(t, x[0:3], x[3:6], tau, ref)
         return np.concatenate([eta_dot, V_dot, cdot]), e
 
-    def plant_rates(self, t, eta, V, tau):
+    def plant_rates(self, t, eta, V, tau, ref=None):
         """d/dt of the integrated plant state (eta or e, V) at the pose (eta, V)."""
         eta_dot, V_dot = self.plant(t, eta, V, tau)
         if self.coordinates == "error":
-            eta_dot = eta_dot - self.traj(t)[1]
+            eta_dot = eta_dot - (self.traj(t) if ref is None else ref)[1]
         return eta_dot, V_dot
 
     def joint_in(self, t, dt):
@@ -318,7 +321,9 @@ class Sim:
                 abs_e.append(np.abs(self.tracking_error(t, eta)))
 
                 def plant(t, q, V, tau):
-                    return self.plant_rates(t, self.to_pose(t, np.concatenate([q, V]))[0:3], V, tau)
+                    ref = self.traj(t) if self.coordinates == "error" else None
+                    eta = self.to_pose(t, np.concatenate([q, V]), ref)[0:3]
+                    return self.plant_rates(t, eta, V, tau, ref)
 
                 def rk4(t, eta, V, h, tau=tau):
                     a1, b1 = plant(t, eta, V, tau)

@@ -27,8 +27,15 @@ def _decimate(hist, max_points: int = 4000):
     return out
 
 
-def tracking_figure(per_ctrl: dict, trajectory: str, path: Path) -> Path:
-    """Figs 4/8: (a) path in the plane, (b) |tracking errors| over time, per controller."""
+def tracking_figure(per_ctrl: dict, trajectory: str, path: Path, waypoints=None) -> Path:
+    """Figs 4/8: (a) path in the plane, (b) |tracking errors| over time, per controller.
+
+    Args:
+        per_ctrl: ``{controller: SimulationResult}`` with histories.
+        trajectory: the trajectory's name, for the titles.
+        path: the PNG to write.
+        waypoints: ``(n, 2)`` waypoints to mark in the plane, or None.
+    """
     fig = plt.figure(figsize=(12, 7))
     ax_path = fig.add_subplot(1, 2, 1)
     err_axes = [fig.add_subplot(3, 2, 2 * i + 2) for i in range(3)]
@@ -47,6 +54,9 @@ def tracking_figure(per_ctrl: dict, trajectory: str, path: Path) -> Path:
                 lw=0.8,
                 label=name,
             )
+    if waypoints is not None:
+        wp = np.asarray(waypoints, dtype=float)
+        ax_path.plot(wp[:, 0], wp[:, 1], "ks", ms=6, mfc="none", label="waypoints")
     ax_path.set(xlabel="x [m]", ylabel="y [m]", title=f"{trajectory}: path (a)", aspect="equal")
     ax_path.legend()
     for j, ax in enumerate(err_axes):

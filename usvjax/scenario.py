@@ -1,0 +1,276 @@
+"""Scenario files: one TOML file describes a run (grid, vessel, model, reference,
+disturbances, controllers and their gains, initial state), read with ``tomllib``.
+
+Every key is checked before anything is built: an unknown table or key, a wrong type,
+a non-finite number or a bad value is a ``ValueError`` naming it (``usvjax run`` turns
+it into one line and exit code 2). The keys (README, "Scenario files")::
+
+    [simulation]  dt, t_final, mode ("continuous" | "sampled"), ts, dtype
+    [vessel]      preset, and any VesselParams field as an override
+    [model]       the controller's nominal model, the same keys (default: the vessel)
+    [trajectory]  kind = "SET1" | "SET2" | "waypoints" | "function" (or a registered
+                  trajectory's name); waypoints: points, speed, turn_radius, closed;
+                  function: function = "module:function" returning a Trajectory
+    [disturbance] dm, ds (true/false, a scale or three), ds_phase ((3, 2) radians)
+    [controllers] list = ["C2", "C4", ...]
+    [gains.<C>]   gain overrides of controller <C>
+    [initial]     eta, eta_dot (default: the trajectory's own)
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import tomllib
+
+from usvjax.controllers import get_controller
+from usvjax.disturbances import DisturbanceParams, disturbance
+from usvjax.gainfile import validate_gain_overrides
+from usvjax.modes import MODES, check_grid
+from usvjax.trajectories import Trajectory, get_trajectory
+from usvjax.vessel import VesselParams, make_vessel
+from usvjax.waypoints import waypoint_trajectory
+
+__all__ = ["Scenario", "load_scenario", "parse_scenario", "scenario_dtype"]
+
+_KEYS = {
+    "simulation": {"dt", "t_final", "mode", "ts", "dtype"},
+    "vessel": {"preset"} | set(VesselParams._fields),
+    "model": {"preset"} | set(VesselParams._fields),
+    "trajectory": {"kind", "points", "speed", "turn_radius", "closed", "function", "name"},
+    "disturbance": {"dm", "ds", "ds_phase"},
+    "controllers": {"list"},
+    "initial": {"eta", "eta_dot"},
+}
+_TABLES = set(_KEYS) | {"gains"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario (:func:`load_scenario`).
+
+    Attributes:
+        trajectory: the reference (its horizon is the run's unless ``t_final`` is set).
+        controllers: controller names, in the file's order.
+        gains: ``{controller: {gain: value}}`` overrides.
+        plant, model: the true vessel and the controller's nominal one.
+        dist: the disturbances.
+        dt, t_final, mode, ts: the grid (``t_final`` None: the trajectory's).
+        dtype: "float64" or "float32".
+        eta0, eta_dot0: the initial state, or None for the trajectory's.
+        source: the parsed file, as read (for the run folder's record).
+    """
+
+    trajectory: Trajectory
+    controllers: tuple[str, ...]
+    gains: dict
+    plant: VesselParams
+    model: VesselParams
+    dist: DisturbanceParams
+    dt: float = 1e-3
+    t_final: float | None = None
+    mode: str = "continuous"
+    ts: float | None = None
+    dtype: str = "float64"
+    eta0: tuple | None = None
+    eta_dot0: tuple | None = None
+    source: dict = field(default_factory=dict, compare=False)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file.
+
+    Args:
+        path: the TOML file.
+
+    Raises:
+        ValueError: the file cannot be read or parsed, or the first bad key, named.
+    """
+    return parse_scenario(_read(path), where=str(path))
+
+
+def _read(path: str | Path) -> dict:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ValueError(f"cannot read scenario {path}: {err.strerror}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path} is not valid TOML: {err}") from None
+
+
+def scenario_dtype(path: str | Path) -> str:
+    """A scenario file's ``[simulation] dtype``, read before JAX makes any array.
+
+    Args:
+        path: the TOML file.
+    """
+    sim = _read(path).get("simulation", {})
+    dtype = sim.get("dtype", "float64") if isinstance(sim, dict) else "float64"
+    if dtype not in ("float64", "float32"):
+        raise ValueError(f"[simulation] dtype must be 'float64' or 'float32', got {dtype!r}")
+    return dtype
+
+
+def _number(value, key: str, *, positive=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{key} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{key} must be finite, got {value!r}")
+    if positive and value <= 0:
+        raise ValueError(f"{key} must be > 0, got {value!r}")
+    return float(value)
+
+
+def _triple(value, key: str) -> tuple[float, float, float]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise ValueError(f"{key} must be a list of three numbers, got {value!r}")
+    return tuple(_number(v, f"{key}[{i}]") for i, v in enumerate(value))
+
+
+def _table(data: dict, name: str) -> dict:
+    table = data.get(name, {})
+    if not isinstance(table, dict):
+        raise ValueError(f"[{name}] must be a table, got {table!r}")
+    unknown = sorted(set(table) - _KEYS[name])
+    if unknown:
+        raise ValueError(f"unknown key(s) {unknown} in [{name}]; known: {sorted(_KEYS[name])}")
+    return table
+
+
+def _vessel(table: dict, name: str, default: VesselParams | None = None) -> VesselParams:
+    if not table and default is not None:
+        return default
+    preset = table.get("preset", "cybership2")
+    if not isinstance(preset, str):
+        raise ValueError(f"[{name}] preset must be a string, got {preset!r}")
+    overrides = {k: _number(v, f"[{name}] {k}") for k, v in table.items() if k != "preset"}
+    return make_vessel(preset, **overrides)
+
+
+def _function_trajectory(spec) -> Trajectory:
+    if not isinstance(spec, str) or spec.count(":") != 1:
+        raise ValueError(f"[trajectory] function must be 'module:function', got {spec!r}")
+    module, attr = spec.split(":")
+    try:
+        fn = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"[trajectory] function {spec!r} does not import: {err}") from None
+    trajectory = fn() if callable(fn) and not isinstance(fn, Trajectory) else fn
+    if not isinstance(trajectory, Trajectory):
+        raise ValueError(
+            f"[trajectory] function {spec!r} must return a usvjax.Trajectory, "
+            f"got {type(trajectory).__name__}"
+        )
+    return trajectory
+
+
+def _trajectory(table: dict) -> Trajectory:
+    kind = table.get("kind", "SET1")
+    if not isinstance(kind, str):
+        raise ValueError(f"[trajectory] kind must be a string, got {kind!r}")
+    waypoint_keys = {"points", "speed", "turn_radius", "closed", "name"}
+    if kind.lower() != "waypoints" and waypoint_keys & set(table):
+        extra = sorted(waypoint_keys & set(table))
+        raise ValueError(f"[trajectory] {extra} only apply to kind = 'waypoints'")
+    if kind.lower() != "function" and "function" in table:
+        raise ValueError("[trajectory] function only applies to kind = 'function'")
+    if kind.lower() == "waypoints":
+        for key in ("points", "speed", "turn_radius"):
+            if key not in table:
+                raise ValueError(f"[trajectory] kind = 'waypoints' needs {key}")
+        closed = table.get("closed", False)
+        if not isinstance(closed, bool):
+            raise ValueError(f"[trajectory] closed must be true or false, got {closed!r}")
+        points = table["points"]
+        if not isinstance(points, list) or not all(
+            isinstance(p, list) and len(p) == 2 for p in points
+        ):
+            raise ValueError(f"[trajectory] points must be [[x, y], ...], got {points!r}")
+        points = [[_number(c, f"[trajectory] points[{i}]") for c in p] for i, p in
+                  enumerate(points)]  # fmt: skip
+        return waypoint_trajectory(
+            points,
+            _number(table["speed"], "[trajectory] speed", positive=True),
+            _number(table["turn_radius"], "[trajectory] turn_radius", positive=True),
+            closed=closed,
+            name=table.get("name", "waypoints"),
+        )
+    if kind.lower() == "function":
+        if "function" not in table:
+            raise ValueError("[trajectory] kind = 'function' needs function = 'module:function'")
+        return _function_trajectory(table["function"])
+    return get_trajectory(kind)
+
+
+def _scale(value, key: str):
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, list):
+        return list(_triple(value, key))
+    return _number(value, key)
+
+
+def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
+    """Validate a parsed scenario (a dict as ``tomllib`` gives it).
+
+    Args:
+        data: the scenario's tables.
+        where: how the errors name the source.
+    """
+    unknown = sorted(set(data) - _TABLES)
+    if unknown:
+        raise ValueError(f"unknown table(s) {unknown} in {where}; known: {sorted(_TABLES)}")
+    sim = _table(data, "simulation")
+    mode = sim.get("mode", "continuous")
+    if mode not in MODES:
+        raise ValueError(f"[simulation] mode must be one of {MODES}, got {mode!r}")
+    dtype = sim.get("dtype", "float64")
+    if dtype not in ("float64", "float32"):
+        raise ValueError(f"[simulation] dtype must be 'float64' or 'float32', got {dtype!r}")
+    dt = _number(sim.get("dt", 1e-3), "[simulation] dt", positive=True)
+    t_final = sim.get("t_final")
+    t_final = None if t_final is None else _number(t_final, "[simulation] t_final", positive=True)
+    ts = sim.get("ts", 0.01 if mode == "sampled" else None)
+    if ts is not None:
+        if mode != "sampled":
+            raise ValueError("[simulation] ts needs mode = 'sampled'")
+        ts = _number(ts, "[simulation] ts", positive=True)
+    plant = _vessel(_table(data, "vessel"), "vessel")
+    model = _vessel(_table(data, "model"), "model", default=plant)
+    trajectory = _trajectory(_table(data, "trajectory"))
+    check_grid(dt, trajectory.t_final if t_final is None else t_final, mode, ts,
+               explicit_horizon=t_final is not None)  # fmt: skip
+    dist_table = _table(data, "disturbance")
+    dist = disturbance(
+        dm=_scale(dist_table.get("dm", True), "[disturbance] dm"),
+        ds=_scale(dist_table.get("ds", True), "[disturbance] ds"),
+        ds_phase=dist_table.get("ds_phase"),
+    )
+    ctrl_table = _table(data, "controllers")
+    names = ctrl_table.get("list", ["C2", "C3", "C4"])
+    if not isinstance(names, list) or not names or not all(isinstance(c, str) for c in names):
+        raise ValueError(f"[controllers] list must be a non-empty list of names, got {names!r}")
+    controllers = tuple(get_controller(c).name for c in names)
+    if len(set(controllers)) != len(controllers):
+        raise ValueError(f"[controllers] list names a controller twice: {names}")
+    gains_table = data.get("gains", {})
+    if not isinstance(gains_table, dict):
+        raise ValueError(f"[gains] must hold tables [gains.<controller>], got {gains_table!r}")
+    gains = validate_gain_overrides(gains_table)
+    unused = sorted(set(gains) - set(controllers))
+    if unused:
+        raise ValueError(f"[gains] of {unused}, which [controllers] list does not run")
+    init = _table(data, "initial")
+    eta0 = _triple(init["eta"], "[initial] eta") if "eta" in init else None
+    eta_dot0 = _triple(init["eta_dot"], "[initial] eta_dot") if "eta_dot" in init else None
+    return Scenario(
+        trajectory=trajectory, controllers=controllers, gains=gains, plant=plant, model=model,
+        dist=dist, dt=dt, t_final=t_final, mode=mode, ts=ts, dtype=dtype, eta0=eta0,
+        eta_dot0=eta_dot0, source=data,
+    )  # fmt: skip

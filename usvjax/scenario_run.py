@@ -1,0 +1,130 @@
+"""``usvjax run SCENARIO.toml``: every controller of a scenario file, its metrics and figures.
+
+Writes to the output folder ``metrics.json`` (per controller: MIAC (48), mean |tau|,
+max |e| per axis, divergence), ``metrics.csv`` (the same, one row per controller and
+axis), ``scenario.json`` (the scenario as read, the dtype and the usvjax version) and
+the figures: the track in the plane with the reference (and the waypoints), the errors,
+the control forces and the controllers' estimates against the true disturbances.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from usvjax._version import __version__
+from usvjax.gainfile import resolve_gains
+from usvjax.metrics import AXES
+from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
+from usvjax.scenario import Scenario
+from usvjax.simulation import simulate
+from usvjax.validation import dtype_name
+
+__all__ = ["run_scenario", "metrics_entry"]
+
+
+def metrics_entry(metrics) -> dict:
+    """One controller's JSON entry: miac, mean_abs_tau, max_abs_e, diverged, t_diverged.
+
+    Args:
+        metrics: a rollout's :class:`~usvjax.metrics.Metrics` (one rollout, no batch).
+    """
+    t_div = float(metrics.t_diverged)
+    return {
+        "miac": np.asarray(metrics.miac, dtype=float).tolist(),
+        "mean_abs_tau": np.asarray(metrics.mean_abs_tau, dtype=float).tolist(),
+        "max_abs_e": np.asarray(metrics.max_abs_e, dtype=float).tolist(),
+        "diverged": bool(metrics.diverged),
+        "t_diverged": t_div if math.isfinite(t_div) else None,
+    }
+
+
+def _csv(entries: dict) -> str:
+    lines = ["controller,axis,miac,mean_abs_tau,max_abs_e,diverged"]
+    for name, e in entries.items():
+        for j, a in enumerate(AXES):
+            cells = [e["miac"][j], e["mean_abs_tau"][j], e["max_abs_e"][j]]
+            text = ",".join("" if not math.isfinite(v) else repr(v) for v in cells)
+            lines.append(f"{name},{a},{text},{str(e['diverged']).lower()}")
+    return "\n".join(lines) + "\n"
+
+
+def run_scenario(
+    scenario: Scenario, out: str | Path | None = None, figures: bool = True, quiet: bool = False
+) -> dict:
+    """Simulate every controller of ``scenario``; write the results to ``out`` (if given).
+
+    Args:
+        scenario: a validated :class:`~usvjax.scenario.Scenario`.
+        out: the output folder (created; None writes nothing).
+        figures: write the figures too.
+        quiet: no progress lines on stderr.
+
+    Returns:
+        ``{controller: metrics_entry}``.
+    """
+    folder = None if out is None else prepare_output_folder(out)
+    results, entries = {}, {}
+    for i, name in enumerate(scenario.controllers, 1):
+        t0 = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = simulate(
+                name,
+                scenario.trajectory,
+                gains=resolve_gains(name, scenario.gains.get(name)),
+                plant=scenario.plant,
+                model=scenario.model,
+                dist=scenario.dist,
+                eta0=scenario.eta0,
+                eta_dot0=scenario.eta_dot0,
+                dt=scenario.dt,
+                t_final=scenario.t_final,
+                mode=scenario.mode,
+                ts=scenario.ts,
+                history=True,  # the same program as `usvjax reproduce`: equal numbers
+            )
+        results[name], entries[name] = res, metrics_entry(res.metrics)
+        if not quiet:
+            for w in caught:
+                print(f"      warning ({name}): {w.message}", file=sys.stderr)
+            e = entries[name]
+            status = (
+                f"DIVERGED at t = {e['t_diverged']:.3f} s"
+                if e["diverged"]
+                else "MIAC "
+                + " ".join(f"{a}={v:.4g}" for a, v in zip(AXES, e["miac"], strict=True))
+            )
+            print(f"[{i}/{len(scenario.controllers)}] {name}: {status}  "
+                  f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)  # fmt: skip
+    if folder is not None:
+        write_json(folder / "metrics.json", entries)
+        atomic_write(folder / "metrics.csv", _csv(entries))
+        write_json(
+            folder / "scenario.json",
+            {"scenario": scenario.source, "dtype": dtype_name(), "usvjax_version": __version__},
+        )
+        if figures:
+            _figures(scenario, results, folder)
+    return entries
+
+
+def _figures(scenario: Scenario, results: dict, folder: Path) -> list[Path]:
+    from usvjax import plots
+
+    name = scenario.trajectory.name
+    points = scenario.source.get("trajectory", {}).get("points")
+    paths = [plots.tracking_figure(results, name, folder / "tracking.png", points)]
+    for c, res in results.items():
+        paths.append(plots.control_figure(res, c, name, folder / f"control_{c}.png"))
+        estimates = res.history.estimates if isinstance(res.history.estimates, dict) else {}
+        for est in estimates:
+            paths.append(
+                plots.estimate_figure(res, c, name, folder / f"estimate_{c}_{est}.png", est)
+            )
+    return paths

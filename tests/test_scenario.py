@@ -90,6 +90,10 @@ def test_run_writes_metrics_and_figures_and_prints_json_only(tmp_path, capsys):
         ("[vessel]\nm = -3.0\n", "m"),
         ("[initial]\neta = [0.0, 1.0]\n", "three numbers"),
         ("this is = not toml ]\n", "not valid TOML"),
+        (
+            "[simulation]\ndt = 0.01\nt_final = 4.0\n[controllers]\nlist = ['C2', 'C4']\n",
+            r"dt must be <= 0\.0068",
+        ),  # C4's fastest mode, checked before C2 runs
     ],
 )
 def test_bad_scenarios_fail_in_one_line_and_write_nothing(tmp_path, capsys, change, match):

@@ -23,6 +23,7 @@ from usvjax.metrics import AXES
 from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.scenario import Scenario
 from usvjax.simulation import simulate
+from usvjax.stability import check_step_size
 from usvjax.validation import dtype_name
 
 __all__ = ["run_scenario", "metrics_entry"]
@@ -68,6 +69,13 @@ def run_scenario(
     Returns:
         ``{controller: metrics_entry}``.
     """
+    # every controller's RK4 step size is checked before anything is written or compiled
+    gains = {name: resolve_gains(name, scenario.gains.get(name)) for name in scenario.controllers}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the runs below report the chatter warnings
+        for name in scenario.controllers:
+            check_step_size(name, scenario.trajectory, gains[name], scenario.model, scenario.dt,
+                            scenario.mode, scenario.ts)  # fmt: skip
     folder = None if out is None else prepare_output_folder(out)
     results, entries = {}, {}
     for i, name in enumerate(scenario.controllers, 1):
@@ -77,7 +85,7 @@ def run_scenario(
             res = simulate(
                 name,
                 scenario.trajectory,
-                gains=resolve_gains(name, scenario.gains.get(name)),
+                gains=gains[name],
                 plant=scenario.plant,
                 model=scenario.model,
                 dist=scenario.dist,

@@ -128,3 +128,22 @@ def test_set1_scenario_reproduces_reproduce_exactly(tmp_path, capsys):
     assert set(ran) == set(table) == {"C1", "C2", "C3", "C4"}
     for c, entry in ran.items():
         assert entry["miac"] == [table[c][a] for a in ("x", "y", "psi")], c  # bitwise
+
+
+@pytest.mark.slow
+def test_otter_mission_tracks_with_the_otter_gains(tmp_path, capsys):
+    path = ROOT / "scenarios" / "otter.toml"
+    assert main(["run", str(path), "--out", str(tmp_path / "a"), "--no-figures", "--json"]) == 0
+    ran = json.loads(capsys.readouterr().out)
+    assert not any(e["diverged"] for e in ran.values())
+    for c in ("C3", "C4"):
+        assert max(ran[c]["miac"]) < 1e-3, (c, ran[c]["miac"])
+    assert max(ran["C2"]["miac"]) < 0.1, ran["C2"]["miac"]
+    # the paper's CyberShip II gains on the heavier hull: C2 tracks worse on every axis
+    text = path.read_text().split("[gains.C2]")[0] + '[controllers]\nlist = ["C2"]\n'
+    text = text.replace('[controllers]\nlist = ["C2", "C3", "C4"]\n', "")
+    paper = tmp_path / "paper_gains.toml"
+    paper.write_text(text)
+    assert main(["run", str(paper), "--out", str(tmp_path / "b"), "--no-figures", "--json"]) == 0
+    worse = json.loads(capsys.readouterr().out)["C2"]["miac"]
+    assert all(w > 2 * o for w, o in zip(worse, ran["C2"]["miac"], strict=True)), worse

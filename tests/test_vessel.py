@@ -150,3 +150,42 @@ def test_vec3_of_refuses_a_wrongly_shaped_input():
     for bad in (1.0, np.zeros(4), np.zeros((5, 3)), (1.0, 2.0)):
         with pytest.raises(ValueError, match="3 components"):
             Vec3.of(bad)
+
+
+def test_otter_preset_is_the_3dof_reduction_of_fossens_6dof_model():
+    """M' and D' of the "otter" preset against the 6-DOF formulas of Fossen's Python
+    Vehicle Simulator (vehicles/otter.py), reduced to the rows and columns u, v, r."""
+    from usvjax.vessel import damping_matrix, mass_matrix
+
+    g, m, mp, B, L = 9.81, 55.0, 25.0, 1.08, 2.0
+    r_p, r_g = np.array([0.05, 0, -0.35]), np.array([0.2, 0, -0.2])
+    r_g = (m * r_g + mp * r_p) / (m + mp)
+
+    def S(a):
+        return np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+
+    H = np.eye(6)
+    H[0:3, 3:6] = S(r_g).T
+    Ig = m * np.diag([(0.4 * B) ** 2, (0.25 * L) ** 2, (0.25 * L) ** 2])
+    Ig = Ig - m * S(r_g) @ S(r_g) - mp * S(r_p) @ S(r_p)
+    MRB = np.zeros((6, 6))
+    MRB[:3, :3], MRB[3:, 3:] = (m + mp) * np.eye(3), Ig
+    MA = np.diag([0.1 * m, 1.5 * m, 1.0 * m, 0.2 * Ig[0, 0], 0.8 * Ig[1, 1], 1.7 * Ig[2, 2]])
+    M = (H.T @ MRB @ H + MA)[np.ix_([0, 1, 5], [0, 1, 5])]
+    D = np.diag([24.4 * g / (6 * 0.5144), M[1, 1] / 1.0, M[2, 2] / 1.0])
+    otter = usvjax.make_vessel("otter")
+    np.testing.assert_allclose(np.asarray(mass_matrix(otter)), M, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(
+        np.asarray(damping_matrix(otter, jnp.zeros(3))), D, rtol=1e-6, atol=1e-9
+    )
+
+
+def test_otter_scenario_carries_the_otter_gains():
+    from pathlib import Path
+
+    from usvjax.otter import OTTER_GAINS
+    from usvjax.scenario import load_scenario
+
+    sc = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "otter.toml")
+    assert float(sc.plant.m) == 80.0 and sc.controllers == ("C2", "C3", "C4")
+    assert sc.gains == OTTER_GAINS

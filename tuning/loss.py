@@ -31,17 +31,22 @@ from tuning.space import GainSpace
 from usvjax import jit
 from usvjax.modes import check_grid
 from usvjax.rollout import Rollout, make_rollout
-from usvjax.trajectories import get_trajectory
+from usvjax.scenario import Setting, apply_file, setting_of
 from usvjax.validation import real
 from usvjax.variation import Samples, VariationSpec, sample
-from usvjax.vessel import PRESETS, make_vessel
+from usvjax.vessel import PRESETS
 
 __all__ = ["Scenario", "LossParts", "make_loss", "draw_batch"]
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """Where the gains are tuned: the default is sampled control at Ts = 0.01 s on SET1."""
+    """Where the gains are tuned: the default is sampled control at Ts = 0.01 s on SET1.
+
+    ``file``: a scenario file's tables (``usvjax tune --scenario``); its trajectory, grid,
+    vessel and initial state replace the fields left at their defaults
+    (:func:`usvjax.scenario.apply_file`).
+    """
 
     trajectory: str = "SET1"
     mode: str = "sampled"
@@ -50,10 +55,16 @@ class Scenario:
     t_final: float | None = None
     preset: str = "cybership2"
     variation: VariationSpec = VariationSpec(0.2)
+    file: dict | None = None
+
+    def setting(self) -> Setting:
+        """The reference, nominal vessel and initial state (:func:`setting_of`)."""
+        return setting_of(self.trajectory, self.preset, self.file)
 
     def validate(self) -> Scenario:
         """Check every field; return the scenario with its canonical trajectory name."""
-        traj = get_trajectory(self.trajectory)
+        self = apply_file(self, ("trajectory", "dt", "mode", "ts", "t_final", "preset"))
+        traj = self.setting().trajectory
         t_final = traj.t_final if self.t_final is None else self.t_final
         check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
         if self.preset not in PRESETS:
@@ -83,21 +94,14 @@ def draw_batch(scenario: Scenario, seed: int, size: int) -> Samples:
         seed: the draw's seed.
         size: how many.
     """
-    traj = get_trajectory(scenario.trajectory)
-    return sample(
-        scenario.variation,
-        make_vessel(scenario.preset),
-        traj.eta0,
-        traj.eta_dot0,
-        seed,
-        jnp.arange(size),
-    )
+    _, nominal, eta0, eta_dot0 = scenario.setting()
+    return sample(scenario.variation, nominal, eta0, eta_dot0, seed, jnp.arange(size))
 
 
 def _scenario_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool) -> Rollout:
     return make_rollout(
         space.controller,
-        scenario.trajectory,
+        scenario.setting().trajectory,
         dt=scenario.dt,
         t_final=scenario.t_final,
         mode=scenario.mode,
@@ -189,7 +193,7 @@ def make_loss(
         raise ValueError(f"weights must be three numbers, got {weights!r}")
     for w_j in weights:
         real(w_j, "weights", nonnegative=True)
-    model = make_vessel(scenario.preset)
+    model = scenario.setting().nominal
     exact = _exact(space, scenario)
     m0 = exact(space.base, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
     if bool(np.any(np.asarray(m0.diverged))):
@@ -235,7 +239,7 @@ def evaluate(space: GainSpace, scenario: Scenario, batch: Samples, theta) -> dic
         batch: the vessels (:func:`draw_batch`).
         theta: the unconstrained gains.
     """
-    model = make_vessel(scenario.preset)
+    model = scenario.setting().nominal
     fn = _exact(space, scenario)
     m = fn(
         space.to_gains(jnp.asarray(theta)),

@@ -14,7 +14,7 @@ import usvjax
 from tuning.loss import Scenario, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, adam_tune, cmaes_tune, random_search
 from tuning.space import GainSpace
-from usvjax import check_step_size, jit, make_vessel
+from usvjax import check_step_size, jit
 from usvjax.gainfile import gains_to_json
 from usvjax.metrics import AXES
 from usvjax.runfiles import (
@@ -122,9 +122,10 @@ def tune(
     scenario = (scenario or Scenario()).validate()
     space = GainSpace.create(controller, tuned=tuned, bounds=bounds, base=base)
     float32_allowed(space.controller)
+    setting = scenario.setting()
     check_step_size(
-        space.controller, scenario.trajectory, space.base, make_vessel(scenario.preset),
-        scenario.dt, scenario.mode, scenario.ts,
+        space.controller, setting.trajectory, space.base, setting.nominal, scenario.dt,
+        scenario.mode, scenario.ts,
     )  # fmt: skip
     manifest = json.loads(
         dumps(

@@ -6,6 +6,7 @@ Vessel Using RBFNN and Disturbance-Observer"; DESIGN.md resolves the paper's gar
 parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (the CLI does).
 """
 
+from usvjax import otter as otter  # registers the "otter" vessel preset
 from usvjax._version import __version__ as __version__
 from usvjax.backend import PLAIN, StepContext, jit
 from usvjax.batching import batch_rollouts

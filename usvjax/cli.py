@@ -52,6 +52,15 @@ def _dtype_arg(p):
     )
 
 
+def _scenario_arg(p):
+    p.add_argument(
+        "--scenario",
+        default=None,
+        help="a scenario file (TOML): its trajectory, grid, vessel, initial state, "
+        "controllers and gains, for the flags left at their defaults",
+    )
+
+
 def _devices_arg(p):
     p.add_argument(
         "--devices",
@@ -104,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--json", action="store_true", help="print the metrics JSON to stdout")
 
     sw = sub.add_parser("sweep", help="Monte-Carlo robustness sweep over perturbed vessels")
+    _scenario_arg(sw)
     sw.add_argument("--trajectory", default="SET2")
     sw.add_argument("--controllers", default="C2,C3,C4", help="comma-separated labels")
     sw.add_argument("--n", type=int, default=1000, help="number of sampled vessels")
@@ -152,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     _devices_arg(sw)
 
     tu = sub.add_parser("tune", help="tune controller gains against a differentiable MIAC loss")
+    _scenario_arg(tu)
     tu.add_argument("--controller", default="C4")
     tu.add_argument("--trajectory", default="SET1")
     tu.add_argument("--mode", default="sampled", choices=["continuous", "sampled"])
@@ -193,6 +204,15 @@ def _sample_time(args, parser) -> float | None:
     return args.ts
 
 
+def _scenario_file(args) -> dict | None:
+    """The tables of ``--scenario FILE`` (validated), or None."""
+    if args.scenario is None:
+        return None
+    from usvjax.scenario import load_scenario
+
+    return load_scenario(args.scenario).source
+
+
 def _labels(text: str | None) -> tuple[str, ...] | None:
     if text is None:
         return None
@@ -211,10 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         # The application's choice (the library never flips it): float64 unless --dtype
         # float32 or the scenario file's dtype; the benchmark sets it per measurement.
         dtype = getattr(args, "dtype", "float64")
-        if args.command == "run":
+        if getattr(args, "scenario", None) is not None:
             from usvjax.scenario import scenario_dtype
 
-            dtype = scenario_dtype(args.scenario)
+            file_dtype = scenario_dtype(args.scenario)
+            if dtype not in ("float64", file_dtype):
+                raise ValueError(f"--dtype {dtype} conflicts with the scenario's {file_dtype}")
+            dtype = file_dtype
         jax.config.update("jax_enable_x64", dtype == "float64")
         if args.command in ("sweep", "tune", "bench"):
             from usvjax.devices import use_host_devices
@@ -297,6 +320,7 @@ def _sweep(args, parser) -> int:
         ts=ts,
         t_final=args.t_final,
         gains=load_gain_overrides(args.gains),
+        file=_scenario_file(args),
     ).validate()
     summary = run_sweep(
         cfg, args.out, figures=not args.no_figures, with_sensitivity=not args.no_sensitivity
@@ -306,7 +330,9 @@ def _sweep(args, parser) -> int:
     if args.json:
         print(dumps(summary))
     else:
-        _print_sweep_table(summary)
+        from usvjax.sweep_summary import print_table
+
+        print_table(summary)
     return 0
 
 
@@ -331,6 +357,7 @@ def _bench(args, parser) -> int:
 def _tune(args, parser) -> int:
     from tuning.loss import Scenario
     from tuning.run import print_table, tune
+    from usvjax.controllers import get_controller
     from usvjax.gainfile import load_gain_overrides, resolve_gains
     from usvjax.runfiles import dumps
     from usvjax.variation import VariationSpec
@@ -342,7 +369,8 @@ def _tune(args, parser) -> int:
         dt=args.dt,
         t_final=args.t_final,
         variation=VariationSpec(args.variation),
-    )
+        file=_scenario_file(args),
+    ).validate()
     tuned = (
         None
         if args.gains_to_tune is None
@@ -350,6 +378,13 @@ def _tune(args, parser) -> int:
     )
     controller = args.controller.upper()
     overrides = (load_gain_overrides(args.gains) or {}).get(controller)
+    if scenario.file is not None:
+        from usvjax.scenario import parse_scenario
+
+        file_gains = parse_scenario(scenario.file).gains.get(get_controller(controller).name)
+        if overrides is not None and file_gains is not None:
+            raise ValueError(f"--gains and the scenario's [gains.{controller}] both set the gains")
+        overrides = overrides if file_gains is None else file_gains
     summary = tune(
         controller,
         scenario=scenario,
@@ -371,27 +406,6 @@ def _tune(args, parser) -> int:
     else:
         print_table(summary)
     return 0
-
-
-def _print_sweep_table(summary: dict) -> None:
-    from usvjax.metrics import AXES
-
-    print("| controller | axis | mean | p50 | p90 | p99 | max | diverged |")
-    print("|---|---|---|---|---|---|---|---|")
-    for name, entry in summary["controllers"].items():
-        for a in AXES:
-            s = entry[a]
-            cells = [
-                "n/a" if s[k] is None else f"{s[k]:.3e}"
-                for k in ("mean", "p50", "p90", "p99", "max")
-            ]
-            print(f"| {name} | {a} | " + " | ".join(cells) + f" | {entry['n_diverged']} |")
-    run = summary.get("run", {})
-    if run.get("rollout_steps_per_s"):
-        print(
-            f"\n{run['rollouts_this_run']} rollouts in {run['compute_s']:.1f} s "
-            f"({run['rollout_steps_per_s']:.3g} rollout-steps/s, {run['devices']} device(s))"
-        )
 
 
 if __name__ == "__main__":

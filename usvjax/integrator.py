@@ -73,17 +73,22 @@ def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
     split = jnp.any(inside)
     b = jnp.min(jnp.where(inside, bps, jnp.inf))
     b_right = jnp.nextafter(b, inf)
-    # One RK4 body in a loop of one or two parts (not a cond of two copies): the
-    # compiled program stays small.
+    # One RK4 body in a scan of two parts, the second skipped by a cond unless the step
+    # splits (not a cond of two copies: the compiled program stays small). A scan of
+    # fixed length, not a loop of one or two trips: reverse mode (tuning) needs static
+    # trip counts.
     starts = jnp.stack([t0, jnp.where(split, b_right, t + dt)])
     ends = jnp.stack([jnp.where(split, b, t + dt), t + dt])
     _, aux0 = jax.eval_shape(f, t, y)
     aux0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), aux0)
 
-    def part(i, carry):
-        y, aux = carry
-        y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i])
-        aux = jax.tree_util.tree_map(lambda a, b: jnp.where(i == 0, b, a), aux, aux_i)
-        return y_next, aux
+    def part(carry, i):
+        def run(carry):
+            y, aux = carry
+            y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i])
+            aux = jax.tree_util.tree_map(lambda a, b: jnp.where(i == 0, b, a), aux, aux_i)
+            return y_next, aux
 
-    return jax.lax.fori_loop(0, jnp.where(split, 2, 1), part, (y, aux0))
+        return jax.lax.cond((i == 0) | split, run, lambda carry: carry, carry), None
+
+    return jax.lax.scan(part, (y, aux0), jnp.arange(2))[0]

@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import importlib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
+from typing import NamedTuple
 
 import tomllib
 
@@ -34,7 +35,10 @@ from usvjax.trajectories import Trajectory, get_trajectory
 from usvjax.vessel import VesselParams, make_vessel
 from usvjax.waypoints import waypoint_trajectory
 
-__all__ = ["Scenario", "load_scenario", "parse_scenario", "scenario_dtype"]
+__all__ = [
+    "Scenario", "Setting", "load_scenario", "parse_scenario", "scenario_dtype", "setting_of",
+    "apply_file",
+]  # fmt: skip
 
 _KEYS = {
     "simulation": {"dt", "t_final", "mode", "ts", "dtype"},
@@ -274,3 +278,68 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
         dist=dist, dt=dt, t_final=t_final, mode=mode, ts=ts, dtype=dtype, eta0=eta0,
         eta_dot0=eta_dot0, source=data,
     )  # fmt: skip
+
+
+class Setting(NamedTuple):
+    """Where a sweep or a tuning run happens: the reference, the nominal vessel (the
+    controllers' model and the centre the plants vary around) and the initial state."""
+
+    trajectory: Trajectory
+    nominal: VesselParams
+    eta0: tuple
+    eta_dot0: tuple
+
+
+def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
+    """The :class:`Setting` of a trajectory name and a preset, or of a scenario file.
+
+    Args:
+        trajectory: a registered trajectory's name (``file`` None).
+        preset: a vessel preset's name (``file`` None).
+        file: a scenario file's tables, as read (:func:`load_scenario`'s ``source``).
+    """
+    if file is None:
+        traj = get_trajectory(trajectory)
+        return Setting(traj, make_vessel(preset), traj.eta0, traj.eta_dot0)
+    sc = parse_scenario(file)
+    # the variation model draws the plants and disturbances around the nominal: a file
+    # that sets them otherwise would be silently overruled, so it is refused
+    if "model" in file:
+        raise ValueError("a scenario's [model] table: a sweep or a tuning run uses the "
+                         "[vessel] as the controllers' model; remove [model]")  # fmt: skip
+    if any(v is not True for v in file.get("disturbance", {}).values()):
+        raise ValueError("a scenario's [disturbance] other than dm = ds = true: the variation "
+                         "model sets the disturbances (--no-dm, --dm-scale)")  # fmt: skip
+    traj = sc.trajectory
+    return Setting(traj, sc.plant, sc.eta0 or traj.eta0, sc.eta_dot0 or traj.eta_dot0)
+
+
+def apply_file(config, file_fields: tuple[str, ...]):
+    """``config`` (a dataclass with a ``file`` field) with its grid, trajectory name,
+    gains and controllers taken from its scenario file; a field set to something else
+    than its default and the file's value is a ``ValueError`` naming it.
+
+    Args:
+        config: a :class:`~usvjax.sweep.SweepConfig` or a ``tuning.loss.Scenario``.
+        file_fields: the fields the file sets (of ``trajectory``, ``dt``, ``mode``,
+            ``ts``, ``t_final``, ``gains``, ``controllers``, ``preset``).
+    """
+    if config.file is None:
+        return config
+    if not isinstance(config.file, dict):
+        raise ValueError(f"file must be a scenario's tables (a dict), got {config.file!r}")
+    sc = parse_scenario(config.file)
+    from_file = {
+        "trajectory": sc.trajectory.name, "dt": sc.dt, "mode": sc.mode, "ts": sc.ts,
+        "t_final": sc.t_final, "gains": sc.gains or None, "controllers": sc.controllers,
+        "preset": config.file.get("vessel", {}).get("preset", "cybership2"),
+    }  # fmt: skip
+    defaults = {f.name: f.default for f in fields(config)}
+    for name in file_fields:
+        value = getattr(config, name)
+        if value != defaults[name] and value != from_file[name]:
+            raise ValueError(
+                f"{name} = {value!r} conflicts with the scenario file's {from_file[name]!r} "
+                "(leave it out: the file sets it)"
+            )
+    return replace(config, **{name: from_file[name] for name in file_fields})

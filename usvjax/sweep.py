@@ -46,13 +46,13 @@ from usvjax.gainfile import gains_to_json, resolve_gains, validate_gain_override
 from usvjax.modes import check_grid
 from usvjax.rollout import make_rollout
 from usvjax.runfiles import atomic_write, check_manifest, dumps, prepare_output_folder, write_json
+from usvjax.scenario import Setting, apply_file, setting_of
 from usvjax.stability import check_step_size
 from usvjax.sweep_summary import ranking_check, sensitivity, summarise
-from usvjax.trajectories import get_trajectory
 from usvjax.validation import dtype_name, float32_allowed, integer
 from usvjax.validation import seed as check_seed
 from usvjax.variation import VariationSpec, sample
-from usvjax.vessel import PRESETS, VesselParams, make_vessel
+from usvjax.vessel import PRESETS, VesselParams
 
 __all__ = [
     "SweepConfig", "run_sweep", "summarise", "sensitivity", "load_results", "default_chunk",
@@ -65,6 +65,7 @@ METRIC_FIELDS = ("miac", "mean_abs_tau", "max_abs_e", "diverged", "t_diverged")
 #: Largest sweep and chunk accepted (a chunk's rollouts share one device's memory).
 MAX_SAMPLES = 10**9
 MAX_CHUNK = 2**16
+_FILE_FIELDS = ("trajectory", "dt", "mode", "ts", "t_final", "gains", "controllers", "preset")
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,9 @@ class SweepConfig:
         dt, mode, ts, t_final: the grid (:func:`usvjax.make_rollout`).
         preset: the nominal vessel, the controllers' model and the plants' centre.
         gains: per-controller overrides, ``{"C4": {"Kv": 50.0}}`` (:mod:`usvjax.gainfile`).
+        file: a scenario file's tables (``usvjax sweep --scenario``): its trajectory,
+            grid, vessel, initial state, controllers and gains (those fields left at
+            their defaults, :func:`~usvjax.scenario.apply_file`).
     """
 
     trajectory: str = "SET2"
@@ -96,6 +100,11 @@ class SweepConfig:
     preset: str = "cybership2"
     t_final: float | None = None
     gains: dict | None = None
+    file: dict | None = None
+
+    def setting(self) -> Setting:
+        """The reference, nominal vessel and initial state (:func:`setting_of`)."""
+        return setting_of(self.trajectory, self.preset, self.file)
 
     def validate(self) -> SweepConfig:
         """Check every field (and the RK4 step size per controller); return the run's config.
@@ -104,6 +113,7 @@ class SweepConfig:
         any rollout compiled; the returned config has canonical labels and ``chunk <= n``.
         It starts JAX's backend: under ``jax.distributed``, initialise that first.
         """
+        self = apply_file(self, _FILE_FIELDS)
         n = integer(self.n, "n (number of samples)", minimum=1, maximum=MAX_SAMPLES)
         chunk = self.chunk
         if chunk is not None:
@@ -116,15 +126,14 @@ class SweepConfig:
         controllers = tuple(get_controller(c).name for c in self.controllers)
         if len(set(controllers)) != len(controllers):
             raise ValueError(f"controllers name one twice: {list(self.controllers)}")
-        traj = get_trajectory(self.trajectory)
         if self.preset not in PRESETS:
             raise ValueError(f"unknown preset {self.preset!r}; choose one of {sorted(PRESETS)}")
+        traj, nominal = self.setting()[:2]
         if not isinstance(self.variation, VariationSpec):
             raise ValueError("variation must be a VariationSpec")
         gains = validate_gain_overrides(self.gains or {})
         t_final = traj.t_final if self.t_final is None else self.t_final
         check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
-        nominal = make_vessel(self.preset)
         for name in controllers:
             controller = get_controller(name)
             float32_allowed(controller)
@@ -146,7 +155,7 @@ class SweepConfig:
         """(gains, metrics-only rollout) of controller ``name`` on this sweep's grid."""
         controller = get_controller(name)
         rollout = make_rollout(
-            controller, self.trajectory, dt=self.dt, t_final=self.t_final, mode=self.mode,
+            controller, self.setting().trajectory, dt=self.dt, t_final=self.t_final, mode=self.mode,
             ts=self.ts,
         )  # fmt: skip
         return resolve_gains(controller, (self.gains or {}).get(name)), rollout
@@ -245,9 +254,8 @@ def _runner(rollout, mesh: Mesh, block_size: int | None):
 
 def _build(cfg: SweepConfig, mesh: Mesh):
     """Jitted sampler and per-controller batched rollouts, sharded over ``mesh``."""
-    traj = get_trajectory(cfg.trajectory)
-    nominal = make_vessel(cfg.preset)
-    eta0, eta_dot0 = (jnp.asarray(traj.eta0, float), jnp.asarray(traj.eta_dot0, float))
+    _, nominal, eta0, eta_dot0 = cfg.setting()
+    eta0, eta_dot0 = jnp.asarray(eta0, float), jnp.asarray(eta_dot0, float)
     batch = NamedSharding(mesh, PartitionSpec("batch"))
 
     @jax.jit
@@ -355,7 +363,7 @@ def run_sweep(
     compute_s = time.perf_counter() - t_start
     if pid != 0:
         return None
-    _wait_for_chunks(out, n_chunks, wait_timeout_s)
+    sweep_store.wait_for_chunks(out, n_chunks, wait_timeout_s)
     results = sweep_store.load_chunks(out, n_chunks, manifest, _rows_of(cfg), fields)
     atomic_write(out / "results.npz", writer=lambda fh: np.savez(fh, **results))
     summary = summarise(cfg, results)
@@ -378,21 +386,10 @@ def run_sweep(
 
 
 def _steps_per_s(cfg, rollouts, seconds):
-    traj = get_trajectory(cfg.trajectory)
+    traj = cfg.setting().trajectory
     t_final = traj.t_final if cfg.t_final is None else cfg.t_final
     steps = int(round(t_final / cfg.dt))
     return rollouts * steps / seconds if seconds > 0 and rollouts else None
-
-
-def _wait_for_chunks(out: Path, n_chunks: int, timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while True:
-        missing = [c for c in range(n_chunks) if not sweep_store.chunk_path(out, c).exists()]
-        if not missing:
-            return
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"chunks {missing[:5]}... never appeared in {out}")
-        time.sleep(0.5)
 
 
 def load_results(out: str | Path, cfg: SweepConfig) -> dict[str, np.ndarray]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -79,3 +80,21 @@ def load_chunks(out: Path, n_chunks: int, manifest: dict, rows_of, fields) -> di
     """Every chunk, checked, concatenated in sample order."""
     parts = [read_chunk(out, c, manifest, rows_of(c), fields) for c in range(n_chunks)]
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def wait_for_chunks(out: Path, n_chunks: int, timeout: float) -> None:
+    """Wait until every chunk file of ``out`` exists (the other processes' work).
+
+    Args:
+        out: the run folder.
+        n_chunks: how many chunks the sweep has.
+        timeout: seconds before a ``TimeoutError``.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        missing = [c for c in range(n_chunks) if not chunk_path(out, c).exists()]
+        if not missing:
+            return
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"chunks {missing[:5]}... never appeared in {out}")
+        time.sleep(0.5)

@@ -9,11 +9,10 @@ import numpy as np
 from usvjax.backend import jit
 from usvjax.disturbances import disturbance
 from usvjax.metrics import AXES
-from usvjax.trajectories import get_trajectory
 from usvjax.variation import PERTURBED_FIELDS
-from usvjax.vessel import VesselParams, make_vessel
+from usvjax.vessel import VesselParams
 
-__all__ = ["summarise", "sensitivity", "ranking_check", "DIST_FIELDS"]
+__all__ = ["summarise", "sensitivity", "ranking_check", "print_table", "DIST_FIELDS"]
 
 DIST_FIELDS = ("dm_scale", "ds_scale")
 
@@ -38,7 +37,7 @@ def _stats(values: np.ndarray) -> dict:
 
 def _sampled_factors(cfg, results) -> dict[str, np.ndarray]:
     """Each varied parameter as sampled (plant coefficients relative to nominal)."""
-    nominal = make_vessel(cfg.preset)
+    nominal = cfg.setting().nominal
     factors = {}
     for name in PERTURBED_FIELDS:
         nom = float(getattr(nominal, name))
@@ -101,9 +100,8 @@ def sensitivity(cfg) -> dict:
     Args:
         cfg: a validated :class:`~usvjax.sweep.SweepConfig` (its trajectory, grid and controllers).
     """
-    traj = get_trajectory(cfg.trajectory)
-    nominal = make_vessel(cfg.preset)
-    eta0, eta_dot0 = jnp.asarray(traj.eta0, float), jnp.asarray(traj.eta_dot0, float)
+    _, nominal, eta0, eta_dot0 = cfg.setting()
+    eta0, eta_dot0 = jnp.asarray(eta0, float), jnp.asarray(eta_dot0, float)
     dist0 = disturbance(
         dm=cfg.variation.dm_scale if cfg.variation.dm else 0.0, ds=cfg.variation.ds_scale
     )
@@ -165,3 +163,27 @@ def ranking_check(summary: dict) -> dict:
                 "top_by_sweep": top_obs,
             }
     return check
+
+
+def print_table(summary: dict) -> None:
+    """Print a sweep summary as a Markdown table (stdout), and the run's throughput.
+
+    Args:
+        summary: :func:`summarise`'s dict with the run's figures (``summary.json``).
+    """
+    print("| controller | axis | mean | p50 | p90 | p99 | max | diverged |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, entry in summary["controllers"].items():
+        for a in AXES:
+            s = entry[a]
+            cells = [
+                "n/a" if s[k] is None else f"{s[k]:.3e}"
+                for k in ("mean", "p50", "p90", "p99", "max")
+            ]
+            print(f"| {name} | {a} | " + " | ".join(cells) + f" | {entry['n_diverged']} |")
+    run = summary.get("run", {})
+    if run.get("rollout_steps_per_s"):
+        print(
+            f"\n{run['rollouts_this_run']} rollouts in {run['compute_s']:.1f} s "
+            f"({run['rollout_steps_per_s']:.3g} rollout-steps/s, {run['devices']} device(s))"
+        )

@@ -2,6 +2,7 @@
 with one line naming the key (exit 2, nothing written), and SET1 as `reproduce` runs it."""
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -46,6 +47,10 @@ def test_shipped_scenarios_parse():
     assert load_scenario(ROOT / "scenarios" / "set2.toml").trajectory.name == "SET2"
     mission = load_scenario(ROOT / "scenarios" / "waypoints.toml")
     assert mission.trajectory.name == "mission" and len(mission.trajectory.breakpoints) == 6
+    following = load_scenario(ROOT / "scenarios" / "path_following.toml")
+    assert [g.kind for g in following.guidance] == ["los", "ilos"]
+    assert following.current == pytest.approx((0.2, math.pi / 2))
+    assert mission.guidance is None and mission.current == (0.0, 0.0)
 
 
 def test_run_writes_metrics_and_figures_and_prints_json_only(tmp_path, capsys):

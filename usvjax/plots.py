@@ -162,3 +162,44 @@ def paper_figures(results: dict, out: Path) -> list[Path]:
                 path = out / f"{trajectory}_{stem}_{focus}.png"
                 paths.append(estimate_figure(res, focus, trajectory, path, est))
     return paths
+
+
+_GUIDANCE_COLORS = {"los": "tab:blue", "ilos": "tab:red"}
+
+
+def path_following_figures(histories: dict, waypoints, name: str, folder: Path) -> list[Path]:
+    """Path following: the tracks in the plane with the legs and waypoints
+    (``path.png``), and the cross-track error of each guidance law (``cross_track.png``).
+
+    Args:
+        histories: ``{kind: (t, eta, cross, tau)}`` (:func:`usvjax.path_following.follow_path`).
+        waypoints: the ``(n, 2)`` waypoints.
+        name: the mission's name, for the titles.
+        folder: where to write.
+    """
+    wp = np.asarray(waypoints, dtype=float)
+    fig, ax = plt.subplots(figsize=(7, 6))
+    ax.plot(wp[:, 0], wp[:, 1], "k--", lw=1, label="legs")
+    ax.plot(wp[:, 0], wp[:, 1], "ks", ms=6, mfc="none", label="waypoints")
+    for kind, (_, eta, _, _) in histories.items():
+        eta = np.asarray(eta)[:: max(1, len(eta) // 4000)]
+        ax.plot(eta[:, 0], eta[:, 1], color=_GUIDANCE_COLORS.get(kind), lw=1, label=kind.upper())
+    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{name}: path following", aspect="equal")
+    ax.legend()
+    fig.tight_layout()
+    paths = [folder / "path.png"]
+    save_figure(fig, paths[0])
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for kind, (t, _, cross, _) in histories.items():
+        ax.plot(np.asarray(t), np.asarray(cross), color=_GUIDANCE_COLORS.get(kind), lw=1,
+                label=kind.upper())  # fmt: skip
+    ax.axhline(0.0, color="k", lw=0.5)
+    ax.set(xlabel="t [s]", ylabel="cross-track error y_e [m]", title=f"{name}: cross-track error")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    paths.append(folder / "cross_track.png")
+    save_figure(fig, paths[1])
+    plt.close(fig)
+    return paths

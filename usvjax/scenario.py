@@ -15,6 +15,8 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [controllers] list = ["C2", "C4", ...]
     [gains.<C>]   gain overrides of controller <C>
     [initial]     eta, eta_dot (default: the trajectory's own)
+    [guidance]    path following instead of tracking (:mod:`usvjax.scenario_guidance`)
+    [environment] [environment.current] speed, direction_deg (with [guidance])
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams, disturbance
 from usvjax.gainfile import validate_gain_overrides
 from usvjax.modes import MODES, check_grid
+from usvjax.scenario_guidance import parse_guidance
 from usvjax.trajectories import Trajectory, get_trajectory
 from usvjax.vessel import VesselParams, make_vessel
 from usvjax.waypoints import waypoint_trajectory
@@ -49,7 +52,7 @@ _KEYS = {
     "controllers": {"list"},
     "initial": {"eta", "eta_dot"},
 }
-_TABLES = set(_KEYS) | {"gains"}
+_TABLES = set(_KEYS) | {"gains", "guidance", "environment"}
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,9 @@ class Scenario:
         dt, t_final, mode, ts: the grid (``t_final`` None: the trajectory's).
         dtype: "float64" or "float32".
         eta0, eta_dot0: the initial state, or None for the trajectory's.
+        guidance: path following's :class:`~usvjax.path_following.GuidanceSpec` per
+            law, or None (trajectory tracking).
+        current: ``(V_c, beta_c)`` of ``[environment.current]`` (path following).
         source: the parsed file, as read (for the run folder's record).
     """
 
@@ -81,6 +87,8 @@ class Scenario:
     dtype: str = "float64"
     eta0: tuple | None = None
     eta_dot0: tuple | None = None
+    guidance: tuple | None = None
+    current: tuple = (0.0, 0.0)
     source: dict = field(default_factory=dict, compare=False)
 
 
@@ -273,10 +281,11 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
     init = _table(data, "initial")
     eta0 = _triple(init["eta"], "[initial] eta") if "eta" in init else None
     eta_dot0 = _triple(init["eta_dot"], "[initial] eta_dot") if "eta_dot" in init else None
+    guidance, current = parse_guidance(data, data.get("trajectory", {}), mode)
     return Scenario(
         trajectory=trajectory, controllers=controllers, gains=gains, plant=plant, model=model,
         dist=dist, dt=dt, t_final=t_final, mode=mode, ts=ts, dtype=dtype, eta0=eta0,
-        eta_dot0=eta_dot0, source=data,
+        eta_dot0=eta_dot0, guidance=guidance, current=current, source=data,
     )  # fmt: skip
 
 
@@ -302,6 +311,9 @@ def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
         traj = get_trajectory(trajectory)
         return Setting(traj, make_vessel(preset), traj.eta0, traj.eta_dot0)
     sc = parse_scenario(file)
+    if sc.guidance is not None:
+        raise ValueError("a scenario with [guidance]: sweeps and tuning run the trackers "
+                         "C1-C4; remove [guidance] (usvjax run follows the path)")  # fmt: skip
     # the variation model draws the plants and disturbances around the nominal: a file
     # that sets them otherwise would be silently overruled, so it is refused
     if "model" in file:

@@ -69,6 +69,8 @@ def run_scenario(
     Returns:
         ``{controller: metrics_entry}``.
     """
+    if scenario.guidance is not None:
+        return _follow(scenario, out, figures, quiet)
     # every controller's RK4 step size is checked before anything is written or compiled
     gains = {name: resolve_gains(name, scenario.gains.get(name)) for name in scenario.controllers}
     with warnings.catch_warnings():
@@ -113,12 +115,30 @@ def run_scenario(
     if folder is not None:
         write_json(folder / "metrics.json", entries)
         atomic_write(folder / "metrics.csv", _csv(entries))
-        write_json(
-            folder / "scenario.json",
-            {"scenario": scenario.source, "dtype": dtype_name(), "usvjax_version": __version__},
-        )
+        _record(scenario, folder)
         if figures:
             _figures(scenario, results, folder)
+    return entries
+
+
+def _record(scenario: Scenario, folder: Path) -> None:
+    write_json(
+        folder / "scenario.json",
+        {"scenario": scenario.source, "dtype": dtype_name(), "usvjax_version": __version__},
+    )
+
+
+def _follow(scenario: Scenario, out, figures: bool, quiet: bool) -> dict:
+    from usvjax.scenario_guidance import path_csv, path_figures, run_path_following
+
+    folder = None if out is None else prepare_output_folder(out)
+    entries, histories = run_path_following(scenario, quiet=quiet)
+    if folder is not None:
+        write_json(folder / "metrics.json", entries)
+        atomic_write(folder / "metrics.csv", path_csv(entries))
+        _record(scenario, folder)
+        if figures:
+            path_figures(scenario, histories, folder)
     return entries
 
 

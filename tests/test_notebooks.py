@@ -9,11 +9,12 @@ import pytest
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
 
 
-def test_three_notebooks_exist():
+def test_four_notebooks_exist():
     assert [p.name for p in NOTEBOOKS] == [
         "01_reproduce_paper.ipynb",
         "02_robustness_sweep.ipynb",
         "03_gain_tuning.ipynb",
+        "04_scenarios.ipynb",
     ]
 
 

@@ -37,7 +37,10 @@ from usvjax.disturbances import (
 from usvjax.linear_model import LinearModel, linearise
 from usvjax.metrics import AXES, Metrics, miac
 from usvjax.modes import Continuous, Sampled, check_grid
+from usvjax.path_following import GuidanceSpec, follow_path, path_of
 from usvjax.rollout import Rollout, make_rollout
+from usvjax.scenario import load_scenario
+from usvjax.scenario_run import run_scenario
 from usvjax.simulation import SimulationResult, initial_state, simulate
 from usvjax.stability import StepSizeError, check_step_size, closed_loop_eigenvalues
 from usvjax.sweep import SweepConfig, run_sweep, sensitivity
@@ -77,5 +80,6 @@ __all__ = [
     "waterjet_force", "SweepConfig", "run_sweep", "sensitivity", "VariationSpec", "sample",
     "Vec3", "batch_rollouts", "jit", "PLAIN", "StepContext", "StepOutput", "Continuous",
     "Sampled", "Rollout", "check_grid", "register_controller", "register_trajectory",
-    "register_vessel", "waypoint_trajectory",
+    "register_vessel", "waypoint_trajectory", "GuidanceSpec", "follow_path", "path_of",
+    "load_scenario", "run_scenario",
 ]  # fmt: skip

@@ -59,7 +59,9 @@ def test_run_writes_metrics_and_figures_and_prints_json_only(tmp_path, capsys):
     printed = json.loads(capsys.readouterr().out)  # stdout is the JSON and nothing else
     assert set(printed) == {"C2"}
     entry = printed["C2"]
-    assert set(entry) == {"miac", "mean_abs_tau", "max_abs_e", "diverged", "t_diverged"}
+    assert set(entry) == {"miac", "mean_abs_tau", "max_abs_e", "diverged", "t_diverged",
+                          "max_abs_tau_delivered", "saturated_fraction"}  # fmt: skip
+    assert entry["saturated_fraction"] == [0.0, 0.0, 0.0]  # no [actuators] limit
     assert len(entry["miac"]) == 3 and entry["diverged"] is False and entry["t_diverged"] is None
     assert json.loads((out / "metrics.json").read_text()) == printed
     assert (out / "metrics.csv").read_text().count("\n") == 4  # header and three axes

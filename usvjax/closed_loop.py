@@ -78,12 +78,15 @@ class StepOutput(NamedTuple):
     d_s: jnp.ndarray
     d_m: jnp.ndarray
     estimates: Any
+    tau_delivered: jnp.ndarray = None  # what the actuators deliver (= tau without limits)
 
 
 History = StepOutput  # with a leading time axis
 
 
-def initial_loop_state(controller: Controller, gains, model, ref0, eta0, eta_dot0) -> LoopState:
+def initial_loop_state(
+    controller: Controller, gains, model, ref0, eta0, eta_dot0, current=None
+) -> LoopState:
     """The closed loop's state at t = 0: ``eta0 - eta_d(0)``, ``R^T eta_dot0``, controller state.
 
     Args:
@@ -91,11 +94,14 @@ def initial_loop_state(controller: Controller, gains, model, ref0, eta0, eta_dot
         gains: its gains.
         model: the controller's nominal vessel.
         ref0: the reference at t = 0.
-        eta0, eta_dot0: the initial pose and earth-frame velocity.
+        eta0, eta_dot0: the initial pose and earth-frame (ground) velocity.
+        current: None, or the earth-frame current: V is then relative to the water,
+            ``R^T (eta_dot0 - v_c)``.
     """
     eta0, eta_dot0 = as_vec3(eta0), as_vec3(eta_dot0)
     ctrl0 = controller.init(gains, model, ref0, eta0, eta_dot0)
-    return LoopState(eta0 - ref0.eta_d, PLAIN.heading(eta0.psi).to_body(eta_dot0), ctrl0)
+    through_water = eta_dot0 if current is None else eta_dot0 - Vec3.of(current)
+    return LoopState(eta0 - ref0.eta_d, PLAIN.heading(eta0.psi).to_body(through_water), ctrl0)
 
 
 def split_per_axis_gains(gains):
@@ -159,14 +165,26 @@ class ClosedLoop(NamedTuple):
         return d_m, d_s
 
     def kinematics(self, ref, e, V, ctx: StepContext):
-        """The heading R(psi_d + e_psi), ``eta_dot = R V`` (5) and ``e_dot`` (module docstring)."""
+        """The heading R(psi_d + e_psi), ``eta_dot = R V`` (5) and ``e_dot`` (module docstring).
+
+        With a current, V is the velocity relative to the water and the ground velocity
+        is ``R V + v_c`` (:mod:`usvjax.current`)."""
         heading = ctx.heading(ref.eta_d.psi + e.psi)
         eta_dot = heading.to_earth(V)
+        if self.dist.current is not None:
+            eta_dot = eta_dot + Vec3.of(self.dist.current)
         return heading, eta_dot, eta_dot - ref.eta_d_dot
+
+    def delivered(self, tau):
+        """The force and moment the actuators deliver of the commanded ``tau``."""
+        if self.dist.max_tau is None:
+            return tau
+        limit = Vec3.of(self.dist.max_tau)
+        return as_vec3(tau).map(lambda a, m: jnp.clip(a, -m, m), limit)
 
     def record(self, t, y: LoopState, eta_dot, ref, out, d_m, d_s) -> StepOutput:
         return StepOutput(t, ref.eta_d + y.e, eta_dot, ref.eta_d, y.e, out.tau, d_s, d_m,
-                          out.estimates)  # fmt: skip
+                          out.estimates, self.delivered(out.tau))  # fmt: skip
 
     def rhs(self, t, y: LoopState):
         """Continuous mode: ``f(t, LoopState) -> (LoopState_dot, StepOutput)``."""
@@ -179,7 +197,7 @@ class ClosedLoop(NamedTuple):
         out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.e,
                                             e_dot)  # fmt: skip
         d_m, d_s = self.plant_forces(t, y.e, e_dot, ref, ctx)
-        V_dot = body_acceleration(self.plant, heading, y.V, out.tau, d_m + d_s)  # (7)
+        V_dot = body_acceleration(self.plant, heading, y.V, self.delivered(out.tau), d_m + d_s)
         y_dot = ctx.share_cotangent(LoopState(e_dot, V_dot, ctrl_dot))
         return y_dot, self.record(t, y, eta_dot, ref, out, d_m, d_s)
 
@@ -190,7 +208,7 @@ class ClosedLoop(NamedTuple):
         e, V = ctx.share_cotangent(y)  # as in rhs
         heading, _, e_dot = self.kinematics(ref, e, V, ctx)
         d_m, d_s = self.plant_forces(t, e, e_dot, ref, ctx)
-        V_dot = body_acceleration(self.plant, heading, V, tau, d_m + d_s)
+        V_dot = body_acceleration(self.plant, heading, V, self.delivered(tau), d_m + d_s)
         return (e_dot, V_dot), ref
 
     def sample(self, t, y: LoopState):

@@ -4,7 +4,10 @@
 - ``d_s`` (47): slowly varying environmental force (wind, wave, current).
 
 Each is switchable and scaled per axis through :class:`DisturbanceParams`, whose
-leaves are arrays so a sweep can batch and randomise them.
+leaves are arrays so a sweep can batch and randomise them. Beside them the plant may meet
+an ocean current (:mod:`usvjax.current`: it enters through the relative velocity, not as
+a force) and actuators that deliver at most ``max_tau`` per axis; both are None unless
+asked for, and then the rollout carries no trace of them (today's numbers, bitwise).
 """
 
 from __future__ import annotations
@@ -15,8 +18,9 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from usvjax.backend.context import PLAIN, StepContext
+from usvjax.current import current_velocity
 from usvjax.trajectories import Reference
-from usvjax.validation import as_float_array, broadcast3, check_fields_finite
+from usvjax.validation import as_float_array, broadcast3, check_fields_finite, real
 from usvjax.vec3 import Vec3, Vec3Like, as_vec3
 
 __all__ = [
@@ -37,15 +41,23 @@ class DisturbanceParams(NamedTuple):
         ds_scale: (3,) multiplies d_s (47) per axis (its constant part included).
         ds_phase: (3, 2) radians added to the two harmonics of each axis of (47);
             zero reproduces the paper.
+        current: None, or the (3,) earth-frame current velocity ``(v_cx, v_cy, 0)``
+            [m/s] (:func:`~usvjax.current.current_velocity`); the loop's body velocity
+            is then the velocity relative to the water.
+        max_tau: None, or the (3,) per-axis limit of the delivered body-frame force and
+            moment [N, N, N m]: the plant gets ``clip(tau, -max_tau, max_tau)`` of the
+            controller's commanded tau (both are recorded).
     """
 
     dm_scale: jnp.ndarray
     ds_scale: jnp.ndarray
     ds_phase: jnp.ndarray
+    current: jnp.ndarray | None = None
+    max_tau: jnp.ndarray | None = None
 
 
 def disturbance(
-    dm: bool | float = True, ds: bool | float = True, ds_phase=None
+    dm: bool | float = True, ds: bool | float = True, ds_phase=None, current=None, max_tau=None
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -53,6 +65,10 @@ def disturbance(
         dm: d_m (44)-(46) on (True), off (False), or a scale (a number or three).
         ds: d_s (47) likewise.
         ds_phase: per-axis phase offsets [rad] of d_s's sinusoids (None: the paper's zero).
+        current: None, or ``(V_c [m/s], beta_c [rad])``: a constant current flowing
+            towards beta_c (:mod:`usvjax.current`).
+        max_tau: None, or the per-axis limit of the delivered force and moment (a
+            positive number or three).
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -65,6 +81,17 @@ def disturbance(
         raise ValueError(f"ds_phase must have shape (3, 2), got {phase.shape}")
     params = DisturbanceParams(jnp.asarray(dm_scale), jnp.asarray(ds_scale), jnp.asarray(phase))
     check_fields_finite(params, "disturbance.")
+    if current is not None:
+        if not isinstance(current, (tuple, list)) or len(current) != 2:
+            raise ValueError(f"current must be (speed, direction [rad]), got {current!r}")
+        speed = real(current[0], "current speed", nonnegative=True)
+        direction = real(current[1], "current direction")
+        params = params._replace(current=jnp.asarray(current_velocity(speed, direction)))
+    if max_tau is not None:
+        limit = broadcast3(max_tau, "max_tau")
+        for v in limit:
+            real(float(v), "max_tau", positive=True)
+        params = params._replace(max_tau=jnp.asarray(limit))
     return params
 
 

@@ -21,7 +21,8 @@ _AXIS_LABELS = ("x_e [m]", "y_e [m]", "psi_e [rad]")
 def _decimate(hist, max_points: int = 4000):
     n = np.asarray(hist.t).shape[0]
     stride = max(1, n // max_points)
-    out = {k: np.asarray(v)[::stride] for k, v in hist._asdict().items() if k != "estimates"}
+    out = {k: np.asarray(v)[::stride] for k, v in hist._asdict().items()
+           if k != "estimates" and v is not None}  # fmt: skip
     estimates = hist.estimates if isinstance(hist.estimates, dict) else {}
     out["estimates"] = {k: np.asarray(v)[::stride] for k, v in estimates.items()}
     return out
@@ -72,13 +73,22 @@ def tracking_figure(per_ctrl: dict, trajectory: str, path: Path, waypoints=None)
 
 
 def control_figure(res, name: str, trajectory: str, path: Path) -> Path:
-    """Figs 5/9: control inputs tau (body frame)."""
+    """Figs 5/9: control inputs tau (body frame); with actuator limits, the commanded and
+    the delivered tau and the time in saturation."""
     h = _decimate(res.history)
+    delivered = h.get("tau_delivered")
+    limited = delivered is not None and delivered.shape == h["tau"].shape
+    limited = limited and bool(np.any(np.abs(delivered) < np.abs(h["tau"])))
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for j, (ax, lab) in enumerate(
         zip(axes, ("tau_x [N]", "tau_y [N]", "tau_n [N m]"), strict=True)
     ):
-        ax.plot(h["t"], h["tau"][:, j], lw=0.8)
+        ax.plot(h["t"], h["tau"][:, j], lw=0.8, label="commanded" if limited else None)
+        if limited:
+            frac = np.mean(np.abs(delivered[:, j]) < np.abs(h["tau"][:, j]))
+            ax.plot(h["t"], delivered[:, j], lw=0.8, color="tab:red",
+                    label=f"delivered ({100 * frac:.0f} % of the time saturated)")  # fmt: skip
+            ax.legend(fontsize=8)
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
     axes[0].set_title(f"{trajectory}: control input of {name}")

@@ -84,7 +84,7 @@ class Rollout:
         eta_dot0 = as_vec3(jnp.asarray(eta_dot0, dtype=float))
         dtype = eta0.x.dtype
         ref0 = self.trajectory(jnp.zeros((), dtype))
-        y0 = initial_loop_state(self.controller, gains, model, ref0, eta0, eta_dot0)
+        y0 = initial_loop_state(self.controller, gains, model, ref0, eta0, eta_dot0, dist.current)
         loop = ClosedLoop.build(
             self.controller, self.trajectory, gains, plant, model, dist,
             self.fusion_boundaries, self.devices,

@@ -16,7 +16,8 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [gains.<C>]   gain overrides of controller <C>
     [initial]     eta, eta_dot (default: the trajectory's own)
     [guidance]    path following instead of tracking (:mod:`usvjax.scenario_guidance`)
-    [environment] [environment.current] speed, direction_deg (with [guidance])
+    [environment] [environment.current] speed, direction_deg
+    [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ _KEYS = {
     "disturbance": {"dm", "ds", "ds_phase"},
     "controllers": {"list"},
     "initial": {"eta", "eta_dot"},
+    "actuators": {"max_tau"},
 }
 _TABLES = set(_KEYS) | {"gains", "guidance", "environment"}
 
@@ -220,6 +222,13 @@ def _trajectory(table: dict) -> Trajectory:
     return get_trajectory(kind)
 
 
+def _limits(value):
+    if isinstance(value, list):
+        return [_number(v, f"[actuators] max_tau[{i}]", positive=True) for i, v in
+                enumerate(_triple(value, "[actuators] max_tau"))]  # fmt: skip
+    return _number(value, "[actuators] max_tau", positive=True)
+
+
 def _scale(value, key: str):
     if isinstance(value, bool):
         return value
@@ -259,10 +268,14 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
     check_grid(dt, trajectory.t_final if t_final is None else t_final, mode, ts,
                explicit_horizon=t_final is not None)  # fmt: skip
     dist_table = _table(data, "disturbance")
+    act = _table(data, "actuators")
+    guidance, current = parse_guidance(data, data.get("trajectory", {}), mode)
     dist = disturbance(
         dm=_scale(dist_table.get("dm", True), "[disturbance] dm"),
         ds=_scale(dist_table.get("ds", True), "[disturbance] ds"),
         ds_phase=dist_table.get("ds_phase"),
+        current=current if current[0] > 0 and guidance is None else None,
+        max_tau=_limits(act["max_tau"]) if "max_tau" in act else None,
     )
     ctrl_table = _table(data, "controllers")
     names = ctrl_table.get("list", ["C2", "C3", "C4"])
@@ -281,7 +294,6 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
     init = _table(data, "initial")
     eta0 = _triple(init["eta"], "[initial] eta") if "eta" in init else None
     eta_dot0 = _triple(init["eta_dot"], "[initial] eta_dot") if "eta_dot" in init else None
-    guidance, current = parse_guidance(data, data.get("trajectory", {}), mode)
     return Scenario(
         trajectory=trajectory, controllers=controllers, gains=gains, plant=plant, model=model,
         dist=dist, dt=dt, t_final=t_final, mode=mode, ts=ts, dtype=dtype, eta0=eta0,
@@ -319,6 +331,10 @@ def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
     if "model" in file:
         raise ValueError("a scenario's [model] table: a sweep or a tuning run uses the "
                          "[vessel] as the controllers' model; remove [model]")  # fmt: skip
+    for name in ("actuators", "environment"):
+        if name in file:
+            raise ValueError(f"a scenario's [{name}] table: the variation model does not "
+                             "sample it; remove it for a sweep or a tuning run")  # fmt: skip
     if any(v is not True for v in file.get("disturbance", {}).values()):
         raise ValueError("a scenario's [disturbance] other than dm = ds = true: the variation "
                          "model sets the disturbances (--no-dm, --dm-scale)")  # fmt: skip

@@ -7,7 +7,8 @@ tracking the time-parametrised reference with C1-C4. Keys::
     [guidance]            kind = "los" | "ilos" | ["los", "ilos"] (each run and compared),
                           lookahead, kappa, speed (default: [trajectory] speed),
                           acceptance, wn, zeta, wu (GuidanceSpec)
-    [environment.current] speed [m/s], direction_deg (the direction it flows towards)
+    [environment.current] speed [m/s], direction_deg (the direction it flows towards;
+                          with or without [guidance])
 
 The run's metrics per guidance law: mean, max and final |cross-track error|, mean |tau|
 and divergence (``metrics.json``, ``metrics.csv``) and the figures ``path.png`` (the
@@ -50,9 +51,6 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
                             "[environment.current]") if cur else (0.0, 0.0)  # fmt: skip
     table = data.get("guidance")
     if table is None:
-        if cur:
-            raise ValueError("[environment.current] needs [guidance]: the trajectory-tracking "
-                             "loop has no current model")  # fmt: skip
         return None, current
     if not isinstance(table, dict):
         raise ValueError(f"[guidance] must be a table, got {table!r}")
@@ -61,7 +59,7 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
         raise ValueError(f"unknown key(s) {unknown} in [guidance]; known: {sorted(_GUIDANCE_KEYS)}")
     if str(trajectory.get("kind", "SET1")).lower() != "waypoints":
         raise ValueError("[guidance] needs [trajectory] kind = 'waypoints' (the legs to follow)")
-    for name in ("controllers", "gains"):
+    for name in ("controllers", "gains", "actuators"):
         if name in data:
             raise ValueError(f"[{name}] does not apply with [guidance]: path following runs "
                              "the LOS autopilot, not C1-C4")  # fmt: skip

@@ -29,27 +29,37 @@ from usvjax.validation import dtype_name
 __all__ = ["run_scenario", "metrics_entry"]
 
 
-def metrics_entry(metrics) -> dict:
-    """One controller's JSON entry: miac, mean_abs_tau, max_abs_e, diverged, t_diverged.
+def metrics_entry(metrics, history=None) -> dict:
+    """One controller's JSON entry: miac, mean_abs_tau, max_abs_e, diverged, t_diverged,
+    and from the history max_abs_tau_delivered and saturated_fraction.
 
     Args:
         metrics: a rollout's :class:`~usvjax.metrics.Metrics` (one rollout, no batch).
+        history: its :data:`~usvjax.closed_loop.History`, or None (no actuator figures).
     """
     t_div = float(metrics.t_diverged)
-    return {
+    entry = {
         "miac": np.asarray(metrics.miac, dtype=float).tolist(),
         "mean_abs_tau": np.asarray(metrics.mean_abs_tau, dtype=float).tolist(),
         "max_abs_e": np.asarray(metrics.max_abs_e, dtype=float).tolist(),
         "diverged": bool(metrics.diverged),
         "t_diverged": t_div if math.isfinite(t_div) else None,
     }
+    if history is not None:
+        tau, delivered = np.asarray(history.tau), np.asarray(history.tau_delivered)
+        # the grid points where the actuators deliver less than commanded (a NaN of a
+        # diverged run counts as neither)
+        entry["max_abs_tau_delivered"] = np.nanmax(np.abs(delivered), axis=0).tolist()
+        entry["saturated_fraction"] = np.mean(np.abs(delivered) < np.abs(tau), axis=0).tolist()
+    return entry
 
 
 def _csv(entries: dict) -> str:
-    lines = ["controller,axis,miac,mean_abs_tau,max_abs_e,diverged"]
+    keys = ("miac", "mean_abs_tau", "max_abs_e", "max_abs_tau_delivered", "saturated_fraction")
+    lines = ["controller,axis," + ",".join(keys) + ",diverged"]
     for name, e in entries.items():
         for j, a in enumerate(AXES):
-            cells = [e["miac"][j], e["mean_abs_tau"][j], e["max_abs_e"][j]]
+            cells = [e[k][j] for k in keys]
             text = ",".join("" if not math.isfinite(v) else repr(v) for v in cells)
             lines.append(f"{name},{a},{text},{str(e['diverged']).lower()}")
     return "\n".join(lines) + "\n"
@@ -99,7 +109,7 @@ def run_scenario(
                 ts=scenario.ts,
                 history=True,  # the same program as `usvjax reproduce`: equal numbers
             )
-        results[name], entries[name] = res, metrics_entry(res.metrics)
+        results[name], entries[name] = res, metrics_entry(res.metrics, res.history)
         if not quiet:
             for w in caught:
                 print(f"      warning ({name}): {w.message}", file=sys.stderr)

@@ -54,9 +54,11 @@ def check_nonnegative(value, name: str) -> None:
 
 
 def check_fields_finite(params, prefix: str) -> None:
-    """check_finite on every field of a NamedTuple, naming it as ``prefix + field``."""
+    """check_finite on every field of a NamedTuple (None: an absent option), naming it as
+    ``prefix + field``."""
     for field, value in params._asdict().items():
-        check_finite(value, f"{prefix}{field}")
+        if value is not None:
+            check_finite(value, f"{prefix}{field}")
 
 
 def _non_numbers(value) -> bool:

@@ -72,7 +72,8 @@ list = ["C2"]
 def test_actuator_limits_and_current_in_a_scenario_file(tmp_path, capsys):
     path = tmp_path / "s.toml"
     path.write_text(SCENARIO + "[actuators]\nmax_tau = [20.0, 8.0, 6.0]\n"
-                    "[environment.current]\nspeed = 0.2\ndirection_deg = 45.0\n")  # fmt: skip
+                    "[environment.current]\nspeed = 0.2\ndirection_deg = 45.0\n"
+                    "[environment.waves]\nhs = 0.05\ntp = 1.5\nseed = 3\n")  # fmt: skip
     assert main(["run", str(path), "--out", str(tmp_path / "o"), "--json"]) == 0
     entry = json.loads(capsys.readouterr().out)["C2"]
     assert all(m <= lim for m, lim in zip(entry["max_abs_tau_delivered"], [20, 8, 6], strict=True))
@@ -90,6 +91,9 @@ def test_actuator_limits_and_current_in_a_scenario_file(tmp_path, capsys):
         ("[actuators]\ntime_constant = 0.1\n", r"unknown key\(s\) \['time_constant'\]"),
         ("[environment.current]\nspeed = -0.1\n", "speed must be >= 0"),
         ("[environment.wind]\nspeed = 5.0\n", r"\[environment\] holds only"),
+        ("[environment.waves]\nhs = 0.1\n", "needs tp"),
+        ("[environment.waves]\nhs = 0.1\ntp = 1.5\ngamma = 0.5\n", "gamma must be >= 1"),
+        ("[environment.waves]\nhs = 0.1\ntp = -1.5\n", "tp must be > 0"),
     ],
 )
 def test_bad_actuator_and_current_tables_fail_in_one_line(tmp_path, capsys, table, match):

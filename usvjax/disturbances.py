@@ -12,7 +12,7 @@ asked for, and then the rollout carries no trace of them (today's numbers, bitwi
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax.numpy as jnp
 from jax.typing import ArrayLike
@@ -47,6 +47,8 @@ class DisturbanceParams(NamedTuple):
         max_tau: None, or the (3,) per-axis limit of the delivered body-frame force and
             moment [N, N, N m]: the plant gets ``clip(tau, -max_tau, max_tau)`` of the
             controller's commanded tau (both are recorded).
+        waves: None, or a realised sea (:class:`~usvjax.waves.WaveParams`): its
+            first-order force joins d_s (47) on the plant.
     """
 
     dm_scale: jnp.ndarray
@@ -54,10 +56,16 @@ class DisturbanceParams(NamedTuple):
     ds_phase: jnp.ndarray
     current: jnp.ndarray | None = None
     max_tau: jnp.ndarray | None = None
+    waves: Any = None
 
 
 def disturbance(
-    dm: bool | float = True, ds: bool | float = True, ds_phase=None, current=None, max_tau=None
+    dm: bool | float = True,
+    ds: bool | float = True,
+    ds_phase=None,
+    current=None,
+    max_tau=None,
+    waves=None,
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -69,6 +77,8 @@ def disturbance(
             towards beta_c (:mod:`usvjax.current`).
         max_tau: None, or the per-axis limit of the delivered force and moment (a
             positive number or three).
+        waves: None, or a :class:`~usvjax.waves.WaveParams`
+            (:func:`~usvjax.waves.wave_components`).
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -92,6 +102,13 @@ def disturbance(
         for v in limit:
             real(float(v), "max_tau", positive=True)
         params = params._replace(max_tau=jnp.asarray(limit))
+    if waves is not None:
+        from usvjax.waves import WaveParams
+
+        if not isinstance(waves, WaveParams):
+            raise ValueError(f"waves must be a WaveParams, got {type(waves).__name__}")
+        check_fields_finite(waves, "waves.")
+        params = params._replace(waves=waves)
     return params
 
 

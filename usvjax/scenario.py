@@ -16,7 +16,8 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [gains.<C>]   gain overrides of controller <C>
     [initial]     eta, eta_dot (default: the trajectory's own)
     [guidance]    path following instead of tracking (:mod:`usvjax.scenario_guidance`)
-    [environment] [environment.current] speed, direction_deg
+    [environment] [environment.current] speed, direction_deg; [environment.waves] hs, tp,
+                  direction_deg, seed, gamma, n
     [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment
 """
 
@@ -37,6 +38,7 @@ from usvjax.modes import MODES, check_grid
 from usvjax.scenario_guidance import parse_guidance
 from usvjax.trajectories import Trajectory, get_trajectory
 from usvjax.vessel import VesselParams, make_vessel
+from usvjax.waves import wave_components
 from usvjax.waypoints import waypoint_trajectory
 
 __all__ = [
@@ -269,13 +271,14 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
                explicit_horizon=t_final is not None)  # fmt: skip
     dist_table = _table(data, "disturbance")
     act = _table(data, "actuators")
-    guidance, current = parse_guidance(data, data.get("trajectory", {}), mode)
+    guidance, current, sea = parse_guidance(data, data.get("trajectory", {}), mode)
     dist = disturbance(
         dm=_scale(dist_table.get("dm", True), "[disturbance] dm"),
         ds=_scale(dist_table.get("ds", True), "[disturbance] ds"),
         ds_phase=dist_table.get("ds_phase"),
         current=current if current[0] > 0 and guidance is None else None,
         max_tau=_limits(act["max_tau"]) if "max_tau" in act else None,
+        waves=None if sea is None else wave_components(mass=float(plant.m), **sea),
     )
     ctrl_table = _table(data, "controllers")
     names = ctrl_table.get("list", ["C2", "C3", "C4"])

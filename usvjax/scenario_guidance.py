@@ -9,6 +9,8 @@ tracking the time-parametrised reference with C1-C4. Keys::
                           acceptance, wn, zeta, wu (GuidanceSpec)
     [environment.current] speed [m/s], direction_deg (the direction it flows towards;
                           with or without [guidance])
+    [environment.waves]   hs, tp, direction_deg, seed, gamma (3.3), n (100): a JONSWAP sea
+                          (:mod:`usvjax.waves`), trajectory tracking only
 
 The run's metrics per guidance law: mean, max and final |cross-track error|, mean |tau|
 and divergence (``metrics.json``, ``metrics.csv``) and the figures ``path.png`` (the
@@ -26,7 +28,7 @@ import numpy as np
 
 from usvjax.current import check_current
 from usvjax.path_following import GUIDANCE_KINDS, GuidanceSpec, follow_path, path_of
-from usvjax.validation import real
+from usvjax.validation import integer, real
 
 __all__ = ["parse_guidance", "run_path_following", "path_entry"]
 
@@ -34,7 +36,9 @@ _GUIDANCE_KEYS = {"kind", "lookahead", "kappa", "speed", "acceptance", "wn", "ze
 
 
 def parse_guidance(data: dict, trajectory: dict, mode: str):
-    """``(GuidanceSpecs or None, (V_c, beta_c))`` of a scenario's tables, validated.
+    """``(GuidanceSpecs or None, (V_c, beta_c), waves or None)`` of a scenario's tables,
+    validated; ``waves`` is the keyword arguments of
+    :func:`~usvjax.waves.wave_components` but the mass.
 
     Args:
         data: the scenario's tables.
@@ -42,16 +46,37 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
         mode: its ``[simulation] mode``.
     """
     env = data.get("environment", {})
-    if not isinstance(env, dict) or set(env) - {"current"}:
-        raise ValueError(f"[environment] holds only [environment.current], got {env!r}")
-    cur = env.get("current", {})
-    if not isinstance(cur, dict) or set(cur) - {"speed", "direction_deg"}:
-        raise ValueError(f"[environment.current] keys are speed, direction_deg; got {cur!r}")
+    if not isinstance(env, dict) or set(env) - {"current", "waves"}:
+        got = sorted(env) if isinstance(env, dict) else env
+        raise ValueError(f"[environment] holds only [environment.current] and "
+                         f"[environment.waves], got {got!r}")  # fmt: skip
+    cur = _subtable(env, "current", {"speed", "direction_deg"})
     current = check_current(cur.get("speed", 0.0), cur.get("direction_deg", 0.0),
                             "[environment.current]") if cur else (0.0, 0.0)  # fmt: skip
+    sea = _subtable(env, "waves", {"hs", "tp", "direction_deg", "seed", "gamma", "n"})
+    waves = None
+    if sea:
+        for key in ("hs", "tp"):
+            if key not in sea:
+                raise ValueError(f"[environment.waves] needs {key}")
+        waves = {
+            "hs": real(sea["hs"], "[environment.waves] hs", nonnegative=True),
+            "tp": real(sea["tp"], "[environment.waves] tp", positive=True),
+            "direction": math.radians(real(sea.get("direction_deg", 0.0),
+                                           "[environment.waves] direction_deg")),
+            "seed": integer(sea.get("seed", 0), "[environment.waves] seed", minimum=0,
+                            maximum=2**31 - 1),
+            "gamma": real(sea.get("gamma", 3.3), "[environment.waves] gamma", positive=True),
+            "n": integer(sea.get("n", 100), "[environment.waves] n", minimum=1, maximum=10_000),
+        }  # fmt: skip
+        if waves["gamma"] < 1:
+            raise ValueError(f"[environment.waves] gamma must be >= 1, got {sea['gamma']!r}")
     table = data.get("guidance")
     if table is None:
-        return None, current
+        return None, current, waves
+    if waves is not None:
+        raise ValueError("[environment.waves] does not apply with [guidance] (path following "
+                         "models the current only)")  # fmt: skip
     if not isinstance(table, dict):
         raise ValueError(f"[guidance] must be a table, got {table!r}")
     unknown = sorted(set(table) - _GUIDANCE_KEYS)
@@ -81,7 +106,17 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
     numbers = {k: real(v, f"[guidance] {k}") for k, v in table.items() if k != "kind"}
     numbers.setdefault("speed", trajectory["speed"])
     specs = tuple(GuidanceSpec(kind=k, **numbers).validate() for k in kinds)
-    return specs, current
+    return specs, current, None
+
+
+def _subtable(env: dict, name: str, keys: set) -> dict:
+    table = env.get(name, {})
+    if not isinstance(table, dict):
+        raise ValueError(f"[environment.{name}] must be a table, got {table!r}")
+    unknown = sorted(set(table) - keys)
+    if unknown:
+        raise ValueError(f"unknown key(s) {unknown} in [environment.{name}]; known: {sorted(keys)}")
+    return table
 
 
 def path_entry(metrics) -> dict:

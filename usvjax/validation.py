@@ -57,7 +57,9 @@ def check_fields_finite(params, prefix: str) -> None:
     """check_finite on every field of a NamedTuple (None: an absent option), naming it as
     ``prefix + field``."""
     for field, value in params._asdict().items():
-        if value is not None:
+        if hasattr(value, "_asdict"):  # a nested NamedTuple (a sea's components)
+            check_fields_finite(value, f"{prefix}{field}.")
+        elif value is not None:
             check_finite(value, f"{prefix}{field}")
 
 

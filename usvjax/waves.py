@@ -1,0 +1,141 @@
+"""Irregular waves: a JONSWAP (or Pierson-Moskowitz) spectrum realised as a seeded sum of
+sinusoids, and the first-order wave-frequency force they put on a small hull.
+
+Spectrum (DNV-RP-C205, section 3.5.5; Fossen 2021, chapter 10): with the peak frequency
+``w_p = 2 pi / T_p``::
+
+    S_PM(w) = (5/16) H_s^2 w_p^4 w^-5 exp(-(5/4) (w / w_p)^-4)          (integral H_s^2/16)
+    S_J(w)  = (1 - 0.287 ln gamma) S_PM(w) gamma^exp(-(w - w_p)^2 / (2 sigma^2 w_p^2))
+
+``sigma = 0.07`` below the peak and 0.09 above; ``gamma = 1`` is Pierson-Moskowitz and
+``gamma = 3.3`` the mean JONSWAP peak. DNV's normalisation is approximate: the integral is
+H_s^2/16 within 0.5 % for gamma <= 5 and 1.8 % low at gamma = 7 (tested). Realisation: ``n`` frequencies, one drawn
+uniformly inside each of ``n`` equal bins of ``[w_lo, w_hi]`` (random frequencies keep
+the record from repeating), amplitudes ``a_i = sqrt(2 S(w_i) dw)`` and phases uniform in
+``[0, 2 pi)``, all from the seed::
+
+    zeta(t) = sum_i a_i cos(w_i t + phi_i),        variance sum_i a_i^2 / 2 ~ H_s^2 / 16
+
+Loads: for a hull small against the wavelength (CyberShip II is 1.255 m long, model-scale
+waves are metres long), the first-order force is the Froude-Krylov force, the incident
+pressure gradient times the displaced volume ``nabla = m / rho``; in deep water
+(``k = w^2 / g``) it points along the wave direction ``beta_w`` (the direction the waves
+travel towards) with amplitude ``m g k_i a_i`` per component, and its yaw moment
+vanishes in that limit::
+
+    tau_wave(t) = sum_i m g k_i a_i sin(w_i t + phi_i) (cos beta_w, sin beta_w, 0)   (earth)
+
+evaluated at the vessel's origin (the wave's spatial phase over a path of a few metres is
+neglected). Second-order mean drift is not modelled.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from usvjax.validation import check_nonnegative, integer, real
+from usvjax.vec3 import Vec3
+
+__all__ = ["WaveParams", "jonswap", "wave_components", "wave_elevation", "wave_force"]
+
+G = 9.81
+
+
+class WaveParams(NamedTuple):
+    """A realised sea (arrays, so a sweep can batch sea states).
+
+    Attributes:
+        omega: (n,) frequencies [rad/s].
+        amplitude: (n,) amplitudes a_i [m].
+        cos_phase, sin_phase: (n,) cos and sin of the phases (computed once: the sin and
+            cos of ``w_i t`` are then shared by a batch, as for d_s (47)).
+        force: (n, 3) earth-frame force amplitude per component [N], ``m g k_i a_i``
+            times ``(cos beta_w, sin beta_w, 0)``.
+    """
+
+    omega: jnp.ndarray
+    amplitude: jnp.ndarray
+    cos_phase: jnp.ndarray
+    sin_phase: jnp.ndarray
+    force: jnp.ndarray
+
+
+def jonswap(omega, hs, tp, gamma=3.3):
+    """S(w) of the module docstring [m^2 s / rad].
+
+    Args:
+        omega: frequencies [rad/s], > 0.
+        hs: significant wave height H_s [m].
+        tp: peak period T_p [s].
+        gamma: peak enhancement (1: Pierson-Moskowitz).
+    """
+    omega = jnp.asarray(omega, dtype=float)
+    wp = 2 * jnp.pi / tp
+    pm = 5.0 / 16.0 * hs**2 * wp**4 * omega**-5 * jnp.exp(-1.25 * (omega / wp) ** -4)
+    sigma = jnp.where(omega <= wp, 0.07, 0.09)
+    peak = gamma ** jnp.exp(-((omega - wp) ** 2) / (2 * sigma**2 * wp**2))
+    return (1 - 0.287 * jnp.log(gamma)) * pm * peak
+
+
+def wave_components(
+    hs, tp, direction, mass, seed: int, gamma=3.3, n: int = 100, band=(0.5, 4.0)
+) -> WaveParams:
+    """A seeded realisation of the sea (module docstring) acting on a hull of ``mass``.
+
+    Args:
+        hs: H_s [m], >= 0 (may be traced: differentiable, batchable).
+        tp: T_p [s], > 0.
+        direction: beta_w, the direction the waves travel towards [rad].
+        mass: the hull's mass m [kg] (the displaced volume is m / rho).
+        seed: the realisation's seed (frequencies and phases).
+        gamma: peak enhancement, >= 1.
+        n: the number of components.
+        band: the frequency band ``[w_lo, w_hi]`` as multiples of w_p.
+    """
+    # hs may be traced (a gradient or a batch over sea states); the rest shapes the grid
+    check_nonnegative(hs, "hs (significant wave height)")
+    real(tp, "tp (peak period)", positive=True)
+    real(gamma, "gamma (peak enhancement)", positive=True)
+    if gamma < 1:
+        raise ValueError(f"gamma (peak enhancement) must be >= 1, got {gamma!r}")
+    n = integer(n, "n (wave components)", minimum=1, maximum=10_000)
+    wp = 2 * math.pi / tp
+    lo, hi = band[0] * wp, band[1] * wp
+    dw = (hi - lo) / n
+    k_freq, k_phase = jax.random.split(jax.random.PRNGKey(seed))
+    omega = lo + dw * (jnp.arange(n) + jax.random.uniform(k_freq, (n,)))
+    phase = jax.random.uniform(k_phase, (n,), maxval=2 * jnp.pi)
+    amplitude = jnp.sqrt(2 * jonswap(omega, hs, tp, gamma) * dw)
+    k = omega**2 / G
+    along = jnp.asarray([math.cos(direction), math.sin(direction), 0.0])
+    force = (mass * G * k * amplitude)[:, None] * along[None, :]
+    return WaveParams(omega, amplitude, jnp.cos(phase), jnp.sin(phase), force)
+
+
+def wave_elevation(waves: WaveParams, t):
+    """zeta(t) at the origin [m].
+
+    Args:
+        waves: the realised sea.
+        t: time [s], a scalar or an array.
+    """
+    arg = jnp.asarray(t)[..., None] * waves.omega
+    cos_wt = jnp.cos(arg) * waves.cos_phase - jnp.sin(arg) * waves.sin_phase
+    return jnp.sum(waves.amplitude * cos_wt, axis=-1)
+
+
+def wave_force(waves: WaveParams, t) -> Vec3:
+    """The first-order wave force ``tau_wave(t)`` of the module docstring (earth frame).
+
+    Args:
+        waves: the realised sea.
+        t: time [s], a scalar.
+    """
+    arg = t * waves.omega
+    sin_wt = jnp.sin(arg) * waves.cos_phase + jnp.cos(arg) * waves.sin_phase
+    f = sin_wt @ waves.force
+    return Vec3(f[0], f[1], f[2])

@@ -8,10 +8,11 @@ Spectrum (DNV-RP-C205, section 3.5.5; Fossen 2021, chapter 10): with the peak fr
     S_J(w)  = (1 - 0.287 ln gamma) S_PM(w) gamma^exp(-(w - w_p)^2 / (2 sigma^2 w_p^2))
 
 ``sigma = 0.07`` below the peak and 0.09 above; ``gamma = 1`` is Pierson-Moskowitz and
-``gamma = 3.3`` the mean JONSWAP peak. DNV's normalisation is approximate: the integral is
-H_s^2/16 within 0.5 % for gamma <= 5 and 1.8 % low at gamma = 7 (tested). Realisation: ``n`` frequencies, one drawn
-uniformly inside each of ``n`` equal bins of ``[w_lo, w_hi]`` (random frequencies keep
-the record from repeating), amplitudes ``a_i = sqrt(2 S(w_i) dw)`` and phases uniform in
+``gamma = 3.3`` the mean JONSWAP peak. DNV's normalisation is approximate: the integral
+is H_s^2/16 within 0.5 % for gamma <= 5 and 1.8 % low at gamma = 7 (tested).
+Realisation: ``n`` frequencies, one drawn uniformly inside each of ``n`` equal bins of
+``[w_lo, w_hi]`` (random frequencies keep the record from repeating), amplitudes
+``a_i = sqrt(2 S(w_i) dw)`` and phases uniform in
 ``[0, 2 pi)``, all from the seed::
 
     zeta(t) = sum_i a_i cos(w_i t + phi_i),        variance sum_i a_i^2 / 2 ~ H_s^2 / 16

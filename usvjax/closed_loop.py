@@ -41,6 +41,7 @@ from usvjax.disturbances import (
     environmental_force_from_phase_trig,
     modelling_uncertainty_of_errors,
 )
+from usvjax.sensors import noise_sample
 from usvjax.trajectories import Trajectory
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessel import VesselParams, body_acceleration
@@ -144,6 +145,7 @@ class ClosedLoop(NamedTuple):
     boundaries: bool = True
     ds_phase_trig: Any = None
     devices: str = "cpu"
+    noise_now: Any = None  # this period's sensor noise (n_eta, n_eta_dot), or None
 
     @classmethod
     def build(
@@ -152,6 +154,19 @@ class ClosedLoop(NamedTuple):
         """The loop, with its time-invariant terms computed (call it outside the scan)."""
         trig = (jnp.cos(dist.ds_phase), jnp.sin(dist.ds_phase))
         return cls(controller, trajectory, gains, plant, model, dist, boundaries, trig, devices)
+
+    def at_period(self, k) -> ClosedLoop:
+        """The loop of period ``k``: with that period's sensor noise, if any
+        (:mod:`usvjax.sensors`)."""
+        if self.dist.noise is None:
+            return self
+        return self._replace(noise_now=noise_sample(self.dist.noise, k))
+
+    def measured(self, e, e_dot):
+        """What the controller sees of ``(e, e_dot)``: with this period's sensor noise."""
+        if self.noise_now is None:
+            return e, e_dot
+        return e + self.noise_now[0], e_dot + self.noise_now[1]
 
     def context(self, t) -> StepContext:
         """The context of an evaluation at time ``t``."""
@@ -198,8 +213,8 @@ class ClosedLoop(NamedTuple):
         # its derivative are formed once.
         y = ctx.share_cotangent(y)
         heading, eta_dot, e_dot = self.kinematics(ref, y.e, y.V, ctx)
-        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.e,
-                                            e_dot)  # fmt: skip
+        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref,
+                                            *self.measured(y.e, e_dot))  # fmt: skip
         d_m, d_s = self.plant_forces(t, y.e, e_dot, ref, ctx)
         V_dot = body_acceleration(self.plant, heading, y.V, self.delivered(out.tau), d_m + d_s)
         y_dot = ctx.share_cotangent(LoopState(e_dot, V_dot, ctrl_dot))
@@ -220,8 +235,8 @@ class ClosedLoop(NamedTuple):
         ctx = self.context(t)
         ref = self.trajectory(t)
         _, eta_dot, e_dot = self.kinematics(ref, y.e, y.V, ctx)
-        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, y.e,
-                                            e_dot)  # fmt: skip
+        out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref,
+                                            *self.measured(y.e, e_dot))  # fmt: skip
         return out, ctrl_dot, ref, eta_dot
 
     def sample_record(self, t, y: LoopState, out, ref, eta_dot) -> StepOutput:

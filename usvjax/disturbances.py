@@ -49,6 +49,8 @@ class DisturbanceParams(NamedTuple):
             controller's commanded tau (both are recorded).
         waves: None, or a realised sea (:class:`~usvjax.waves.WaveParams`): its
             first-order force joins d_s (47) on the plant.
+        noise: None, or the sensors' noise (:class:`~usvjax.sensors.SensorNoise`): the
+            controller sees a noisy pose and velocity.
     """
 
     dm_scale: jnp.ndarray
@@ -57,6 +59,7 @@ class DisturbanceParams(NamedTuple):
     current: jnp.ndarray | None = None
     max_tau: jnp.ndarray | None = None
     waves: Any = None
+    noise: Any = None
 
 
 def disturbance(
@@ -66,6 +69,7 @@ def disturbance(
     current=None,
     max_tau=None,
     waves=None,
+    noise=None,
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -79,6 +83,8 @@ def disturbance(
             positive number or three).
         waves: None, or a :class:`~usvjax.waves.WaveParams`
             (:func:`~usvjax.waves.wave_components`).
+        noise: None, or a :class:`~usvjax.sensors.SensorNoise`
+            (:func:`~usvjax.sensors.sensor_noise`).
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -109,6 +115,12 @@ def disturbance(
             raise ValueError(f"waves must be a WaveParams, got {type(waves).__name__}")
         check_fields_finite(waves, "waves.")
         params = params._replace(waves=waves)
+    if noise is not None:
+        from usvjax.sensors import SensorNoise
+
+        if not isinstance(noise, SensorNoise):
+            raise ValueError(f"noise must be a SensorNoise, got {type(noise).__name__}")
+        params = params._replace(noise=noise)
     return params
 
 

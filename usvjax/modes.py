@@ -234,12 +234,12 @@ def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts:
         ``((accumulator, record at 0, record at the end, diverged, t_diverged), history)``
         with ``history`` the stacked records (None unless ``opts.history``).
     """
-    out0 = mode.start(loop, y0, opts.dtype)
+    out0 = mode.start(loop.at_period(0), y0, opts.dtype)
     acc0 = init_accumulator(out0, opts.dtype)
 
     def step(carry, k):
         y, acc, diverged, t_div = carry
-        y_next, acc, e, t, t_next, rec = mode.period(loop, y, acc, k, dt, opts)
+        y_next, acc, e, t, t_next, rec = mode.period(loop.at_period(k), y, acc, k, dt, opts)
         y_next, diverged, t_div = _guard(
             y, y_next, e, t, t_next, diverged, t_div, opts.threshold, loop.context(t)
         )
@@ -250,7 +250,7 @@ def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts:
     carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, opts.dtype))
     (y_n, acc, diverged, t_div), recs = jax.lax.scan(step, carry0, jnp.arange(n_periods))
     t_n = jnp.asarray(n_periods, opts.dtype) * mode.period_length(dt)
-    out_n = mode.finish(loop, y_n, t_n)
+    out_n = mode.finish(loop.at_period(n_periods), y_n, t_n)
     hist = _append(recs, out_n) if opts.history else None
     return (acc, out0, out_n, diverged, t_div), hist
 

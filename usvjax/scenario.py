@@ -19,6 +19,7 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [environment] [environment.current] speed, direction_deg; [environment.waves] hs, tp,
                   direction_deg, seed, gamma, n
     [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment
+    [sensors]     eta_std, eta_dot_std (one number or three), seed: measurement noise
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from usvjax.disturbances import DisturbanceParams, disturbance
 from usvjax.gainfile import validate_gain_overrides
 from usvjax.modes import MODES, check_grid
 from usvjax.scenario_guidance import parse_guidance
+from usvjax.sensors import sensor_noise
 from usvjax.trajectories import Trajectory, get_trajectory
 from usvjax.vessel import VesselParams, make_vessel
 from usvjax.waves import wave_components
@@ -55,6 +57,7 @@ _KEYS = {
     "controllers": {"list"},
     "initial": {"eta", "eta_dot"},
     "actuators": {"max_tau"},
+    "sensors": {"eta_std", "eta_dot_std", "seed"},
 }
 _TABLES = set(_KEYS) | {"gains", "guidance", "environment"}
 
@@ -224,6 +227,22 @@ def _trajectory(table: dict) -> Trajectory:
     return get_trajectory(kind)
 
 
+def _noise(table: dict):
+    if not table:
+        return None
+    stds = {}
+    for key in ("eta_std", "eta_dot_std"):
+        value = table.get(key, 0.0)
+        stds[key] = (list(_triple(value, f"[sensors] {key}")) if isinstance(value, list)
+                     else _number(value, f"[sensors] {key}"))  # fmt: skip
+        if min(stds[key] if isinstance(stds[key], list) else [stds[key]]) < 0:
+            raise ValueError(f"[sensors] {key} must be >= 0, got {value!r}")
+    seed = table.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ValueError(f"[sensors] seed must be an integer, got {seed!r}")
+    return sensor_noise(stds["eta_std"], stds["eta_dot_std"], seed)
+
+
 def _limits(value):
     if isinstance(value, list):
         return [_number(v, f"[actuators] max_tau[{i}]", positive=True) for i, v in
@@ -279,6 +298,7 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
         current=current if current[0] > 0 and guidance is None else None,
         max_tau=_limits(act["max_tau"]) if "max_tau" in act else None,
         waves=None if sea is None else wave_components(mass=float(plant.m), **sea),
+        noise=_noise(_table(data, "sensors")),
     )
     ctrl_table = _table(data, "controllers")
     names = ctrl_table.get("list", ["C2", "C3", "C4"])
@@ -334,7 +354,7 @@ def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
     if "model" in file:
         raise ValueError("a scenario's [model] table: a sweep or a tuning run uses the "
                          "[vessel] as the controllers' model; remove [model]")  # fmt: skip
-    for name in ("actuators", "environment"):
+    for name in ("actuators", "environment", "sensors"):
         if name in file:
             raise ValueError(f"a scenario's [{name}] table: the variation model does not "
                              "sample it; remove it for a sweep or a tuning run")  # fmt: skip

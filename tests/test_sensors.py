@@ -45,6 +45,25 @@ def test_samples_have_the_asked_standard_deviations_and_no_mean():
         assert np.all(np.abs(arr.mean(axis=0)) < 0.03 * np.asarray(want))
 
 
+def test_draws_are_uncorrelated_across_periods_components_and_keys():
+    a = sensor_noise(1.0, 1.0, seed=1)
+    b = sensor_noise(1.0, 1.0, seed=2)
+
+    def draws(noise):
+        eta, eta_dot = jax.vmap(lambda k: noise_sample(noise, k))(jnp.arange(20000))
+        return np.stack([np.asarray(c) for c in (*eta, *eta_dot)], axis=1)  # (20000, 6)
+
+    za, zb = draws(a), draws(b)
+    bound = 4 / np.sqrt(len(za))  # four standard errors of a correlation of 20000 pairs
+    corr = np.corrcoef(np.hstack([za, zb]).T)
+    off_diagonal = corr[~np.eye(12, dtype=bool)]
+    assert np.max(np.abs(off_diagonal)) < bound  # components and keys
+    lag1 = [np.corrcoef(za[:-1, j], za[1:, j])[0, 1] for j in range(6)]
+    assert np.max(np.abs(lag1)) < bound  # consecutive periods
+    # the tails of a normal, not of a uniform: 0.27 % beyond 3 sigma
+    assert 0.0015 < np.mean(np.abs(za) > 3) < 0.004
+
+
 def test_batched_keys_equal_single_runs():
     noises = jax.vmap(lambda s: sensor_noise(0.01, 0.01, 0)._replace(
         key=jax.random.PRNGKey(s)))(jnp.arange(2))  # fmt: skip

@@ -4,8 +4,10 @@
 
 Reports, on the current machine, in one run:
 - rollout-steps/s of the metrics-only rollout for C2 and C4 on SET1 at several batch
-  sizes, float64 and float32, on 1 forced host CPU device and on one per core (one child process per
-  precision and device count, since both are fixed at JAX start-up), compile separately;
+  sizes, and of C4 at sea (``C4@sea``: waves, a current and sensor noise, against clean
+  C4 in the same run), float64 and float32, on 1 forced host CPU device and on one per
+  core (one child process per precision and device count, since both are fixed at JAX
+  start-up), compile separately;
 - the same closed loop as a plain NumPy float64 loop (usvjax/numpy_loop.py, one
   rollout) and the ratio, measured in the same run;
 - FLOPs and transcendentals per rollout-step from XLA's cost analysis of one compiled
@@ -45,8 +47,14 @@ rows = []
 devices = jax.devices()
 mesh = Mesh(np.array(devices), ("batch",))
 shard = NamedSharding(mesh, P("batch"))
+from usvjax.sensors import sensor_noise
+from usvjax.waves import wave_components
+# "C4@sea": C4 with waves (JONSWAP, 100 components), a current and sensor noise
+sea = usvjax.disturbance(current=(0.1, 2.36), waves=wave_components(0.1, 1.5, 1.05, 23.8, 0),
+                         noise=sensor_noise(0.01, 0.01, 0))
 for ctrl in cfg["controllers"]:
-    c = usvjax.get_controller(ctrl)
+    name, _, variant = ctrl.partition("@")
+    c = usvjax.get_controller(name)
     # float32 rows are timed for speed; their accuracy is the tests' business
     roll = usvjax.make_rollout(c, "SET1", dt=cfg["dt"], t_final=cfg["t_final"],
                                allow_float32=True)
@@ -62,7 +70,8 @@ for ctrl in cfg["controllers"]:
         fn = jit(jax.shard_map(per_device, mesh=mesh,
                                    in_specs=(P(), P("batch"), P(), P(), P(), P()),
                                    out_specs=P("batch"), check_vma=False))
-        args = (c.default_gains(), plants, v, usvjax.disturbance(), e0, ed0)
+        dist = sea if variant == "sea" else usvjax.disturbance()
+        args = (c.default_gains(), plants, v, dist, e0, ed0)
         t = time.perf_counter(); comp = fn.lower(*args).compile(); tc = time.perf_counter() - t
         jax.block_until_ready(comp(*args))
         reps = []
@@ -211,6 +220,17 @@ def grad_cost(batch: int = 64, repeats: int = 3):
     return rows
 
 
+def _sea_ratios(thr):
+    clean = {(r["dtype"], r["devices"], r["batch"]): r for r in thr if r["controller"] == "C4"}
+    return [
+        {"dtype": r["dtype"], "devices": r["devices"], "batch": r["batch"],
+         "ratio": r["rollout_steps_per_s"]
+         / clean[r["dtype"], r["devices"], r["batch"]]["rollout_steps_per_s"]}
+        for r in thr
+        if r["controller"] == "C4@sea" and (r["dtype"], r["devices"], r["batch"]) in clean
+    ]  # fmt: skip
+
+
 def reproduce_wall():
     out = tempfile.mkdtemp(prefix="usvjax-bench-rep-")
     t = time.perf_counter()
@@ -240,9 +260,11 @@ def main(argv=None):
     for x64 in (True, False):
         for devices in sorted({1, most}):
             thr += throughput(
-                x64, devices, ["C2", "C4"], batches, dt, t_final, 1 if args.quick else 2
-            )
+                x64, devices, ["C2", "C4", "C4@sea"], batches, dt, t_final,
+                1 if args.quick else 2,
+            )  # fmt: skip
     report["throughput"] = thr
+    report["sea_over_clean"] = _sea_ratios(thr)
     report["numpy"] = [numpy_baseline(c, dt, 2.0) for c in ("C2", "C4")]
     for c in report["numpy"]:
         best = max(
@@ -273,6 +295,11 @@ def main(argv=None):
             print(
                 f"| {r['controller']} | {r['dtype']} | {r['devices']} | {r['batch']} | "
                 f"{r['compile_s']:.1f} | {r['rollout_steps_per_s']:.3g} |"
+            )
+        for r in report["sea_over_clean"]:
+            print(
+                f"C4 at sea / clean C4, {r['dtype']}, {r['devices']} device(s), batch "
+                f"{r['batch']}: {r['ratio']:.2f} of the clean throughput"
             )
         for c in report["numpy"]:
             print(

@@ -53,9 +53,10 @@ class WaveParams(NamedTuple):
         omega: (n,) frequencies [rad/s].
         amplitude: (n,) amplitudes a_i [m].
         cos_phase, sin_phase: (n,) cos and sin of the phases (computed once: the sin and
-            cos of ``w_i t`` are then shared by a batch, as for d_s (47)).
-        force: (n, 3) earth-frame force amplitude per component [N], ``m g k_i a_i``
-            times ``(cos beta_w, sin beta_w, 0)``.
+            cos of ``w_i t`` are then shared by a batch with common frequencies, as for
+            d_s (47)).
+        force: (n,) force amplitude per component [N], ``m g k_i a_i``.
+        direction: (2,) ``(cos beta_w, sin beta_w)``.
     """
 
     omega: jnp.ndarray
@@ -63,6 +64,7 @@ class WaveParams(NamedTuple):
     cos_phase: jnp.ndarray
     sin_phase: jnp.ndarray
     force: jnp.ndarray
+    direction: jnp.ndarray
 
 
 def jonswap(omega, hs, tp, gamma=3.3):
@@ -112,9 +114,9 @@ def wave_components(
     phase = jax.random.uniform(k_phase, (n,), maxval=2 * jnp.pi)
     amplitude = jnp.sqrt(2 * jonswap(omega, hs, tp, gamma) * dw)
     k = omega**2 / G
-    along = jnp.asarray([math.cos(direction), math.sin(direction), 0.0])
-    force = (mass * G * k * amplitude)[:, None] * along[None, :]
-    return WaveParams(omega, amplitude, jnp.cos(phase), jnp.sin(phase), force)
+    along = jnp.asarray([math.cos(direction), math.sin(direction)])
+    return WaveParams(omega, amplitude, jnp.cos(phase), jnp.sin(phase), mass * G * k * amplitude,
+                      along)  # fmt: skip
 
 
 def wave_elevation(waves: WaveParams, t):
@@ -138,5 +140,7 @@ def wave_force(waves: WaveParams, t) -> Vec3:
     """
     arg = t * waves.omega
     sin_wt = jnp.sin(arg) * waves.cos_phase + jnp.cos(arg) * waves.sin_phase
-    f = sin_wt @ waves.force
-    return Vec3(f[0], f[1], f[2])
+    # an elementwise product and a sum, not a dot: under vmap a (batch, n) x (batch, n)
+    # dot becomes a batched matrix product of tiny matrices, 8x slower on XLA:CPU
+    f = jnp.sum(sin_wt * waves.force)
+    return Vec3(f * waves.direction[0], f * waves.direction[1], jnp.zeros_like(f))

@@ -105,3 +105,41 @@ def test_bad_actuator_and_current_tables_fail_in_one_line(tmp_path, capsys, tabl
     assert len(err.splitlines()) == 1
     assert re.search(match, err), err
     assert not out.exists()
+
+
+def test_smooth_clip_is_near_the_clip_and_passes_gradients_through_saturation():
+    import jax
+    import jax.numpy as jnp
+
+    from usvjax.disturbances import smooth_clip
+
+    tau = jnp.linspace(-30.0, 30.0, 6001)
+    width = 0.2
+    soft = smooth_clip(tau, 10.0, width)
+    hard = jnp.clip(tau, -10.0, 10.0)
+    assert float(jnp.max(jnp.abs(soft - hard))) == pytest.approx(width * math.log(2), rel=1e-3)
+    inside = jnp.abs(tau) < 8.0
+    assert float(jnp.max(jnp.abs(soft - tau)[inside])) < 1e-3  # the identity well inside
+    # past the limit the hard clip's derivative is zero, the smooth one's is not
+    assert float(jax.grad(lambda t: jnp.clip(t, -10.0, 10.0))(10.1)) == 0.0
+    assert float(jax.grad(lambda t: smooth_clip(t, 10.0, width))(10.1)) > 0.3
+
+
+def test_gradient_through_smoothly_saturated_actuators_matches_differences():
+    import jax
+
+    rollout = usvjax.make_rollout("C2", "SET1", dt=2e-3, t_final=2.0)
+    plant = usvjax.cybership2()
+    eta0, eta_dot0 = usvjax.initial_state("SET1")
+    dist = usvjax.disturbance(max_tau=[20.0, 8.0, 6.0], tau_smoothing=0.05)
+
+    def miac(kp):
+        return rollout(usvjax.pid_gains(Kp=kp), plant, plant, dist, eta0, eta_dot0).miac.sum()
+
+    _, hist = usvjax.make_rollout("C2", "SET1", dt=2e-3, t_final=2.0, history=True)(
+        usvjax.pid_gains(), plant, plant, dist, eta0, eta_dot0
+    )
+    assert np.any(np.abs(np.asarray(hist.tau_delivered)) < np.abs(np.asarray(hist.tau)) - 0.1)
+    g = float(jax.grad(miac)(100.0))
+    fd = (float(miac(100.0 + 1e-4)) - float(miac(100.0 - 1e-4))) / 2e-4
+    np.testing.assert_allclose(g, fd, rtol=1e-5)

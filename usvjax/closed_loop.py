@@ -40,6 +40,7 @@ from usvjax.disturbances import (
     DisturbanceParams,
     environmental_force_from_phase_trig,
     modelling_uncertainty_of_errors,
+    smooth_clip,
 )
 from usvjax.sensors import noise_sample
 from usvjax.trajectories import Trajectory
@@ -199,6 +200,8 @@ class ClosedLoop(NamedTuple):
         if self.dist.max_tau is None:
             return tau
         limit = Vec3.of(self.dist.max_tau)
+        if self.dist.tau_smoothing is not None:
+            return as_vec3(tau).map(smooth_clip, limit, Vec3.of(self.dist.tau_smoothing))
         return as_vec3(tau).map(lambda a, m: jnp.clip(a, -m, m), limit)
 
     def record(self, t, y: LoopState, eta_dot, ref, out, d_m, d_s) -> StepOutput:

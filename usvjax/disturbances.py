@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
@@ -30,6 +31,7 @@ __all__ = [
     "modelling_uncertainty_of_errors",
     "environmental_force",
     "environmental_force_from_phase_trig",
+    "smooth_clip",
 ]
 
 
@@ -47,6 +49,10 @@ class DisturbanceParams(NamedTuple):
         max_tau: None, or the (3,) per-axis limit of the delivered body-frame force and
             moment [N, N, N m]: the plant gets ``clip(tau, -max_tau, max_tau)`` of the
             controller's commanded tau (both are recorded).
+        tau_smoothing: None (a hard clip), or (3,) widths w [N, N, N m] of a smooth one
+            for gradients, ``tau - w softplus((tau - m) / w) + w softplus((-m - tau) / w)``:
+            the identity within a few w of the limits, never more than ``w ln 2`` from
+            the clip (:func:`smooth_clip`).
         waves: None, or a realised sea (:class:`~usvjax.waves.WaveParams`): its
             first-order force joins d_s (47) on the plant.
         noise: None, or the sensors' noise (:class:`~usvjax.sensors.SensorNoise`): the
@@ -58,6 +64,7 @@ class DisturbanceParams(NamedTuple):
     ds_phase: jnp.ndarray
     current: jnp.ndarray | None = None
     max_tau: jnp.ndarray | None = None
+    tau_smoothing: jnp.ndarray | None = None
     waves: Any = None
     noise: Any = None
 
@@ -70,6 +77,7 @@ def disturbance(
     max_tau=None,
     waves=None,
     noise=None,
+    tau_smoothing=None,
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -85,6 +93,8 @@ def disturbance(
             (:func:`~usvjax.waves.wave_components`).
         noise: None, or a :class:`~usvjax.sensors.SensorNoise`
             (:func:`~usvjax.sensors.sensor_noise`).
+        tau_smoothing: None for a hard clip at ``max_tau``, or the width of a smooth one
+            relative to ``max_tau`` (e.g. 0.01), for gradients through saturation.
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -108,6 +118,11 @@ def disturbance(
         for v in limit:
             real(float(v), "max_tau", positive=True)
         params = params._replace(max_tau=jnp.asarray(limit))
+    if tau_smoothing is not None:
+        if max_tau is None:
+            raise ValueError("tau_smoothing needs max_tau (it smooths the clip there)")
+        width = real(tau_smoothing, "tau_smoothing", positive=True, maximum=1.0)
+        params = params._replace(tau_smoothing=params.max_tau * width)
     if waves is not None:
         from usvjax.waves import WaveParams
 
@@ -122,6 +137,18 @@ def disturbance(
             raise ValueError(f"noise must be a SensorNoise, got {type(noise).__name__}")
         params = params._replace(noise=noise)
     return params
+
+
+def smooth_clip(tau, limit, width):
+    """A clip of ``tau`` to ``[-limit, limit]`` smoothed over ``width`` (DisturbanceParams).
+
+    Args:
+        tau: the commanded value.
+        limit: the bound, > 0.
+        width: the smoothing width, > 0.
+    """
+    return (tau - width * jax.nn.softplus((tau - limit) / width)
+            + width * jax.nn.softplus((-limit - tau) / width))  # fmt: skip
 
 
 def modelling_uncertainty(

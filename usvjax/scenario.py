@@ -18,7 +18,8 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [guidance]    path following instead of tracking (:mod:`usvjax.scenario_guidance`)
     [environment] [environment.current] speed, direction_deg; [environment.waves] hs, tp,
                   direction_deg, seed, gamma, n
-    [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment
+    [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment;
+                  smoothing: a smooth clip of that relative width (for gradients)
     [sensors]     eta_std, eta_dot_std (one number or three), seed: measurement noise
 """
 
@@ -56,7 +57,7 @@ _KEYS = {
     "disturbance": {"dm", "ds", "ds_phase"},
     "controllers": {"list"},
     "initial": {"eta", "eta_dot"},
-    "actuators": {"max_tau"},
+    "actuators": {"max_tau", "smoothing"},
     "sensors": {"eta_std", "eta_dot_std", "seed"},
 }
 _TABLES = set(_KEYS) | {"gains", "guidance", "environment"}
@@ -297,6 +298,11 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
         ds_phase=dist_table.get("ds_phase"),
         current=current if current[0] > 0 and guidance is None else None,
         max_tau=_limits(act["max_tau"]) if "max_tau" in act else None,
+        tau_smoothing=(
+            _number(act["smoothing"], "[actuators] smoothing", positive=True)
+            if "smoothing" in act
+            else None
+        ),  # fmt: skip
         waves=None if sea is None else wave_components(mass=float(plant.m), **sea),
         noise=_noise(_table(data, "sensors")),
     )

@@ -41,7 +41,6 @@ from usvjax._version import __version__
 from usvjax.backend import jit
 from usvjax.batching import batch_rollouts, default_block_size
 from usvjax.controllers import get_controller
-from usvjax.disturbances import DisturbanceParams
 from usvjax.gainfile import gains_to_json, resolve_gains, validate_gain_overrides
 from usvjax.modes import check_grid
 from usvjax.rollout import make_rollout
@@ -65,6 +64,9 @@ METRIC_FIELDS = ("miac", "mean_abs_tau", "max_abs_e", "diverged", "t_diverged")
 #: Largest sweep and chunk accepted (a chunk's rollouts share one device's memory).
 MAX_SAMPLES = 10**9
 MAX_CHUNK = 2**16
+#: The disturbance fields the variation model draws (the rest, current, actuators,
+#: waves and noise, stay None in a sweep).
+SAMPLED_DIST_FIELDS = ("dm_scale", "ds_scale", "ds_phase")
 _FILE_FIELDS = ("trajectory", "dt", "mode", "ts", "t_final", "gains", "controllers", "preset")
 
 
@@ -213,7 +215,7 @@ def _rows_of(cfg: SweepConfig):
 def _record_fields(cfg: SweepConfig) -> list[str]:
     fields = ["index", "eta0", "eta_dot0"]
     fields += [f"plant.{n}" for n in VesselParams._fields]
-    fields += [f"dist.{n}" for n in DisturbanceParams._fields]
+    fields += [f"dist.{n}" for n in SAMPLED_DIST_FIELDS]
     return fields + [f"{c}.{f}" for c in cfg.controllers for f in METRIC_FIELDS]
 
 
@@ -225,7 +227,7 @@ def _flatten_samples(s) -> dict[str, np.ndarray]:
     }
     for name in VesselParams._fields:
         flat[f"plant.{name}"] = np.asarray(getattr(s.plant, name))
-    for name in DisturbanceParams._fields:
+    for name in SAMPLED_DIST_FIELDS:
         flat[f"dist.{name}"] = np.asarray(getattr(s.dist, name))
     return flat
 

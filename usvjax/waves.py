@@ -141,6 +141,7 @@ def wave_force(waves: WaveParams, t) -> Vec3:
     arg = t * waves.omega
     sin_wt = jnp.sin(arg) * waves.cos_phase + jnp.cos(arg) * waves.sin_phase
     # an elementwise product and a sum, not a dot: under vmap a (batch, n) x (batch, n)
-    # dot becomes a batched matrix product of tiny matrices, 8x slower on XLA:CPU
+    # dot becomes a batched product of tiny matrices, far slower on XLA:CPU
+    # (benchmarks/README.md, "At sea")
     f = jnp.sum(sin_wt * waves.force)
     return Vec3(f * waves.direction[0], f * waves.direction[1], jnp.zeros_like(f))

@@ -15,7 +15,7 @@ from jax.typing import ArrayLike
 
 from usvjax.vec3 import Vec3, as_vec3, to_array
 
-__all__ = ["Metrics", "miac", "trapezoid_mean", "AXES"]
+__all__ = ["Metrics", "miac", "trapezoid_mean", "AXES", "format_value", "status_line"]
 
 AXES = ("x", "y", "psi")
 
@@ -124,3 +124,28 @@ def miac(e_history: ArrayLike, dt: float) -> np.ndarray:
         dt: the grid step [s].
     """
     return trapezoid_mean(np.abs(np.asarray(e_history)), dt)
+
+
+def format_value(v: float | None) -> str:
+    """A metric for tables and progress lines: 4 significant digits, "n/a" for none.
+
+    Args:
+        v: the value (None or NaN: "n/a").
+    """
+    if v is None or (isinstance(v, float) and not np.isfinite(v)):
+        return "n/a"
+    return f"{v:.4g}" if abs(v) >= 1e-3 else f"{v:.3e}"
+
+
+def status_line(diverged: bool, t_diverged: float | None, miac_values) -> str:
+    """A run's result in one progress line: its MIAC per axis, or where it diverged.
+
+    Args:
+        diverged: whether it diverged.
+        t_diverged: when [s].
+        miac_values: MIAC (48) per axis.
+    """
+    if diverged:
+        return f"DIVERGED at t = {float(t_diverged):.3f} s"
+    values = (format_value(float(v)) for v in miac_values)
+    return "MIAC " + " ".join(f"{a}={v}" for a, v in zip(AXES, values, strict=True))

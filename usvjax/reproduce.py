@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 import sys
 import time
 import warnings
@@ -20,7 +19,7 @@ import numpy as np
 
 from usvjax.controllers import get_controller, paper_controllers
 from usvjax.gainfile import resolve_gains, validate_gain_overrides
-from usvjax.metrics import AXES
+from usvjax.metrics import AXES, format_value, status_line
 from usvjax.modes import check_grid
 from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.simulation import simulate
@@ -91,12 +90,6 @@ def _progress(msg: str, quiet: bool = False) -> None:
         print(msg, file=sys.stderr, flush=True)
 
 
-def _fmt(v: float | None) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "n/a"
-    return f"{v:.4g}" if abs(v) >= 1e-3 else f"{v:.3e}"
-
-
 def run_all(cfg: ReproduceConfig, quiet: bool = False):
     """Simulate every (trajectory, controller); return results with histories."""
     plant = make_vessel(cfg.preset)
@@ -122,14 +115,9 @@ def run_all(cfg: ReproduceConfig, quiet: bool = False):
             )
         for w in caught:
             _progress(f"      warning ({tr_name} {c_name}): {w.message}", quiet)
-        miac = np.asarray(res.metrics.miac)
         elapsed = time.perf_counter() - t0
-        status = (
-            f"DIVERGED at t = {float(res.metrics.t_diverged):.3f} s"
-            if bool(res.metrics.diverged)
-            else "MIAC "
-            + " ".join(f"{a}={_fmt(float(v))}" for a, v in zip(AXES, miac, strict=True))
-        )
+        m = res.metrics
+        status = status_line(bool(m.diverged), float(m.t_diverged), np.asarray(m.miac))
         _progress(f"[{i}/{len(runs)}] {tr_name} {c_name}: {status}  ({elapsed:.1f} s)", quiet)
         results[tr_name][c_name] = res
     return results
@@ -202,7 +190,7 @@ def _table3_rows(miac: dict):
 
 def _cell(v) -> str:
     if isinstance(v, float):
-        return _fmt(v)
+        return format_value(v)
     return "" if v is None else str(v)
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from usvjax._version import __version__
 from usvjax.gainfile import resolve_gains
-from usvjax.metrics import AXES
+from usvjax.metrics import AXES, status_line
 from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.scenario import Scenario
 from usvjax.simulation import simulate
@@ -114,24 +114,20 @@ def run_scenario(
             for w in caught:
                 print(f"      warning ({name}): {w.message}", file=sys.stderr)
             e = entries[name]
-            status = (
-                f"DIVERGED at t = {e['t_diverged']:.3f} s"
-                if e["diverged"]
-                else "MIAC "
-                + " ".join(f"{a}={v:.4g}" for a, v in zip(AXES, e["miac"], strict=True))
-            )
+            status = status_line(e["diverged"], e["t_diverged"], e["miac"])
             print(f"[{i}/{len(scenario.controllers)}] {name}: {status}  "
                   f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)  # fmt: skip
     if folder is not None:
-        write_json(folder / "metrics.json", entries)
-        atomic_write(folder / "metrics.csv", _csv(entries))
-        _record(scenario, folder)
+        _write(scenario, folder, entries, _csv(entries))
         if figures:
             _figures(scenario, results, folder)
     return entries
 
 
-def _record(scenario: Scenario, folder: Path) -> None:
+def _write(scenario: Scenario, folder: Path, entries: dict, csv_text: str) -> None:
+    """metrics.json, metrics.csv and scenario.json (the file as read, dtype, version)."""
+    write_json(folder / "metrics.json", entries)
+    atomic_write(folder / "metrics.csv", csv_text)
     write_json(
         folder / "scenario.json",
         {"scenario": scenario.source, "dtype": dtype_name(), "usvjax_version": __version__},
@@ -144,9 +140,7 @@ def _follow(scenario: Scenario, out, figures: bool, quiet: bool) -> dict:
     folder = None if out is None else prepare_output_folder(out)
     entries, histories = run_path_following(scenario, quiet=quiet)
     if folder is not None:
-        write_json(folder / "metrics.json", entries)
-        atomic_write(folder / "metrics.csv", path_csv(entries))
-        _record(scenario, folder)
+        _write(scenario, folder, entries, path_csv(entries))
         if figures:
             path_figures(scenario, histories, folder)
     return entries

@@ -52,10 +52,8 @@ def main(argv=None) -> int:
         d_axis = d_axis._replace(waves=d_axis.waves._replace(omega=None))
         d_spec = jax.tree_util.tree_map(lambda a: P() if a is None else P("batch"), d_axis,
                                         is_leaf=lambda a: a is None)  # fmt: skip
-    # per rollout, a pytree of in_axes: plain vmap (batch_rollouts takes 0 or None per
-    # argument), for the clean program too
-    batch = jax.vmap if args.per_rollout else usvjax.batch_rollouts
-    per_device = batch(roll, in_axes=(None, 0, None, d_axis, None, None))
+    # as usvjax.sweep runs them: L2-sized blocks of rollouts within each device's share
+    per_device = usvjax.batch_rollouts(roll, in_axes=(None, 0, None, d_axis, None, None))
     specs = (P(), P("batch"), P(), d_spec, P(), P())
     fn = usvjax.jit(
         jax.shard_map(per_device, mesh=mesh, in_specs=specs, out_specs=P("batch"), check_vma=False)
@@ -85,7 +83,7 @@ def main(argv=None) -> int:
     if args.per_rollout:
         clean = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (args.batch, *x.shape)),
                                        clean)  # fmt: skip
-        per_clean = jax.vmap(roll, in_axes=(None, 0, None, 0, None, None))
+        per_clean = usvjax.batch_rollouts(roll, in_axes=(None, 0, None, 0, None, None))
         fns["clean"] = usvjax.jit(jax.shard_map(
             per_clean, mesh=mesh, in_specs=(P(), P("batch"), P(), P("batch"), P(), P()),
             out_specs=P("batch"), check_vma=False))  # fmt: skip

@@ -144,6 +144,36 @@ def test_batch_rollouts_in_blocks_equals_vmap(ctrl, n):
         usvjax.batch_rollouts(rollout, in_axes, block_size=0)
 
 
+def test_blocks_take_pytree_in_axes_shared_wave_frequencies():
+    """A batch of seas, phases per rollout and frequencies shared (in_axes None for
+    waves.omega): blocks of 2 equal the plain vmap, and a bad axis is refused."""
+    from usvjax.waves import wave_components
+
+    rollout = usvjax.make_rollout("C2", "SET1", dt=2e-3, t_final=0.5)
+    v = usvjax.cybership2()
+    eta0, eta_dot0 = usvjax.initial_state("SET1")
+
+    def sea(i):
+        w = wave_components(0.2, 1.5, 0.5, 23.8, 0)
+        phase = jax.random.uniform(jax.random.PRNGKey(i), (w.omega.shape[0],), maxval=6.28)
+        return usvjax.disturbance(waves=w._replace(cos_phase=jnp.cos(phase),
+                                                   sin_phase=jnp.sin(phase)))  # fmt: skip
+
+    seas = jax.vmap(sea)(jnp.arange(5))
+    seas = seas._replace(waves=seas.waves._replace(omega=seas.waves.omega[0]))
+    dist_axes = jax.tree_util.tree_map(lambda _: 0, seas)
+    dist_axes = dist_axes._replace(waves=dist_axes.waves._replace(omega=None))
+    in_axes = (None, None, None, dist_axes, None, None)
+    args = (usvjax.pid_gains(), v, v, seas, eta0, eta_dot0)
+    plain = jax.jit(jax.vmap(rollout, in_axes=in_axes))(*args)
+    blocked = jax.jit(usvjax.batch_rollouts(rollout, in_axes, block_size=2))(*args)
+    for a, b in zip(plain, blocked, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=0)
+    assert len(set(np.asarray(plain.miac)[:, 0].tolist())) == 5  # five different seas
+    with pytest.raises(ValueError, match="in_axes of 0 or None"):
+        usvjax.batch_rollouts(rollout, (None, None, None, 1, None, None), block_size=2)(*args)
+
+
 def test_fusion_boundary_is_the_identity_and_differentiable():
     from usvjax.backend.fusion import materialize
 

@@ -31,31 +31,55 @@ def default_block_size(backend: str | None = None) -> int | None:
     return BLOCK_SIZE if devices_for(backend) == "cpu" else None
 
 
+def _leaf_axes(arg, ax) -> list:
+    """Per leaf of ``arg``, its axis (0 or None) from ``ax``: 0, None, or a pytree prefix
+    of ``arg`` with 0 or None leaves (as ``jax.vmap`` takes them)."""
+    n = len(jax.tree_util.tree_leaves(arg))
+    if ax is None or (isinstance(ax, int) and not isinstance(ax, bool)):
+        if ax not in (0, None):
+            raise ValueError(f"batch_rollouts supports in_axes of 0 or None, got {ax!r}")
+        return [ax] * n
+    per = jax.tree_util.tree_map(
+        lambda a, sub: [a] * len(jax.tree_util.tree_leaves(sub)), ax, arg,
+        is_leaf=lambda x: x is None,
+    )  # fmt: skip
+    axes = [a for group in jax.tree_util.tree_leaves(per, is_leaf=lambda x: isinstance(x, list))
+            for a in group]  # fmt: skip
+    if len(axes) != n or any(a not in (0, None) for a in axes):
+        raise ValueError(f"batch_rollouts supports in_axes of 0 or None per leaf, got {ax!r}")
+    return axes
+
+
 def batch_rollouts(
-    fn: Callable, in_axes: Sequence[int | None], block_size: int | None = BLOCK_SIZE
+    fn: Callable, in_axes: Sequence, block_size: int | None = BLOCK_SIZE
 ) -> Callable:
     """``jax.vmap(fn, in_axes)`` evaluated block by block (``lax.map`` over blocks).
 
     Same results as the plain ``vmap`` (each rollout is independent); for a batch larger
     than ``block_size`` the batch is padded (with copies of its last member, dropped
-    again) to whole blocks. ``in_axes`` entries must be 0 or None; outputs are batched
-    on axis 0.
+    again) to whole blocks. Each ``in_axes`` entry is 0, None, or a pytree prefix of its
+    argument with 0 or None leaves (a batch of seas sharing their wave frequencies:
+    ``DisturbanceParams`` axes with ``waves.omega`` None); outputs are batched on axis 0.
 
     Args:
         fn: the function of one rollout.
-        in_axes: per argument, 0 (batched on axis 0) or None (shared).
+        in_axes: per argument, 0 (batched on axis 0), None (shared) or a pytree of them.
         block_size: rollouts per block, > 0; None for one plain ``vmap``
             (:func:`default_block_size` picks per backend).
     """
     if block_size is not None and not (isinstance(block_size, int) and block_size > 0):
         raise ValueError(f"block_size must be a positive integer or None, got {block_size!r}")
-    if any(a not in (0, None) for a in in_axes):
-        raise ValueError(f"batch_rollouts supports in_axes of 0 or None, got {in_axes!r}")
-    vf = jax.vmap(fn, in_axes=in_axes)
+    for ax in in_axes:
+        if not (ax is None or ax == 0 or not isinstance(ax, (int, float, str))):
+            raise ValueError(f"batch_rollouts supports in_axes of 0 or None, got {in_axes!r}")
+    vf = jax.vmap(fn, in_axes=tuple(in_axes))
 
     def run(*args):
-        mapped = [a for a, ax in zip(args, in_axes, strict=True) if ax == 0]
-        n = jax.tree_util.tree_leaves(mapped)[0].shape[0]
+        flat = [jax.tree_util.tree_flatten(a) for a in args]
+        axes = [_leaf_axes(a, ax) for a, ax in zip(args, in_axes, strict=True)]
+        mapped = [x for (leaves, _), ax in zip(flat, axes, strict=True)
+                  for x, a in zip(leaves, ax, strict=True) if a == 0]  # fmt: skip
+        n = mapped[0].shape[0]
         if block_size is None or n <= block_size:
             return vf(*args)
         n_blocks = -(-n // block_size)
@@ -66,16 +90,17 @@ def batch_rollouts(
                 a = jnp.concatenate([a, jnp.repeat(a[-1:], pad, axis=0)])
             return a.reshape((n_blocks, block_size) + a.shape[1:])
 
-        blocked = [
-            jax.tree_util.tree_map(to_blocks, a) if ax == 0 else None
-            for a, ax in zip(args, in_axes, strict=True)
-        ]
-
-        def one_block(xs):
-            full = [x if ax == 0 else a for a, x, ax in zip(args, xs, in_axes, strict=True)]
+        def one_block(blocks):
+            it = iter(blocks)
+            full = [
+                jax.tree_util.tree_unflatten(
+                    tree, [next(it) if a == 0 else x for x, a in zip(leaves, ax, strict=True)]
+                )
+                for (leaves, tree), ax in zip(flat, axes, strict=True)
+            ]
             return vf(*full)
 
-        out = jax.lax.map(one_block, blocked)
+        out = jax.lax.map(one_block, [to_blocks(x) for x in mapped])
         return jax.tree_util.tree_map(
             lambda o: o.reshape((n_blocks * block_size,) + o.shape[2:])[:n], out
         )

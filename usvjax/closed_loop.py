@@ -204,9 +204,9 @@ class ClosedLoop(NamedTuple):
             return as_vec3(tau).map(smooth_clip, limit, Vec3.of(self.dist.tau_smoothing))
         return as_vec3(tau).map(lambda a, m: jnp.clip(a, -m, m), limit)
 
-    def record(self, t, y: LoopState, eta_dot, ref, out, d_m, d_s) -> StepOutput:
+    def record(self, t, y: LoopState, eta_dot, ref, out, d_m, d_s, tau_delivered) -> StepOutput:
         return StepOutput(t, ref.eta_d + y.e, eta_dot, ref.eta_d, y.e, out.tau, d_s, d_m,
-                          out.estimates, self.delivered(out.tau))  # fmt: skip
+                          out.estimates, tau_delivered)  # fmt: skip
 
     def rhs(self, t, y: LoopState):
         """Continuous mode: ``f(t, LoopState) -> (LoopState_dot, StepOutput)``."""
@@ -219,9 +219,10 @@ class ClosedLoop(NamedTuple):
         out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref,
                                             *self.measured(y.e, e_dot))  # fmt: skip
         d_m, d_s = self.plant_forces(t, y.e, e_dot, ref, ctx)
-        V_dot = body_acceleration(self.plant, heading, y.V, self.delivered(out.tau), d_m + d_s)
+        tau_delivered = self.delivered(out.tau)
+        V_dot = body_acceleration(self.plant, heading, y.V, tau_delivered, d_m + d_s)  # (7)
         y_dot = ctx.share_cotangent(LoopState(e_dot, V_dot, ctrl_dot))
-        return y_dot, self.record(t, y, eta_dot, ref, out, d_m, d_s)
+        return y_dot, self.record(t, y, eta_dot, ref, out, d_m, d_s, tau_delivered)
 
     def plant_rhs(self, t, y, tau):
         """Sampled mode, the plant alone with ``tau`` held: ``f(t, (e, V), tau)``."""
@@ -246,7 +247,7 @@ class ClosedLoop(NamedTuple):
         """The record at a sample of sampled mode."""
         ctx = self.context(t)
         d_m, d_s = self.plant_forces(t, y.e, eta_dot - ref.eta_d_dot, ref, ctx)
-        return self.record(t, y, eta_dot, ref, out, d_m, d_s)
+        return self.record(t, y, eta_dot, ref, out, d_m, d_s, self.delivered(out.tau))
 
 
 def closed_loop_rhs(

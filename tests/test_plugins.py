@@ -89,7 +89,7 @@ def test_controller_declarations_are_checked():
     with pytest.raises(ValueError, match="configuration, not gains"):
         from tuning.space import GainSpace
 
-        GainSpace.create("C4", tuned=("Kv", "centres"))
+        GainSpace.create("C4", tuned=("Kv", "input_scale"))
 
 
 def test_pd_plugin_in_reproduce_tables_and_json(pd_registered, tmp_path, capsys):

@@ -29,6 +29,8 @@ class GainSpace:
 
     Each tuned gain g (a scalar or a per-axis 3-vector) is positive: ``g = exp(theta)``,
     or with box bounds ``(lo, hi)``: ``g = exp(log lo + (log hi - log lo) sigmoid(theta))``.
+    A gain the controller declares signed (``Controller.signed_fields``, e.g. C4's
+    (n, 12) RBF centres) is tuned as itself, ``g = theta``, element by element.
     Gains not in ``tuned`` keep their value in ``base``. The defaults come from the
     controller's declaration: ``tuned`` from ``Controller.tunable``; bounds must lie
     inside ``Controller.ranges``; ``Controller.config_fields`` are never tuned.
@@ -65,8 +67,13 @@ class GainSpace:
             raise ValueError(
                 f"{config} of {controller.name} are configuration, not gains; they are not tuned"
             )
+        signed = [n for n in bounds if n in controller.signed_fields]
+        if signed:
+            raise ValueError(f"{signed} of {controller.name} are signed gains; they take no bounds")
         for name in tuned:
             value = np.asarray(getattr(base, name))
+            if name in controller.signed_fields:
+                continue
             if value.ndim > 1:
                 raise ValueError(f"gain {name} is not a scalar or per-axis vector")
             if np.any(value <= 0):
@@ -95,10 +102,17 @@ class GainSpace:
     def labels(self) -> list[str]:
         out = []
         for name, size in zip(self.tuned, self._sizes(), strict=True):
-            out += [name] if size == 1 else [f"{name}[{a}]" for a in ("x", "y", "psi")[:size]]
+            if name in self.controller.signed_fields:
+                shape = np.shape(getattr(self.base, name))
+                out += [f"{name}{list(i)}" for i in np.ndindex(*shape)]
+            else:
+                axes = ("x", "y", "psi")[:size]
+                out += [name] if size == 1 else [f"{name}[{a}]" for a in axes]
         return out
 
     def _to_theta(self, name, value):
+        if name in self.controller.signed_fields:
+            return value
         if name in self.bounds:
             lo, hi = (math.log(x) for x in self.bounds[name])
             z = (jnp.log(value) - lo) / (hi - lo)
@@ -106,6 +120,8 @@ class GainSpace:
         return jnp.log(value)
 
     def _from_theta(self, name, theta):
+        if name in self.controller.signed_fields:
+            return theta
         if name in self.bounds:
             lo, hi = (math.log(x) for x in self.bounds[name])
             return jnp.exp(lo + (hi - lo) * jax.nn.sigmoid(theta))
@@ -127,12 +143,10 @@ class GainSpace:
         return self.base._replace(**updates)
 
     def to_json(self, theta) -> dict:
-        """The full gain set as plain numbers (loadable by ``usvjax reproduce --gains``)."""
+        """The full gain set as plain numbers (loadable by ``usvjax reproduce --gains``).
+
+        Configuration fields are written too: a run tuned with another RBF input map or
+        other centres reloads as it was tuned.
+        """
         gains = self.to_gains(jnp.asarray(theta))
-        out = {}
-        for name in gains._fields:
-            value = np.asarray(getattr(gains, name))
-            if name in self.controller.config_fields:
-                continue  # configuration, not a gain; the default is rebuilt on load
-            out[name] = value.tolist()
-        return out
+        return {name: np.asarray(getattr(gains, name)).tolist() for name in gains._fields}

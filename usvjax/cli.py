@@ -178,7 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--lr", type=_positive_float, default=0.05)
     tu.add_argument("--effort-weight", type=float, default=1.0)
     tu.add_argument("--cvar", type=float, default=None, help="tune the worst fraction")
-    tu.add_argument("--gains-to-tune", default=None, help="comma-separated gain names")
+    tu.add_argument("--gains-to-tune", "--tune", default=None, help="comma-separated gain names")
     _gains_arg(tu)
     tu.add_argument("--out", required=True)
     tu.add_argument("--no-figures", action="store_true")

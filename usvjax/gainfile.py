@@ -6,7 +6,8 @@ The format is a JSON object mapping controller labels to gain overrides::
 
 Labels are case-insensitive and must name a registered controller; gain names must be
 parameters of that controller's gain factory; values are finite numbers or (nested)
-lists of them; the controller's own checks (signs its method needs, shapes) run on the
+lists of them (a string where the factory's default is one, e.g. C4's
+``"input_map": "scaled"``); the controller's own checks (signs its method needs, shapes) run on the
 result. Anything else is a one-line ``ValueError`` naming the label, gain and value.
 """
 
@@ -80,7 +81,12 @@ def validate_gain_overrides(data) -> dict[str, dict]:
             raise ValueError(
                 f"unknown gain(s) {unknown} for {controller.name}; its gains are {names}"
             )
-        checked = {k: _check_value(v, f"gain {controller.name}.{k}") for k, v in overrides.items()}
+        params = inspect.signature(controller.default_gains).parameters
+        checked = {
+            k: v if isinstance(v, str) and isinstance(params[k].default, str)
+            else _check_value(v, f"gain {controller.name}.{k}")
+            for k, v in overrides.items()
+        }  # fmt: skip
         resolve_gains(controller, checked)  # the controller's own checks (signs, shapes)
         out[controller.name] = checked
     return out

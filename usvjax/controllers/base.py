@@ -67,7 +67,9 @@ class Controller:
         tunable: the gains ``usvjax tune`` tunes when none are named.
         ranges: valid ``(low, high)`` of gains that have one (tuning keeps inside).
         config_fields: fields of the gain pytree that are configuration, not gains
-            (C4's RBF ``centres``): never tuned by default, not written by the tuner.
+            (C3's unused RBF ``centres``, C4's ``input_scale``): never tuned.
+        signed_fields: gains that may take either sign (C4's RBF ``centres``): tuned
+            as themselves where the others are tuned in log space; any shape.
         paper_row: the row of the paper's Tables 2 and 3, or None.
         color: a matplotlib colour for figures, or None for the next in the cycle.
         float32_ok: whether float32 reproduces float64 MIAC within 1 % on SET1/SET2
@@ -83,6 +85,7 @@ class Controller:
     tunable: tuple[str, ...] = ()
     ranges: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     config_fields: tuple[str, ...] = ()
+    signed_fields: tuple[str, ...] = ()
     paper_row: str | None = None
     color: str | None = None
     float32_ok: bool = True

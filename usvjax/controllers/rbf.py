@@ -1,26 +1,85 @@
-"""The RBF network (24)-(30) that approximates d_m in C4.
+"""The RBF network (24)-(30) that approximates d_m in C4, with its input map.
 
-``d_m_hat = W_hat h(p)``, ``h_j(p) = exp(-||p - c_j||^2 / b^2)``,
+``d_m_hat = W_hat h(p)``, ``h_j(p) = exp(-sum_k (s_k (p_k - c_jk))^2 / b^2)``,
 ``p = [eta_d_dot, e_dot, eta_d, e]`` (25), adaptive law ``W_hat_dot = s h(p)^T / delta`` (30).
 The paper gives no node count, centres or width: they are configuration
 (DESIGN.md section 6); the defaults are n = 5, c_j = (-1 + 0.5 (j - 1)) * ones(12), b = 10.
+
+The per-component scale ``s`` (the *input map*) is ours; the paper's (26) is ``s = 1``.
+Why a map at all: p holds eta_d (tens of metres) beside errors of ~1e-3 m, so with the
+paper's map every Gaussian vanishes once the ship has left the origin. The maps
+(:data:`INPUT_MAPS`):
+
+- ``"paper"``: ``s = 1`` (26) as printed;
+- ``"errors"``: ``s = 1`` on e_dot and e, 0 on eta_d_dot and eta_d: the network sees
+  ``[e, e_dot]`` only (a zero scale drops the component and its centre exactly);
+- ``"scaled"``: ``s_k = 1 / r_k`` with the operating ranges :data:`OPERATING_RANGES`
+  (every component of order one over SET1/SET2 with the section V gains), centres
+  spread over ``[-r_k, r_k]``.
 """
 
 from __future__ import annotations
 
+import math
+
 import jax.numpy as jnp
 
-__all__ = ["default_centres", "rbf_input", "rbf_features"]
+__all__ = [
+    "INPUT_MAPS",
+    "OPERATING_RANGES",
+    "default_centres",
+    "input_scale_of",
+    "rbf_input",
+    "rbf_features",
+]
 
 INPUT_SIZE = 12
+INPUT_MAPS = ("paper", "errors", "scaled")
+
+#: Operating range r_k of each component of p (25) for the "scaled" map, in p's order
+#: [eta_d_dot, e_dot, eta_d, e]: SET1/SET2 reach 5 m/s and 0.2 rad/s, 85 m and 7.9 rad;
+#: C3/C4 with the section V gains keep |e| <= 2e-3 m and |e_dot| <= 1.2e-2 m/s
+#: (0.16 rad/s in yaw at SET2's joints), so errors are scaled by 1e-3 and 1e-2.
+OPERATING_RANGES = (
+    (5.0, 5.0, 0.5),  # eta_d_dot [m/s, m/s, rad/s]
+    (0.01, 0.01, 0.01),  # e_dot
+    (50.0, 50.0, 2 * math.pi),  # eta_d [m, m, rad]
+    (0.001, 0.001, 0.001),  # e
+)
 
 
-def default_centres(n: int = 5) -> jnp.ndarray:
-    """Centres c_j = (-1 + 0.5 (j - 1)) * ones(12), j = 1..n, as an (n, 12) array."""
+def input_scale_of(input_map: str) -> jnp.ndarray:
+    """The (12,) scale s of an input map (module docstring).
+
+    Args:
+        input_map: one of :data:`INPUT_MAPS`.
+    """
+    if input_map == "paper":
+        return jnp.ones(INPUT_SIZE)
+    if input_map == "errors":
+        return jnp.array([0.0] * 3 + [1.0] * 3 + [0.0] * 3 + [1.0] * 3)
+    if input_map == "scaled":
+        return 1.0 / jnp.array([r for block in OPERATING_RANGES for r in block])
+    raise ValueError(f"unknown RBF input map {input_map!r}; choose one of {list(INPUT_MAPS)}")
+
+
+def default_centres(n: int = 5, input_map: str = "paper") -> jnp.ndarray:
+    """Centres as an (n, 12) array: c_j = (-1 + 0.5 (j - 1)) * ones(12), j = 1..n.
+
+    For the "scaled" map the offsets are in scaled units (``c_jk = offset_j r_k``); for
+    "errors" the dropped components' centres are 0 (they do not enter h).
+
+    Args:
+        n: the number of nodes, >= 1.
+        input_map: one of :data:`INPUT_MAPS`.
+    """
     if n < 1:
         raise ValueError(f"the RBF network needs at least one node, got n = {n}")
-    offsets = -1.0 + 0.5 * jnp.arange(n, dtype=float)
-    return offsets[:, None] * jnp.ones((1, INPUT_SIZE))
+    offsets = (-1.0 + 0.5 * jnp.arange(n, dtype=float))[:, None]
+    scale = input_scale_of(input_map)
+    if input_map == "scaled":
+        return offsets / scale[None, :]
+    return offsets * (scale[None, :] > 0)
 
 
 def rbf_input(ref, e, e_dot) -> tuple:
@@ -28,17 +87,26 @@ def rbf_input(ref, e, e_dot) -> tuple:
     return (*ref.eta_d_dot, *e_dot, *ref.eta_d, *e)
 
 
-def rbf_features(p, centres: jnp.ndarray, width) -> tuple:
+def rbf_features(p, centres: jnp.ndarray, width, scale=None) -> tuple:
     """h(p) (26)-(27) as a tuple of n components (``jnp.asarray`` gives the (n,) array).
 
-    ``p`` is a length-12 tuple of components (or a (12,) array). Written per node and
-    per input so a batch stays structure-of-arrays (see :mod:`usvjax.vec3`).
+    Args:
+        p: a length-12 tuple of components (or a (12,) array).
+        centres: the (n, 12) centres c_j.
+        width: the width b.
+        scale: the (12,) input map s; None for the paper's (26), s = 1.
+
+    Written per node and per input so a batch stays structure-of-arrays (see
+    :mod:`usvjax.vec3`).
     """
     p = tuple(p[k] for k in range(INPUT_SIZE))
     centres = jnp.asarray(centres)
     inv_b2 = 1.0 / width**2
     h = []
     for j in range(centres.shape[-2]):
-        sq_dist = sum((p[k] - centres[j, k]) ** 2 for k in range(INPUT_SIZE))
+        diffs = [p[k] - centres[j, k] for k in range(INPUT_SIZE)]
+        if scale is not None:
+            diffs = [d * scale[k] for k, d in enumerate(diffs)]
+        sq_dist = sum(d**2 for d in diffs)
         h.append(jnp.exp(-sq_dist * inv_b2))
     return tuple(h)

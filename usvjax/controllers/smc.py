@@ -32,13 +32,20 @@ from usvjax.controllers.observer import (
     observer_estimate,
     observer_initial_state,
 )
-from usvjax.controllers.rbf import INPUT_SIZE, default_centres, rbf_features, rbf_input
+from usvjax.controllers.rbf import (
+    INPUT_SIZE,
+    default_centres,
+    input_scale_of,
+    rbf_features,
+    rbf_input,
+)
 from usvjax.validation import (
     as_float_array,
     broadcast3,
     check_fields_finite,
     check_nonnegative,
     check_positive,
+    integer,
 )
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessel import Heading, coriolis_times, damping_times, mass_times, skew_times
@@ -56,6 +63,8 @@ class SMCGains(NamedTuple):
         Delta: boundary-layer width of sat (23).
         centres: (n, 12) RBF centres c_j (C4 only).
         width: RBF width b (26) (C4 only).
+        input_scale: (12,) per-component scale s of the network input p (25), the input
+            map of :mod:`usvjax.controllers.rbf` (ones: the paper's (26)) (C4 only).
     """
 
     K: jnp.ndarray
@@ -66,6 +75,7 @@ class SMCGains(NamedTuple):
     Delta: jnp.ndarray
     centres: jnp.ndarray
     width: jnp.ndarray
+    input_scale: jnp.ndarray
 
 
 class SMCState(NamedTuple):
@@ -101,6 +111,12 @@ def validate_smc_gains(g: SMCGains) -> SMCGains:
     centres = jnp.asarray(g.centres)
     if centres.ndim < 2 or centres.shape[-1] != INPUT_SIZE:
         raise ValueError(f"RBF centres must have shape (n, {INPUT_SIZE}), got {centres.shape}")
+    scale = jnp.asarray(g.input_scale)
+    if scale.shape[-1:] != (INPUT_SIZE,):
+        raise ValueError(f"RBF input_scale must have shape ({INPUT_SIZE},), got {scale.shape}")
+    check_nonnegative(scale, "input_scale (RBF input map)")
+    if not bool(jnp.all(jnp.any(scale > 0, axis=-1))):
+        raise ValueError("RBF input_scale must keep at least one input component (all are 0)")
     return g
 
 
@@ -114,6 +130,8 @@ def smc_gains(
     centres=None,
     width=10.0,
     n_nodes: int = 5,
+    input_map: str = "paper",
+    input_scale=None,
 ) -> SMCGains:
     """Gains for C3/C4; scalars broadcast to the three axes. Defaults: section V.
 
@@ -124,9 +142,14 @@ def smc_gains(
         H: observer gain (32)-(33), > 0.
         delta: RBFNN adaptation constant (30), > 0.
         Delta: boundary layer of sat (23), > 0.
-        centres: (n, 12) RBF centres; None for ``n_nodes`` evenly spaced in [-1, 1].
+        centres: (n, 12) RBF centres; None for ``n_nodes`` evenly spaced in [-1, 1]
+            (in scaled units for the "scaled" map, :func:`~usvjax.controllers.rbf.default_centres`).
         width: RBF width b (26), > 0.
         n_nodes: the number of default centres.
+        input_map: the network's input map, "paper" (26), "errors" or "scaled"
+            (:mod:`usvjax.controllers.rbf`).
+        input_scale: (12,) scale s replacing the map's (the map still picks the
+            default centres); None for the map's own.
 
     >>> from usvjax.controllers.smc import smc_gains
     >>> smc_gains(Kv=50.0).Kv.tolist()
@@ -139,11 +162,16 @@ def smc_gains(
     def scalar(v, name):
         return jnp.asarray(as_float_array(v, name))
 
+    if not isinstance(input_map, str):
+        raise ValueError(f"input_map must be a string, got {input_map!r}")
+    map_scale = input_scale_of(input_map)
     gains = SMCGains(
         K=diag3(K, "K"), Kv=diag3(Kv, "Kv"), xi=diag3(xi, "xi"), H=diag3(H, "H"),
         delta=scalar(delta, "delta"), Delta=scalar(Delta, "Delta"),
-        centres=default_centres(n_nodes) if centres is None else scalar(centres, "centres"),
+        centres=(default_centres(integer(n_nodes, "n_nodes", minimum=1), input_map)
+                 if centres is None else scalar(centres, "centres")),
         width=scalar(width, "width"),
+        input_scale=map_scale if input_scale is None else scalar(input_scale, "input_scale"),
     )  # fmt: skip
     return validate_smc_gains(gains)
 
@@ -184,7 +212,8 @@ def _make_law(use_rbf: bool):
             p = rbf_input(ref, e, e_dot)  # (25)
             # h as one (n,) array, stacked after sharing: shared as a stacked array, the
             # exps fused into one loop writing interleaved nodes (slower).
-            h = jnp.stack(ctx.share(rbf_features(p, gains.centres, gains.width)))  # (26)
+            h = ctx.share(rbf_features(p, gains.centres, gains.width, gains.input_scale))
+            h = jnp.stack(h)  # (26)
             d_m_hat = state.W_hat.map(lambda w_row: jnp.sum(w_row * h))  # W_hat h (24)
             h_over_delta = h / gains.delta
             W_dot = s.map(lambda s_i: s_i * h_over_delta)  # s h^T / delta (30)
@@ -217,7 +246,7 @@ DOB_SMC = Controller(
     validate_gains=validate_smc_gains,
     tunable=("K", "Kv", "xi", "H"),
     ranges=_SMC_RANGES,
-    config_fields=("centres",),
+    config_fields=("centres", "input_scale"),
     paper_row="C3",
     color="tab:green",
 )
@@ -231,7 +260,8 @@ ASMC = Controller(
     validate_gains=validate_smc_gains,
     tunable=("K", "Kv", "xi", "H", "delta"),
     ranges=_SMC_RANGES,
-    config_fields=("centres",),
+    config_fields=("input_scale",),
+    signed_fields=("centres",),
     paper_row="C4",
     color="tab:blue",
 )

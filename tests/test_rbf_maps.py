@@ -53,10 +53,10 @@ def test_errors_map_sees_only_e_and_e_dot():
 def test_scaled_map_divides_by_the_operating_range():
     g = usvjax.smc_gains(input_map="scaled", width=2.0)
     np.testing.assert_allclose(np.asarray(g.input_scale), 1.0 / RANGES, rtol=1e-6)
-    c = np.asarray(g.centres)
-    np.testing.assert_allclose(c / RANGES, default_centres()[:, :1] * np.ones((1, 12)), rtol=1e-6)
+    c = np.asarray(g.centres)  # in the mapped space: the paper's offsets
+    np.testing.assert_array_equal(c, default_centres())
     h = np.asarray(rbf_features(P, g.centres, g.width, g.input_scale))
-    q = (P - c) / RANGES
+    q = P / RANGES - c
     np.testing.assert_allclose(h, np.exp(-np.sum(q**2, axis=1) / 4.0), rtol=1e-5)
     # with eta_d at tens of metres the paper's Gaussians vanish; the scaled ones do not
     paper = usvjax.smc_gains()
@@ -119,15 +119,12 @@ def test_loss_gradient_through_the_network_matches_differences():
     space = GainSpace.create("C4", tuned=("delta", "centres", "width"), base=base)
     loss_fn, _ = make_loss(space, SMALL, draw_batch(SMALL, 0, 2), checkpoint=False)
     vg = jax.jit(jax.value_and_grad(lambda th: loss_fn(th)[0]))
-    # a generic point: centres moved by a tenth of their range, delta and width by 3 %
-    moved = base._replace(centres=base.centres + 0.1 * jnp.cos(jnp.arange(24.0)).reshape(2, 12)
-                          * jnp.asarray(RANGES), width=3.09, delta=0.097)  # fmt: skip
-    theta = space.to_vector(moved)
+    theta = space.initial() + 0.1 * jnp.cos(jnp.arange(space.size))  # a generic point
     _, grad = vg(theta)
     labels = space.labels()
     for name in ("delta", "width", "centres[0, 9]", "centres[1, 4]"):
         i = labels.index(name)
-        h = 1e-5 if name in ("delta", "width") else 1e-5 * RANGES[int(name[-2])]
+        h = 1e-5
         step = jnp.zeros_like(theta).at[i].set(h)
         fd = (float(vg(theta + step)[0]) - float(vg(theta - step)[0])) / (2 * h)
         assert abs(float(grad[i])) > 0, name

@@ -1,21 +1,24 @@
 """The RBF network (24)-(30) that approximates d_m in C4, with its input map.
 
-``d_m_hat = W_hat h(p)``, ``h_j(p) = exp(-sum_k (s_k (p_k - c_jk))^2 / b^2)``,
+``d_m_hat = W_hat h(p)``, ``h_j(p) = exp(-||s * p - c_j||^2 / b^2)``,
 ``p = [eta_d_dot, e_dot, eta_d, e]`` (25), adaptive law ``W_hat_dot = s h(p)^T / delta`` (30).
 The paper gives no node count, centres or width: they are configuration
 (DESIGN.md section 6); the defaults are n = 5, c_j = (-1 + 0.5 (j - 1)) * ones(12), b = 10.
 
 The per-component scale ``s`` (the *input map*) is ours; the paper's (26) is ``s = 1``.
+The centres live in the mapped space ``s * p``, so the tuner moves them in the map's
+units (a step of 0.05 is 5 % of an operating range on the "scaled" map).
 Why a map at all: p holds eta_d (tens of metres) beside errors of ~1e-3 m, so with the
 paper's map every Gaussian vanishes once the ship has left the origin. The maps
 (:data:`INPUT_MAPS`):
 
 - ``"paper"``: ``s = 1`` (26) as printed;
 - ``"errors"``: ``s = 1`` on e_dot and e, 0 on eta_d_dot and eta_d: the network sees
-  ``[e, e_dot]`` only (a zero scale drops the component and its centre exactly);
+  ``[e, e_dot]`` only (its default centres are 0 in the dropped components, which then
+  add nothing to the distance);
 - ``"scaled"``: ``s_k = 1 / r_k`` with the operating ranges :data:`OPERATING_RANGES`
-  (every component of order one over SET1/SET2 with the section V gains), centres
-  spread over ``[-r_k, r_k]``.
+  (every component of order one over SET1/SET2 with the section V gains), so the
+  default centres in [-1, 1] span each component's range.
 """
 
 from __future__ import annotations
@@ -66,8 +69,7 @@ def input_scale_of(input_map: str) -> jnp.ndarray:
 def default_centres(n: int = 5, input_map: str = "paper") -> jnp.ndarray:
     """Centres as an (n, 12) array: c_j = (-1 + 0.5 (j - 1)) * ones(12), j = 1..n.
 
-    For the "scaled" map the offsets are in scaled units (``c_jk = offset_j r_k``); for
-    "errors" the dropped components' centres are 0 (they do not enter h).
+    In the mapped space ``s * p`` (module docstring); 0 in the components a map drops.
 
     Args:
         n: the number of nodes, >= 1.
@@ -76,10 +78,7 @@ def default_centres(n: int = 5, input_map: str = "paper") -> jnp.ndarray:
     if n < 1:
         raise ValueError(f"the RBF network needs at least one node, got n = {n}")
     offsets = (-1.0 + 0.5 * jnp.arange(n, dtype=float))[:, None]
-    scale = input_scale_of(input_map)
-    if input_map == "scaled":
-        return offsets / scale[None, :]
-    return offsets * (scale[None, :] > 0)
+    return offsets * (input_scale_of(input_map)[None, :] > 0)
 
 
 def rbf_input(ref, e, e_dot) -> tuple:
@@ -92,7 +91,7 @@ def rbf_features(p, centres: jnp.ndarray, width, scale=None) -> tuple:
 
     Args:
         p: a length-12 tuple of components (or a (12,) array).
-        centres: the (n, 12) centres c_j.
+        centres: the (n, 12) centres c_j, in the mapped space ``s * p``.
         width: the width b.
         scale: the (12,) input map s; None for the paper's (26), s = 1.
 
@@ -100,13 +99,12 @@ def rbf_features(p, centres: jnp.ndarray, width, scale=None) -> tuple:
     :mod:`usvjax.vec3`).
     """
     p = tuple(p[k] for k in range(INPUT_SIZE))
+    if scale is not None:
+        p = tuple(p_k * scale[k] for k, p_k in enumerate(p))
     centres = jnp.asarray(centres)
     inv_b2 = 1.0 / width**2
     h = []
     for j in range(centres.shape[-2]):
-        diffs = [p[k] - centres[j, k] for k in range(INPUT_SIZE)]
-        if scale is not None:
-            diffs = [d * scale[k] for k, d in enumerate(diffs)]
-        sq_dist = sum(d**2 for d in diffs)
+        sq_dist = sum((p[k] - centres[j, k]) ** 2 for k in range(INPUT_SIZE))
         h.append(jnp.exp(-sq_dist * inv_b2))
     return tuple(h)

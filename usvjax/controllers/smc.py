@@ -61,7 +61,7 @@ class SMCGains(NamedTuple):
             the switching gain xi (22) and the observer gain H (32)-(33).
         delta: adaptation constant of the RBFNN law (30) (C4 only).
         Delta: boundary-layer width of sat (23).
-        centres: (n, 12) RBF centres c_j (C4 only).
+        centres: (n, 12) RBF centres c_j, in the mapped space ``s * p`` (C4 only).
         width: RBF width b (26) (C4 only).
         input_scale: (12,) per-component scale s of the network input p (25), the input
             map of :mod:`usvjax.controllers.rbf` (ones: the paper's (26)) (C4 only).
@@ -142,8 +142,8 @@ def smc_gains(
         H: observer gain (32)-(33), > 0.
         delta: RBFNN adaptation constant (30), > 0.
         Delta: boundary layer of sat (23), > 0.
-        centres: (n, 12) RBF centres; None for ``n_nodes`` evenly spaced in [-1, 1]
-            (in scaled units for the "scaled" map, :func:`~usvjax.controllers.rbf.default_centres`).
+        centres: (n, 12) RBF centres in the mapped space ``s * p``; None for ``n_nodes``
+            evenly spaced in [-1, 1] (:func:`~usvjax.controllers.rbf.default_centres`).
         width: RBF width b (26), > 0.
         n_nodes: the number of default centres.
         input_map: the network's input map, "paper" (26), "errors" or "scaled"

@@ -36,7 +36,7 @@ from usvjax.validation import real
 from usvjax.variation import Samples, VariationSpec, sample
 from usvjax.vessel import PRESETS
 
-__all__ = ["Scenario", "LossParts", "make_loss", "draw_batch"]
+__all__ = ["Scenario", "LossParts", "make_loss", "draw_batch", "batch_metrics", "evaluate"]
 
 
 @dataclass(frozen=True)
@@ -230,6 +230,21 @@ def make_loss(
     return loss_fn, info
 
 
+def batch_metrics(space: GainSpace, scenario: Scenario, batch: Samples, theta):
+    """Exact metrics of every vessel of ``batch`` for gains ``theta`` (leading batch axis).
+
+    Args:
+        space: the gain space.
+        scenario: the scenario.
+        batch: the vessels (:func:`draw_batch`).
+        theta: the unconstrained gains.
+    """
+    model = scenario.setting().nominal
+    fn = _exact(space, scenario)
+    gains = space.to_gains(jnp.asarray(theta))
+    return fn(gains, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
+
+
 def evaluate(space: GainSpace, scenario: Scenario, batch: Samples, theta) -> dict:
     """Exact (non-smoothed) MIAC and effort per axis, batch means, for gains ``theta``.
 
@@ -239,16 +254,7 @@ def evaluate(space: GainSpace, scenario: Scenario, batch: Samples, theta) -> dic
         batch: the vessels (:func:`draw_batch`).
         theta: the unconstrained gains.
     """
-    model = scenario.setting().nominal
-    fn = _exact(space, scenario)
-    m = fn(
-        space.to_gains(jnp.asarray(theta)),
-        batch.plant,
-        model,
-        batch.dist,
-        batch.eta0,
-        batch.eta_dot0,
-    )
+    m = batch_metrics(space, scenario, batch, theta)
     ok = ~np.asarray(m.diverged)
 
     # Means over the vessels that did not diverge (None if all did); n_diverged says how

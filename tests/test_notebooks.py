@@ -9,13 +9,14 @@ import pytest
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
 
 
-def test_five_notebooks_exist():
+def test_six_notebooks_exist():
     assert [p.name for p in NOTEBOOKS] == [
         "01_reproduce_paper.ipynb",
         "02_robustness_sweep.ipynb",
         "03_gain_tuning.ipynb",
         "04_scenarios.ipynb",
         "05_robustness_at_sea.ipynb",
+        "06_does_the_network_help.ipynb",
     ]
 
 

@@ -88,7 +88,7 @@ def test_actuator_limits_and_current_in_a_scenario_file(tmp_path, capsys):
         ("[actuators]\nmax_tau = [20.0, -8.0, 6.0]\n", r"max_tau\[1\] must be > 0"),
         ("[actuators]\nmax_tau = [20.0, 8.0]\n", "three numbers"),
         ("[actuators]\nmax_tau = nan\n", "must be finite"),
-        ("[actuators]\ntime_constant = 0.1\n", r"unknown key\(s\) \['time_constant'\]"),
+        ("[actuators]\nlag = 0.1\n", r"unknown key\(s\) \['lag'\]"),
         ("[environment.current]\nspeed = -0.1\n", "speed must be >= 0"),
         ("[environment.wind]\nspeed = 5.0\n", r"\[environment\] holds only"),
         ("[environment.waves]\nhs = 0.1\n", "needs tp"),

@@ -34,6 +34,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
+from usvjax.actuators import actuator_rate
 from usvjax.backend.context import GENERIC, PLAIN, StepContext
 from usvjax.controllers.base import Controller
 from usvjax.disturbances import (
@@ -56,11 +57,14 @@ __all__ = [
 
 class LoopState(NamedTuple):
     """Closed-loop state: tracking error e = eta - eta_d (20), plant body velocity V
-    (Vec3s), controller state (module docstring: why the error and not the pose)."""
+    (Vec3s), controller state (module docstring: why the error and not the pose), and
+    the delivered force tau_a of thrusters with dynamics (:mod:`usvjax.actuators`), or
+    ``()`` without."""
 
     e: Vec3
     V: Vec3
     ctrl: Any
+    act: Any = ()
 
 
 class StepOutput(NamedTuple):
@@ -204,6 +208,25 @@ class ClosedLoop(NamedTuple):
             return as_vec3(tau).map(smooth_clip, limit, Vec3.of(self.dist.tau_smoothing))
         return as_vec3(tau).map(lambda a, m: jnp.clip(a, -m, m), limit)
 
+    @property
+    def lagged(self) -> bool:
+        """Whether the thrusters have dynamics (a state tau_a, :mod:`usvjax.actuators`)."""
+        return self.dist.tau_time_constant is not None
+
+    def with_actuator_state(self, y: LoopState) -> LoopState:
+        """``y`` with tau_a started at the saturated command at ``y``'s time 0."""
+        if not self.lagged:
+            return y
+        out = self.at_period(0).sample(jnp.zeros_like(y.e.x), y)[0]
+        return y._replace(act=as_vec3(self.delivered(out.tau)))
+
+    def actuator_rate(self, tau, act):
+        """tau_a_dot for the command ``tau`` (``()`` without thruster dynamics)."""
+        if not self.lagged:
+            return ()
+        return actuator_rate(self.delivered(tau), act, self.dist.tau_time_constant,
+                             self.dist.tau_rate_limit)  # fmt: skip
+
     def record(self, t, y: LoopState, eta_dot, ref, out, d_m, d_s, tau_delivered) -> StepOutput:
         return StepOutput(t, ref.eta_d + y.e, eta_dot, ref.eta_d, y.e, out.tau, d_s, d_m,
                           out.estimates, tau_delivered)  # fmt: skip
@@ -219,20 +242,22 @@ class ClosedLoop(NamedTuple):
         out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref,
                                             *self.measured(y.e, e_dot))  # fmt: skip
         d_m, d_s = self.plant_forces(t, y.e, e_dot, ref, ctx)
-        tau_delivered = self.delivered(out.tau)
+        tau_delivered = y.act if self.lagged else self.delivered(out.tau)
         V_dot = body_acceleration(self.plant, heading, y.V, tau_delivered, d_m + d_s)  # (7)
-        y_dot = ctx.share_cotangent(LoopState(e_dot, V_dot, ctrl_dot))
+        act_dot = self.actuator_rate(out.tau, y.act)
+        y_dot = ctx.share_cotangent(LoopState(e_dot, V_dot, ctrl_dot, act_dot))
         return y_dot, self.record(t, y, eta_dot, ref, out, d_m, d_s, tau_delivered)
 
     def plant_rhs(self, t, y, tau):
-        """Sampled mode, the plant alone with ``tau`` held: ``f(t, (e, V), tau)``."""
+        """Sampled mode, the plant (and thrusters) with ``tau`` held: ``f(t, (e, V, act), tau)``."""
         ctx = self.context(t)
         ref = self.trajectory(t)
-        e, V = ctx.share_cotangent(y)  # as in rhs
+        e, V, act = ctx.share_cotangent(y)  # as in rhs
         heading, _, e_dot = self.kinematics(ref, e, V, ctx)
         d_m, d_s = self.plant_forces(t, e, e_dot, ref, ctx)
-        V_dot = body_acceleration(self.plant, heading, V, self.delivered(tau), d_m + d_s)
-        return (e_dot, V_dot), ref
+        tau_delivered = act if self.lagged else self.delivered(tau)
+        V_dot = body_acceleration(self.plant, heading, V, tau_delivered, d_m + d_s)
+        return (e_dot, V_dot, self.actuator_rate(tau, act)), ref
 
     def sample(self, t, y: LoopState):
         """Sampled mode, the controller at a sample: ``(output, state_dot, ref, eta_dot)``."""
@@ -247,7 +272,8 @@ class ClosedLoop(NamedTuple):
         """The record at a sample of sampled mode."""
         ctx = self.context(t)
         d_m, d_s = self.plant_forces(t, y.e, eta_dot - ref.eta_d_dot, ref, ctx)
-        return self.record(t, y, eta_dot, ref, out, d_m, d_s, self.delivered(out.tau))
+        delivered = y.act if self.lagged else self.delivered(out.tau)
+        return self.record(t, y, eta_dot, ref, out, d_m, d_s, delivered)
 
 
 def closed_loop_rhs(

@@ -32,6 +32,7 @@ __all__ = [
     "environmental_force",
     "environmental_force_from_phase_trig",
     "smooth_clip",
+    "check_actuator_step",
 ]
 
 
@@ -55,6 +56,10 @@ class DisturbanceParams(NamedTuple):
             the clip (:func:`smooth_clip`).
         waves: None, or a realised sea (:class:`~usvjax.waves.WaveParams`): its
             first-order force joins d_s (47) on the plant.
+        tau_time_constant: None (thrusters deliver at once), or (3,) time constants T
+            [s] of first-order thrusters (:mod:`usvjax.actuators`).
+        tau_rate_limit: None, or (3,) bounds of the delivered force's rate [N/s, N/s,
+            N m/s] (needs ``tau_time_constant``).
         noise: None, or the sensors' noise (:class:`~usvjax.sensors.SensorNoise`): the
             controller sees a noisy pose and velocity.
     """
@@ -67,6 +72,8 @@ class DisturbanceParams(NamedTuple):
     tau_smoothing: jnp.ndarray | None = None
     waves: Any = None
     noise: Any = None
+    tau_time_constant: jnp.ndarray | None = None
+    tau_rate_limit: jnp.ndarray | None = None
 
 
 def disturbance(
@@ -78,6 +85,8 @@ def disturbance(
     waves=None,
     noise=None,
     tau_smoothing=None,
+    time_constant=None,
+    rate_limit=None,
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -95,6 +104,10 @@ def disturbance(
             (:func:`~usvjax.sensors.sensor_noise`).
         tau_smoothing: None for a hard clip at ``max_tau``, or the width of a smooth one
             relative to ``max_tau`` (e.g. 0.01), for gradients through saturation.
+        time_constant: None, or the thrusters' time constant T [s] (a positive number
+            or three): the delivered force lags the command (:mod:`usvjax.actuators`).
+        rate_limit: None, or the bound of the delivered force's rate (a positive number
+            or three) [N/s, N/s, N m/s]; needs ``time_constant``.
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -114,15 +127,18 @@ def disturbance(
         direction = real(current[1], "current direction")
         params = params._replace(current=jnp.asarray(current_velocity(speed, direction)))
     if max_tau is not None:
-        limit = broadcast3(max_tau, "max_tau")
-        for v in limit:
-            real(float(v), "max_tau", positive=True)
-        params = params._replace(max_tau=jnp.asarray(limit))
+        params = params._replace(max_tau=_positive3(max_tau, "max_tau"))
     if tau_smoothing is not None:
         if max_tau is None:
             raise ValueError("tau_smoothing needs max_tau (it smooths the clip there)")
         width = real(tau_smoothing, "tau_smoothing", positive=True, maximum=1.0)
         params = params._replace(tau_smoothing=params.max_tau * width)
+    if time_constant is not None:
+        params = params._replace(tau_time_constant=_positive3(time_constant, "time_constant"))
+    if rate_limit is not None:
+        if time_constant is None:
+            raise ValueError("rate_limit needs time_constant (it bounds the thrusters' lag)")
+        params = params._replace(tau_rate_limit=_positive3(rate_limit, "rate_limit"))
     if waves is not None:
         from usvjax.waves import WaveParams
 
@@ -137,6 +153,28 @@ def disturbance(
             raise ValueError(f"noise must be a SensorNoise, got {type(noise).__name__}")
         params = params._replace(noise=noise)
     return params
+
+
+def check_actuator_step(dist: DisturbanceParams, dt: float) -> None:
+    """Refuse thruster time constants below the RK4 step ``dt`` (the lag's mode -1/T
+    leaves RK4's stability region, |dt / T| < 2.78, soon after).
+
+    Args:
+        dist: the disturbance settings.
+        dt: the RK4 step [s].
+    """
+    if dist.tau_time_constant is None:
+        return
+    T = min(float(v) for v in jnp.ravel(dist.tau_time_constant))
+    if T < dt:
+        raise ValueError(f"thruster time_constant {T} s is below the RK4 step dt = {dt} s")
+
+
+def _positive3(value, name: str) -> jnp.ndarray:
+    values = broadcast3(value, name)
+    for v in values:
+        real(float(v), name, positive=True)
+    return jnp.asarray(values)
 
 
 def smooth_clip(tau, limit, width):

@@ -104,19 +104,20 @@ class Sampled:
         out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y)
 
         def substep(inner, j):
-            (e, V), acc = inner
+            plant, acc = inner
             t = t_k + j.astype(opts.dtype) * dt
-            (e_n, V_n), _ = rk4_step_with_breaks(
-                lambda tt, yy: loop.plant_rhs(tt, yy, out.tau), t, (e, V), dt,
+            plant_n, _ = rk4_step_with_breaks(
+                lambda tt, yy: loop.plant_rhs(tt, yy, out.tau), t, plant, dt,
                 loop.trajectory.breakpoints,
             )  # fmt: skip
-            acc = update_accumulator(acc, e, out.tau, opts.eps)
-            return ((e_n, V_n), acc), None
+            acc = update_accumulator(acc, plant[0], out.tau, opts.eps)
+            return (plant_n, acc), None
 
-        ((e_n, V_n), acc), _ = jax.lax.scan(substep, ((y.e, y.V), acc), jnp.arange(substeps))
+        plant0 = (y.e, y.V, y.act)  # the thrusters' tau_a, if any, evolve with the plant
+        ((e_n, V_n, act_n), acc), _ = jax.lax.scan(substep, (plant0, acc), jnp.arange(substeps))
         ctrl_n = jax.tree_util.tree_map(lambda c, cd: c + ts * cd, y.ctrl, ctrl_dot)
         rec = loop.sample_record(t_k, y, out, ref, eta_dot) if opts.history else None
-        return LoopState(e_n, V_n, ctrl_n), acc, y.e, t_k, t_k + ts, rec
+        return LoopState(e_n, V_n, ctrl_n, act_n), acc, y.e, t_k, t_k + ts, rec
 
     def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
         out, _, ref, eta_dot = loop.sample(t_n, y_n)

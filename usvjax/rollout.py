@@ -89,6 +89,7 @@ class Rollout:
             self.controller, self.trajectory, gains, plant, model, dist,
             self.fusion_boundaries, self.devices,
         )  # fmt: skip
+        y0 = loop.with_actuator_state(y0)
         opts = Options(
             dtype, self.history, self.divergence_threshold, self.abs_smoothing, self.checkpoint
         )

@@ -19,7 +19,8 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [environment] [environment.current] speed, direction_deg; [environment.waves] hs, tp,
                   direction_deg, seed, gamma, n
     [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment;
-                  smoothing: a smooth clip of that relative width (for gradients)
+                  smoothing: a smooth clip of that relative width (for gradients);
+                  time_constant [s], rate_limit: first-order thrusters (usvjax.actuators)
     [sensors]     eta_std, eta_dot_std (one number or three), seed: measurement noise
 """
 
@@ -34,7 +35,7 @@ from typing import NamedTuple
 import tomllib
 
 from usvjax.controllers import get_controller
-from usvjax.disturbances import DisturbanceParams, disturbance
+from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.gainfile import validate_gain_overrides
 from usvjax.modes import MODES, check_grid
 from usvjax.scenario_guidance import parse_guidance
@@ -57,7 +58,7 @@ _KEYS = {
     "disturbance": {"dm", "ds", "ds_phase"},
     "controllers": {"list"},
     "initial": {"eta", "eta_dot"},
-    "actuators": {"max_tau", "smoothing"},
+    "actuators": {"max_tau", "smoothing", "time_constant", "rate_limit"},
     "sensors": {"eta_std", "eta_dot_std", "seed"},
 }
 _TABLES = set(_KEYS) | {"gains", "guidance", "environment"}
@@ -244,11 +245,14 @@ def _noise(table: dict):
     return sensor_noise(stds["eta_std"], stds["eta_dot_std"], seed)
 
 
-def _limits(value):
+def _limits(act: dict, key: str):
+    if key not in act:
+        return None
+    value, where = act[key], f"[actuators] {key}"
     if isinstance(value, list):
-        return [_number(v, f"[actuators] max_tau[{i}]", positive=True) for i, v in
-                enumerate(_triple(value, "[actuators] max_tau"))]  # fmt: skip
-    return _number(value, "[actuators] max_tau", positive=True)
+        return [_number(v, f"{where}[{i}]", positive=True) for i, v in
+                enumerate(_triple(value, where))]  # fmt: skip
+    return _number(value, where, positive=True)
 
 
 def _scale(value, key: str):
@@ -297,7 +301,9 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
         ds=_scale(dist_table.get("ds", True), "[disturbance] ds"),
         ds_phase=dist_table.get("ds_phase"),
         current=current if current[0] > 0 and guidance is None else None,
-        max_tau=_limits(act["max_tau"]) if "max_tau" in act else None,
+        max_tau=_limits(act, "max_tau"),
+        time_constant=_limits(act, "time_constant"),
+        rate_limit=_limits(act, "rate_limit"),
         tau_smoothing=(
             _number(act["smoothing"], "[actuators] smoothing", positive=True)
             if "smoothing" in act
@@ -306,6 +312,7 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
         waves=None if sea is None else wave_components(mass=float(plant.m), **sea),
         noise=_noise(_table(data, "sensors")),
     )
+    check_actuator_step(dist, dt)
     ctrl_table = _table(data, "controllers")
     names = ctrl_table.get("list", ["C2", "C3", "C4"])
     if not isinstance(names, list) or not names or not all(isinstance(c, str) for c in names):

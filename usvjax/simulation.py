@@ -17,7 +17,7 @@ from jax.typing import ArrayLike
 from usvjax.backend.compile import jit
 from usvjax.closed_loop import History
 from usvjax.controllers import Controller, get_controller
-from usvjax.disturbances import DisturbanceParams, disturbance
+from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.metrics import Metrics
 from usvjax.modes import Continuous, Sampled, check_grid
 from usvjax.rollout import DIVERGENCE_THRESHOLD, make_rollout
@@ -143,6 +143,7 @@ def simulate(
     t_final = float(t_final)
     if check_dt:
         check_step_size(controller, trajectory, gains, model, dt, mode)
+    check_actuator_step(dist, dt)
     fn = _compiled(
         controller,
         trajectory,

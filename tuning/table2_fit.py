@@ -1,6 +1,7 @@
 """Fitting the paper's unstated settings to its printed Table 2 (SET1).
 
-``python -m tuning.table2_fit --out DIR [--small] [--json]``
+``python -m tuning.table2_fit --out DIR [--small] [--json]`` (resumable: each finished
+combination is kept in DIR)
 
 The loss is the mean square of ``log(ours / printed)`` over the 12 printed SET1 entries
 (C1-C4, x, y, psi; :data:`usvjax.reproduce.PAPER_TABLE2`). The candidate unknowns, none of
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import math
 import sys
 import time
@@ -43,7 +45,7 @@ from usvjax.controllers.smc import SMCState
 from usvjax.disturbances import disturbance
 from usvjax.reproduce import PAPER_TABLE2
 from usvjax.rollout import make_rollout
-from usvjax.runfiles import dumps, prepare_output_folder, write_json
+from usvjax.runfiles import check_manifest, dumps, prepare_output_folder, write_json
 from usvjax.sensors import SensorNoise
 from usvjax.simulation import initial_state
 from usvjax.trajectories import get_trajectory
@@ -182,12 +184,15 @@ def _levenberg_marquardt(value_and_jac, x0, lo, hi, target, iters):
     return x, r, J
 
 
-def fit_table2(cfg: FitConfig = FitConfig(), progress: bool = True) -> dict:
+def fit_table2(cfg: FitConfig = FitConfig(), progress: bool = True, out=None) -> dict:
     """Fit the continuous unknowns for every discrete combination (module docstring).
 
     Args:
         cfg: what to run.
         progress: a line per combination on stderr.
+        out: None, or a folder keeping each finished combination
+            (``candidates/*.json``, under ``fit_config.json``): a rerun with the same
+            configuration takes them instead of fitting again; another is refused.
 
     Returns:
         ``{"best": {...}, "candidates": [...], "config": ...}``; each candidate holds its
@@ -201,10 +206,16 @@ def fit_table2(cfg: FitConfig = FitConfig(), progress: bool = True) -> dict:
     lo = np.log([CONTINUOUS[n][1] for n in names])
     hi = np.log([CONTINUOUS[n][2] for n in names])
     t0 = time.perf_counter()
+    config = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items()}
+    done = None if out is None else _candidate_folder(out, config)
     candidates = []
     combos = list(itertools.product(cfg.samplings, cfg.observer_starts, cfg.presets))
     programs = {}
     for k, (sampling, start, preset) in enumerate(combos):
+        kept = None if done is None else done / f"{preset}_{sampling or 'continuous'}_{start}.json"
+        if kept is not None and kept.exists():
+            candidates.append(json.loads(kept.read_text()))
+            continue
         if (sampling, start) not in programs:
             f = _log_miac_fn(cfg, sampling, start)
 
@@ -224,15 +235,25 @@ def fit_table2(cfg: FitConfig = FitConfig(), progress: bool = True) -> dict:
         y0, _ = value_and_jac(x0)
         x, r, J = _levenberg_marquardt(value_and_jac, x0, lo, hi, target, cfg.iters)
         candidates.append(_candidate(preset, sampling, start, names, x, r, y0 - target, J, lo, hi))
+        if kept is not None:
+            write_json(kept, candidates[-1])
         if progress:
+            loss = candidates[-1]["loss"]
             print(f"[{k + 1}/{len(combos)}] {preset} {sampling or 'continuous'} {start}: "
-                  f"loss {candidates[-1]['loss']:.3f} ({time.perf_counter() - t0:.0f} s)",
-                  file=sys.stderr, flush=True)  # fmt: skip
+                  f"{'diverged' if loss is None else f'loss {loss:.3f}'} "
+                  f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)  # fmt: skip
     finite = [c for c in candidates if c["loss"] is not None]
     best = min(finite, key=lambda c: c["loss"]) if finite else None
-    config = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items()}
     return {"best": best, "candidates": candidates, "config": config,
             "wall_s": time.perf_counter() - t0}  # fmt: skip
+
+
+def _candidate_folder(out, config: dict):
+    out = prepare_output_folder(out)
+    if not check_manifest(out / "fit_config.json", config, "Table 2 fit"):
+        write_json(out / "fit_config.json", config)
+    (out / "candidates").mkdir(exist_ok=True)
+    return out / "candidates"
 
 
 def _candidate(preset, sampling, start, names, x, r, r_initial, J, lo, hi) -> dict:
@@ -301,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = (SMALL if args.small else FitConfig()).validate()
         out = prepare_output_folder(args.out)
-        fit = fit_table2(cfg)
+        fit = fit_table2(cfg, out=out)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -48,6 +48,7 @@ from usvjax.trajectories import Trajectory
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessel import VesselParams, body_acceleration
 from usvjax.waves import wave_force
+from usvjax.wind import wind_force
 
 __all__ = [
     "LoopState", "StepOutput", "History", "ClosedLoop", "closed_loop_rhs",
@@ -181,11 +182,15 @@ class ClosedLoop(NamedTuple):
 
     def plant_forces(self, t, e, e_dot, ref, ctx: StepContext):
         """d_m (44)-(46) and d_s (47) on the plant, earth frame (d_s with the waves'
-        first-order force when there are waves, :mod:`usvjax.waves`)."""
+        first-order force and the wind's load when there are any, :mod:`usvjax.waves`,
+        :mod:`usvjax.wind`)."""
         d_m = ctx.share(modelling_uncertainty_of_errors(e, e_dot, ref, self.dist.dm_scale, ctx))
         d_s = environmental_force_from_phase_trig(t, self.dist.ds_scale, *self.ds_phase_trig)
         if self.dist.waves is not None:
             d_s = d_s + wave_force(self.dist.waves, t)
+        if self.dist.wind is not None:
+            heading = ctx.heading(ref.eta_d.psi + e.psi)
+            d_s = d_s + wind_force(self.dist.wind, t, heading, ref.eta_d_dot + e_dot)
         return d_m, d_s
 
     def kinematics(self, ref, e, V, ctx: StepContext):

@@ -56,6 +56,8 @@ class DisturbanceParams(NamedTuple):
             the clip (:func:`smooth_clip`).
         waves: None, or a realised sea (:class:`~usvjax.waves.WaveParams`): its
             first-order force joins d_s (47) on the plant.
+        wind: None, or a realised wind (:class:`~usvjax.wind.WindParams`): its force
+            and moment join d_s (47) on the plant.
         tau_time_constant: None (thrusters deliver at once), or (3,) time constants T
             [s] of first-order thrusters (:mod:`usvjax.actuators`).
         tau_rate_limit: None, or (3,) bounds of the delivered force's rate [N/s, N/s,
@@ -74,6 +76,7 @@ class DisturbanceParams(NamedTuple):
     noise: Any = None
     tau_time_constant: jnp.ndarray | None = None
     tau_rate_limit: jnp.ndarray | None = None
+    wind: Any = None
 
 
 def disturbance(
@@ -87,6 +90,7 @@ def disturbance(
     tau_smoothing=None,
     time_constant=None,
     rate_limit=None,
+    wind=None,
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -108,6 +112,8 @@ def disturbance(
             or three): the delivered force lags the command (:mod:`usvjax.actuators`).
         rate_limit: None, or the bound of the delivered force's rate (a positive number
             or three) [N/s, N/s, N m/s]; needs ``time_constant``.
+        wind: None, or a :class:`~usvjax.wind.WindParams`
+            (:func:`~usvjax.wind.wind_components`).
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -146,6 +152,13 @@ def disturbance(
             raise ValueError(f"waves must be a WaveParams, got {type(waves).__name__}")
         check_fields_finite(waves, "waves.")
         params = params._replace(waves=waves)
+    if wind is not None:
+        from usvjax.wind import WindParams
+
+        if not isinstance(wind, WindParams):
+            raise ValueError(f"wind must be a WindParams, got {type(wind).__name__}")
+        check_fields_finite(wind, "wind.")
+        params = params._replace(wind=wind)
     if noise is not None:
         from usvjax.sensors import SensorNoise
 

@@ -17,7 +17,8 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [initial]     eta, eta_dot (default: the trajectory's own)
     [guidance]    path following instead of tracking (:mod:`usvjax.scenario_guidance`)
     [environment] [environment.current] speed, direction_deg; [environment.waves] hs, tp,
-                  direction_deg, seed, gamma, n
+                  direction_deg, seed, gamma, n; [environment.wind] speed, direction_deg,
+                  gusts, seed, n, length, area_front, area_lateral (usvjax.wind)
     [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment;
                   smoothing: a smooth clip of that relative width (for gradients);
                   time_constant [s], rate_limit: first-order thrusters (usvjax.actuators)
@@ -38,7 +39,7 @@ from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.gainfile import validate_gain_overrides
 from usvjax.modes import MODES, check_grid
-from usvjax.scenario_guidance import parse_guidance
+from usvjax.scenario_guidance import parse_guidance, parse_wind
 from usvjax.sensors import sensor_noise
 from usvjax.trajectories import Trajectory, get_trajectory
 from usvjax.vessel import VesselParams, make_vessel
@@ -311,6 +312,7 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
         ),  # fmt: skip
         waves=None if sea is None else wave_components(mass=float(plant.m), **sea),
         noise=_noise(_table(data, "sensors")),
+        wind=parse_wind(data),
     )
     check_actuator_step(dist, dt)
     ctrl_table = _table(data, "controllers")

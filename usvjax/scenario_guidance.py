@@ -30,7 +30,7 @@ from usvjax.current import check_current
 from usvjax.path_following import GUIDANCE_KINDS, GuidanceSpec, follow_path, path_of
 from usvjax.validation import integer, real
 
-__all__ = ["parse_guidance", "run_path_following", "path_entry"]
+__all__ = ["parse_guidance", "parse_wind", "run_path_following", "path_entry"]
 
 _GUIDANCE_KEYS = {"kind", "lookahead", "kappa", "speed", "acceptance", "wn", "zeta", "wu"}
 
@@ -46,10 +46,10 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
         mode: its ``[simulation] mode``.
     """
     env = data.get("environment", {})
-    if not isinstance(env, dict) or set(env) - {"current", "waves"}:
+    if not isinstance(env, dict) or set(env) - {"current", "waves", "wind"}:
         got = sorted(env) if isinstance(env, dict) else env
-        raise ValueError(f"[environment] holds only [environment.current] and "
-                         f"[environment.waves], got {got!r}")  # fmt: skip
+        raise ValueError(f"[environment] holds only [environment.current], "
+                         f"[environment.waves] and [environment.wind], got {got!r}")  # fmt: skip
     cur = _subtable(env, "current", {"speed", "direction_deg"})
     current = check_current(cur.get("speed", 0.0), cur.get("direction_deg", 0.0),
                             "[environment.current]") if cur else (0.0, 0.0)  # fmt: skip
@@ -74,9 +74,10 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
     table = data.get("guidance")
     if table is None:
         return None, current, waves
-    if waves is not None:
-        raise ValueError("[environment.waves] does not apply with [guidance] (path following "
-                         "models the current only)")  # fmt: skip
+    for name in ("waves", "wind"):
+        if name in env:
+            raise ValueError(f"[environment.{name}] does not apply with [guidance] (path "
+                             "following models the current only)")  # fmt: skip
     if not isinstance(table, dict):
         raise ValueError(f"[guidance] must be a table, got {table!r}")
     unknown = sorted(set(table) - _GUIDANCE_KEYS)
@@ -107,6 +108,43 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
     numbers.setdefault("speed", trajectory["speed"])
     specs = tuple(GuidanceSpec(kind=k, **numbers).validate() for k in kinds)
     return specs, current, None
+
+
+_WIND_KEYS = {"speed", "direction_deg", "gusts", "seed", "n", "length", "area_front",
+              "area_lateral"}  # fmt: skip
+
+
+def parse_wind(data: dict):
+    """The scenario's ``[environment.wind]`` as a :class:`~usvjax.wind.WindParams`, or None.
+
+    Args:
+        data: the scenario's tables (the hull length defaults to the preset's,
+            :data:`~usvjax.wind.HULL_LENGTHS`).
+    """
+    from usvjax.wind import HULL_LENGTHS, wind_components
+
+    table = _subtable(data.get("environment", {}), "wind", _WIND_KEYS)
+    if not table:
+        return None
+    where = "[environment.wind]"
+    if "speed" not in table:
+        raise ValueError(f"{where} needs speed")
+    preset = data.get("vessel", {}).get("preset", "cybership2")
+    if "length" not in table and preset not in HULL_LENGTHS:
+        raise ValueError(f"{where} needs length [m] for the vessel preset {preset!r}")
+    gusts = table.get("gusts", True)
+    if not isinstance(gusts, bool):
+        raise ValueError(f"{where} gusts must be true or false, got {gusts!r}")
+    areas = {k: real(table[k], f"{where} {k}", positive=True)
+             for k in ("area_front", "area_lateral") if k in table}  # fmt: skip
+    return wind_components(
+        real(table["speed"], f"{where} speed", nonnegative=True),
+        math.radians(real(table.get("direction_deg", 0.0), f"{where} direction_deg")),
+        real(table.get("length", HULL_LENGTHS.get(preset, 1.0)), f"{where} length", positive=True),
+        seed=integer(table.get("seed", 0), f"{where} seed", minimum=0, maximum=2**31 - 1),
+        gusts=gusts, n=integer(table.get("n", 50), f"{where} n", minimum=1, maximum=10_000),
+        **areas,
+    )  # fmt: skip
 
 
 def _subtable(env: dict, name: str, keys: set) -> dict:

@@ -293,8 +293,10 @@ def summary_text(fit: dict) -> str:
     for n, v in b["params"].items():
         i = b["identifiability"][n]
         bound = " (at its bound)" if i["at_bound"] else ""
-        lines.append(f"  {n} = {v:.4g}  sensitivity {i['sensitivity']:.3g}, "
-                     f"stderr {i['stderr_log']:.3g} (log){bound}")  # fmt: skip
+        err = i["stderr_log"]  # inf (null once through JSON): nothing depends on it
+        err = "none" if err is None or not math.isfinite(err) else f"{err:.3g} (log)"
+        lines.append(f"  {n} = {v:.4g}  sensitivity {i['sensitivity']:.3g}, stderr {err}"
+                     f"{bound}")  # fmt: skip
     lines.append(
         "  ours/printed: " + ", ".join(f"{k} {v:.2f}" for k, v in b["ratio_per_entry"].items())
     )

@@ -60,12 +60,14 @@ class LoopState(NamedTuple):
     """Closed-loop state: tracking error e = eta - eta_d (20), plant body velocity V
     (Vec3s), controller state (module docstring: why the error and not the pose), and
     the delivered force tau_a of thrusters with dynamics (:mod:`usvjax.actuators`), or
-    ``()`` without."""
+    ``()`` without; in sampled mode with a measurement delay of d samples, the d last
+    measurements ``((e, e_dot) at t_{k-1}, ..., at t_{k-d})``, else ``()``."""
 
     e: Vec3
     V: Vec3
     ctrl: Any
     act: Any = ()
+    meas: Any = ()
 
 
 class StepOutput(NamedTuple):
@@ -264,13 +266,18 @@ class ClosedLoop(NamedTuple):
         V_dot = body_acceleration(self.plant, heading, V, tau_delivered, d_m + d_s)
         return (e_dot, V_dot, self.actuator_rate(tau, act)), ref
 
-    def sample(self, t, y: LoopState):
-        """Sampled mode, the controller at a sample: ``(output, state_dot, ref, eta_dot)``."""
+    def sample(self, t, y: LoopState, seen=None):
+        """Sampled mode, the controller at a sample: ``(output, state_dot, ref, eta_dot)``.
+
+        ``seen``: None (the controller sees the state now), or the ``(e, e_dot)`` it sees
+        instead (a delayed measurement, :class:`~usvjax.modes.Sampled`); noise is added
+        to either."""
         ctx = self.context(t)
         ref = self.trajectory(t)
         _, eta_dot, e_dot = self.kinematics(ref, y.e, y.V, ctx)
+        e_seen, e_dot_seen = (y.e, e_dot) if seen is None else seen
         out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref,
-                                            *self.measured(y.e, e_dot))  # fmt: skip
+                                            *self.measured(e_seen, e_dot_seen))  # fmt: skip
         return out, ctrl_dot, ref, eta_dot
 
     def sample_record(self, t, y: LoopState, out, ref, eta_dot) -> StepOutput:

@@ -61,6 +61,10 @@ class Continuous:
     def period_length(self, dt: float) -> float:
         return dt
 
+    def prepare(self, loop: ClosedLoop, y0: LoopState) -> LoopState:
+        """``y0`` as the scan carries it (unchanged)."""
+        return y0
+
     def start(self, loop: ClosedLoop, y0: LoopState, dtype):
         """The record at t = 0."""
         return loop.rhs(jnp.zeros((), dtype), y0)[1]
@@ -80,11 +84,41 @@ class Continuous:
 class Sampled:
     """The controller at ``t_k = k ts``, tau held in between (zero-order hold).
 
+    With ``delay = d`` the controller at t_k sees the pose and velocity measured at
+    ``t_{k-d}`` (before t = 0: the initial state), expressed against the reference at
+    t_k: ``e_seen = e(t_{k-d}) + eta_d(t_{k-d}) - eta_d(t_k)``, likewise e_dot. The loop
+    carries the d last measurements (:attr:`LoopState.meas`).
+
     Args:
         ts: the sample time [s], a whole multiple of the RK4 step.
+        delay: the measurement delay in samples, >= 0.
     """
 
     ts: float
+    delay: int = 0
+
+    def __post_init__(self):
+        if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
+            raise ValueError(f"delay must be a whole number of samples >= 0, got {self.delay!r}")
+
+    def prepare(self, loop: ClosedLoop, y0: LoopState) -> LoopState:
+        """``y0`` with the delay's buffer filled with the measurement at t = 0."""
+        if not self.delay:
+            return y0
+        zero = jnp.zeros_like(y0.e.x)
+        ref0 = loop.trajectory(zero)
+        _, _, e_dot0 = loop.kinematics(ref0, y0.e, y0.V, loop.context(zero))
+        return y0._replace(meas=((y0.e, e_dot0),) * self.delay)
+
+    def _seen(self, loop: ClosedLoop, t_k, y: LoopState):
+        """The delayed ``(e, e_dot)`` the controller sees at t_k, or None without delay."""
+        if not self.delay:
+            return None
+        e_old, e_dot_old = y.meas[-1]
+        then = loop.trajectory(jnp.maximum(t_k - self.delay * self.ts, 0.0))
+        now = loop.trajectory(t_k)
+        return (e_old + (then.eta_d - now.eta_d),
+                e_dot_old + (then.eta_d_dot - now.eta_d_dot))  # fmt: skip
 
     def periods(self, t_final: float, dt: float) -> tuple[int, int]:
         return int(round(t_final / self.ts)), int(round(self.ts / dt))
@@ -94,14 +128,16 @@ class Sampled:
 
     def start(self, loop: ClosedLoop, y0: LoopState, dtype):
         zero = jnp.zeros((), dtype)
-        out, _, ref, eta_dot = loop.sample(zero, y0)
+        out, _, ref, eta_dot = loop.sample(zero, y0, self._seen(loop, zero, y0))
         return loop.sample_record(zero, y0, out, ref, eta_dot)
 
     def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
         ts = self.ts
         substeps = int(round(ts / dt))
         t_k = k.astype(opts.dtype) * ts
-        out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y)
+        out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y, self._seen(loop, t_k, y))
+        # the measurement now joins the buffer, the oldest leaves it
+        meas_n = ((y.e, eta_dot - ref.eta_d_dot),) + y.meas[:-1] if self.delay else ()
 
         def substep(inner, j):
             plant, acc = inner
@@ -117,10 +153,10 @@ class Sampled:
         ((e_n, V_n, act_n), acc), _ = jax.lax.scan(substep, (plant0, acc), jnp.arange(substeps))
         ctrl_n = jax.tree_util.tree_map(lambda c, cd: c + ts * cd, y.ctrl, ctrl_dot)
         rec = loop.sample_record(t_k, y, out, ref, eta_dot) if opts.history else None
-        return LoopState(e_n, V_n, ctrl_n, act_n), acc, y.e, t_k, t_k + ts, rec
+        return LoopState(e_n, V_n, ctrl_n, act_n, meas_n), acc, y.e, t_k, t_k + ts, rec
 
     def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
-        out, _, ref, eta_dot = loop.sample(t_n, y_n)
+        out, _, ref, eta_dot = loop.sample(t_n, y_n, self._seen(loop, t_n, y_n))
         return loop.sample_record(t_n, y_n, out, ref, eta_dot)
 
 
@@ -235,6 +271,7 @@ def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts:
         ``((accumulator, record at 0, record at the end, diverged, t_diverged), history)``
         with ``history`` the stacked records (None unless ``opts.history``).
     """
+    y0 = mode.prepare(loop, y0)
     out0 = mode.start(loop.at_period(0), y0, opts.dtype)
     acc0 = init_accumulator(out0, opts.dtype)
 

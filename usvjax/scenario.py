@@ -22,7 +22,8 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment;
                   smoothing: a smooth clip of that relative width (for gradients);
                   time_constant [s], rate_limit: first-order thrusters (usvjax.actuators)
-    [sensors]     eta_std, eta_dot_std (one number or three), seed: measurement noise
+    [sensors]     eta_std, eta_dot_std (one number or three), seed: measurement noise;
+                  delay [s]: measurement delay in sampled mode (a multiple of ts)
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturba
 from usvjax.gainfile import validate_gain_overrides
 from usvjax.modes import MODES, check_grid
 from usvjax.scenario_guidance import parse_guidance, parse_wind
-from usvjax.sensors import sensor_noise
+from usvjax.scenario_sensors import delay_of, sensor_noise_of
 from usvjax.trajectories import Trajectory, get_trajectory
 from usvjax.vessel import VesselParams, make_vessel
 from usvjax.waves import wave_components
@@ -60,7 +61,7 @@ _KEYS = {
     "controllers": {"list"},
     "initial": {"eta", "eta_dot"},
     "actuators": {"max_tau", "smoothing", "time_constant", "rate_limit"},
-    "sensors": {"eta_std", "eta_dot_std", "seed"},
+    "sensors": {"eta_std", "eta_dot_std", "seed", "delay"},
 }
 _TABLES = set(_KEYS) | {"gains", "guidance", "environment"}
 
@@ -75,7 +76,8 @@ class Scenario:
         gains: ``{controller: {gain: value}}`` overrides.
         plant, model: the true vessel and the controller's nominal one.
         dist: the disturbances.
-        dt, t_final, mode, ts: the grid (``t_final`` None: the trajectory's).
+        dt, t_final, mode, ts: the grid (``t_final`` None: the trajectory's); delay:
+            the measurement delay in samples (sampled mode).
         dtype: "float64" or "float32".
         eta0, eta_dot0: the initial state, or None for the trajectory's.
         guidance: path following's :class:`~usvjax.path_following.GuidanceSpec` per
@@ -94,6 +96,7 @@ class Scenario:
     t_final: float | None = None
     mode: str = "continuous"
     ts: float | None = None
+    delay: int = 0
     dtype: str = "float64"
     eta0: tuple | None = None
     eta_dot0: tuple | None = None
@@ -230,22 +233,6 @@ def _trajectory(table: dict) -> Trajectory:
     return get_trajectory(kind)
 
 
-def _noise(table: dict):
-    if not table:
-        return None
-    stds = {}
-    for key in ("eta_std", "eta_dot_std"):
-        value = table.get(key, 0.0)
-        stds[key] = (list(_triple(value, f"[sensors] {key}")) if isinstance(value, list)
-                     else _number(value, f"[sensors] {key}"))  # fmt: skip
-        if min(stds[key] if isinstance(stds[key], list) else [stds[key]]) < 0:
-            raise ValueError(f"[sensors] {key} must be >= 0, got {value!r}")
-    seed = table.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise ValueError(f"[sensors] seed must be an integer, got {seed!r}")
-    return sensor_noise(stds["eta_std"], stds["eta_dot_std"], seed)
-
-
 def _limits(act: dict, key: str):
     if key not in act:
         return None
@@ -311,7 +298,7 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
             else None
         ),  # fmt: skip
         waves=None if sea is None else wave_components(mass=float(plant.m), **sea),
-        noise=_noise(_table(data, "sensors")),
+        noise=sensor_noise_of(_table(data, "sensors")),
         wind=parse_wind(data),
     )
     check_actuator_step(dist, dt)
@@ -334,7 +321,8 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
     eta_dot0 = _triple(init["eta_dot"], "[initial] eta_dot") if "eta_dot" in init else None
     return Scenario(
         trajectory=trajectory, controllers=controllers, gains=gains, plant=plant, model=model,
-        dist=dist, dt=dt, t_final=t_final, mode=mode, ts=ts, dtype=dtype, eta0=eta0,
+        dist=dist, dt=dt, t_final=t_final, mode=mode, ts=ts,
+        delay=delay_of(_table(data, "sensors"), mode, ts), dtype=dtype, eta0=eta0,
         eta_dot0=eta_dot0, guidance=guidance, current=current, source=data,
     )  # fmt: skip
 

@@ -20,6 +20,7 @@ import numpy as np
 from usvjax._version import __version__
 from usvjax.gainfile import resolve_gains
 from usvjax.metrics import AXES, status_line
+from usvjax.modes import Sampled
 from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.scenario import Scenario
 from usvjax.simulation import simulate
@@ -112,8 +113,8 @@ def run_scenario(
                 eta_dot0=scenario.eta_dot0,
                 dt=scenario.dt,
                 t_final=scenario.t_final,
-                mode=scenario.mode,
-                ts=scenario.ts,
+                mode=Sampled(scenario.ts, scenario.delay) if scenario.delay else scenario.mode,
+                ts=None if scenario.delay else scenario.ts,
                 history=True,  # the same program as `usvjax reproduce`: equal numbers
             )
         results[name], entries[name] = res, metrics_entry(res.metrics, res.history, max_tau)

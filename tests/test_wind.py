@@ -25,17 +25,17 @@ def test_norsok_spectrum_closed_form_and_decay():
 
 
 def test_gusts_realise_the_spectrum():
-    w = wind_components(8.0, 0.3, 1.255, seed=4, n=1000)
-    t = np.arange(0.0, 40000.0, 0.2)
+    w = wind_components(8.0, 0.3, 1.255, seed=4, n=400)
+    t = np.arange(0.0, 40000.0, 0.5)
     v = np.asarray(wind_speed(w, t))
     realised = float(np.sum(np.asarray(w.amplitude) ** 2) / 2)
     assert abs(v.mean() - 8.0) < 0.01
     np.testing.assert_allclose(v.var(), realised, rtol=0.03)  # over a long record
     f = np.linspace(0.01, 1.0, 400_001)
     np.testing.assert_allclose(realised, np.trapezoid(np.asarray(norsok(f, 8.0)), f), rtol=0.02)
-    again = wind_components(8.0, 0.3, 1.255, seed=4, n=1000)
+    again = wind_components(8.0, 0.3, 1.255, seed=4, n=400)
     np.testing.assert_array_equal(np.asarray(wind_speed(again, t[:50])), v[:50])
-    other = np.asarray(wind_speed(wind_components(8.0, 0.3, 1.255, seed=5, n=1000), t[:50]))
+    other = np.asarray(wind_speed(wind_components(8.0, 0.3, 1.255, seed=5, n=400), t[:50]))
     assert not np.allclose(other, v[:50])
 
 

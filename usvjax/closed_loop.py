@@ -35,6 +35,7 @@ import jax
 import jax.numpy as jnp
 
 from usvjax.actuators import actuator_rate
+from usvjax.allocation import allocated_force
 from usvjax.backend.context import GENERIC, PLAIN, StepContext
 from usvjax.controllers.base import Controller
 from usvjax.disturbances import (
@@ -207,7 +208,11 @@ class ClosedLoop(NamedTuple):
         return heading, eta_dot, eta_dot - ref.eta_d_dot
 
     def delivered(self, tau):
-        """The force and moment the actuators deliver of the commanded ``tau``."""
+        """The force and moment the actuators deliver of the commanded ``tau``: through
+        the thruster allocation, if any (:mod:`usvjax.allocation`), then the per-axis
+        limit, if any."""
+        if self.dist.thrusters is not None:
+            tau = allocated_force(self.dist.thrusters, tau)[1]
         if self.dist.max_tau is None:
             return tau
         limit = Vec3.of(self.dist.max_tau)

@@ -58,6 +58,8 @@ class DisturbanceParams(NamedTuple):
             first-order force joins d_s (47) on the plant.
         wind: None, or a realised wind (:class:`~usvjax.wind.WindParams`): its force
             and moment join d_s (47) on the plant.
+        thrusters: None, or a thruster layout (:class:`~usvjax.allocation.Thrusters`):
+            the command is allocated to it and each thrust clipped to its limit.
         tau_time_constant: None (thrusters deliver at once), or (3,) time constants T
             [s] of first-order thrusters (:mod:`usvjax.actuators`).
         tau_rate_limit: None, or (3,) bounds of the delivered force's rate [N/s, N/s,
@@ -77,6 +79,7 @@ class DisturbanceParams(NamedTuple):
     tau_time_constant: jnp.ndarray | None = None
     tau_rate_limit: jnp.ndarray | None = None
     wind: Any = None
+    thrusters: Any = None
 
 
 def disturbance(
@@ -91,6 +94,7 @@ def disturbance(
     time_constant=None,
     rate_limit=None,
     wind=None,
+    thrusters=None,
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -114,6 +118,8 @@ def disturbance(
             or three) [N/s, N/s, N m/s]; needs ``time_constant``.
         wind: None, or a :class:`~usvjax.wind.WindParams`
             (:func:`~usvjax.wind.wind_components`).
+        thrusters: None, or a :class:`~usvjax.allocation.Thrusters`
+            (:func:`~usvjax.allocation.thrusters`).
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -159,6 +165,12 @@ def disturbance(
             raise ValueError(f"wind must be a WindParams, got {type(wind).__name__}")
         check_fields_finite(wind, "wind.")
         params = params._replace(wind=wind)
+    if thrusters is not None:
+        from usvjax.allocation import Thrusters
+
+        if not isinstance(thrusters, Thrusters):
+            raise ValueError(f"thrusters must be a Thrusters, got {type(thrusters).__name__}")
+        params = params._replace(thrusters=thrusters)
     if noise is not None:
         from usvjax.sensors import SensorNoise
 

@@ -21,7 +21,8 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
                   gusts, seed, n, length, area_front, area_lateral (usvjax.wind)
     [actuators]   max_tau = [X, Y, N]: per-axis limit of the delivered force and moment;
                   smoothing: a smooth clip of that relative width (for gradients);
-                  time_constant [s], rate_limit: first-order thrusters (usvjax.actuators)
+                  time_constant [s], rate_limit: first-order thrusters (usvjax.actuators);
+                  [[actuators.thrusters]] x, y, angle_deg, max: allocation (usvjax.allocation)
     [sensors]     eta_std, eta_dot_std (one number or three), seed: measurement noise;
                   delay [s]: measurement delay in sampled mode (a multiple of ts)
 """
@@ -40,6 +41,7 @@ from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.gainfile import validate_gain_overrides
 from usvjax.modes import MODES, check_grid
+from usvjax.scenario_actuators import limits_of, smoothing_of, thrusters_of
 from usvjax.scenario_guidance import parse_guidance, parse_wind
 from usvjax.scenario_sensors import delay_of, sensor_noise_of
 from usvjax.trajectories import Trajectory, get_trajectory
@@ -60,7 +62,7 @@ _KEYS = {
     "disturbance": {"dm", "ds", "ds_phase"},
     "controllers": {"list"},
     "initial": {"eta", "eta_dot"},
-    "actuators": {"max_tau", "smoothing", "time_constant", "rate_limit"},
+    "actuators": {"max_tau", "smoothing", "time_constant", "rate_limit", "thrusters"},
     "sensors": {"eta_std", "eta_dot_std", "seed", "delay"},
 }
 _TABLES = set(_KEYS) | {"gains", "guidance", "environment"}
@@ -233,16 +235,6 @@ def _trajectory(table: dict) -> Trajectory:
     return get_trajectory(kind)
 
 
-def _limits(act: dict, key: str):
-    if key not in act:
-        return None
-    value, where = act[key], f"[actuators] {key}"
-    if isinstance(value, list):
-        return [_number(v, f"{where}[{i}]", positive=True) for i, v in
-                enumerate(_triple(value, where))]  # fmt: skip
-    return _number(value, where, positive=True)
-
-
 def _scale(value, key: str):
     if isinstance(value, bool):
         return value
@@ -284,19 +276,17 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
     dist_table = _table(data, "disturbance")
     act = _table(data, "actuators")
     guidance, current, sea = parse_guidance(data, data.get("trajectory", {}), mode)
+    smoothing = smoothing_of(act)  # of max_tau's clips and of the thrusters'
     dist = disturbance(
         dm=_scale(dist_table.get("dm", True), "[disturbance] dm"),
         ds=_scale(dist_table.get("ds", True), "[disturbance] ds"),
         ds_phase=dist_table.get("ds_phase"),
         current=current if current[0] > 0 and guidance is None else None,
-        max_tau=_limits(act, "max_tau"),
-        time_constant=_limits(act, "time_constant"),
-        rate_limit=_limits(act, "rate_limit"),
-        tau_smoothing=(
-            _number(act["smoothing"], "[actuators] smoothing", positive=True)
-            if "smoothing" in act
-            else None
-        ),  # fmt: skip
+        max_tau=limits_of(act, "max_tau"),
+        time_constant=limits_of(act, "time_constant"),
+        rate_limit=limits_of(act, "rate_limit"),
+        tau_smoothing=smoothing if "max_tau" in act else None,
+        thrusters=thrusters_of(act),
         waves=None if sea is None else wave_components(mass=float(plant.m), **sea),
         noise=sensor_noise_of(_table(data, "sensors")),
         wind=parse_wind(data),

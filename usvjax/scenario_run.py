@@ -38,7 +38,8 @@ def metrics_entry(metrics, history=None, max_tau=None) -> dict:
         metrics: a rollout's :class:`~usvjax.metrics.Metrics` (one rollout, no batch).
         history: its :data:`~usvjax.closed_loop.History`, or None (no actuator figures).
         max_tau: the per-axis limit, or None: saturated is then where the delivered
-            force is below the commanded one (without thruster lag, the same points).
+            force differs from the commanded one (a thruster at its limit; without
+            thruster lag, the same points).
     """
     t_div = float(metrics.t_diverged)
     entry = {
@@ -55,7 +56,9 @@ def metrics_entry(metrics, history=None, max_tau=None) -> dict:
         entry["max_abs_tau_delivered"] = np.nanmax(np.abs(delivered), axis=0).tolist()
         # with thruster lag, delivered < commanded also while the force builds up: that
         # is not saturation, so the command is compared with the limit itself
-        saturated = np.abs(delivered) < np.abs(tau) if max_tau is None else np.abs(tau) > max_tau
+        # (to rounding: through an allocation, B B^+ tau differs from tau in the last bits)
+        short = np.abs(delivered - tau) > 1e-6 * (1.0 + np.abs(tau))
+        saturated = short if max_tau is None else np.abs(tau) > max_tau
         entry["saturated_fraction"] = np.mean(saturated, axis=0).tolist()
     return entry
 

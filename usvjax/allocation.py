@@ -23,6 +23,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from usvjax.disturbances import smooth_clip
 from usvjax.validation import real
 from usvjax.vec3 import Vec3, as_vec3
 
@@ -79,8 +80,6 @@ def allocated_force(thr: Thrusters, tau) -> tuple[tuple, Vec3]:
         thr: the layout.
         tau: the commanded body-frame tau (a Vec3).
     """
-    from usvjax.disturbances import smooth_clip
-
     tau = as_vec3(tau)
     r = thr.B.shape[1]
     u = []

@@ -40,7 +40,6 @@ import numpy as np
 
 from usvjax import jit
 from usvjax.controllers import get_controller
-from usvjax.controllers.observer import observer_initial_state
 from usvjax.controllers.smc import SMCState
 from usvjax.disturbances import disturbance
 from usvjax.reproduce import PAPER_TABLE2
@@ -117,8 +116,7 @@ def _z_zero_init(controller):
 
     def init(gains, model, ref0, eta0, eta_dot0):
         state = controller.init(gains, model, ref0, eta0, eta_dot0)
-        zero = observer_initial_state(gains.H, eta_dot0) * 0.0
-        return SMCState(zero, state.W_hat)
+        return SMCState(state.Z.map(jnp.zeros_like), state.W_hat)
 
     return controller.replace(name=f"{controller.name}/Z0", init=init)
 

@@ -94,8 +94,9 @@ def draw_batch(scenario: Scenario, seed: int, size: int) -> Samples:
         seed: the draw's seed.
         size: how many.
     """
-    _, nominal, eta0, eta_dot0 = scenario.setting()
-    return sample(scenario.variation, nominal, eta0, eta_dot0, seed, jnp.arange(size))
+    where = scenario.setting()
+    return sample(scenario.variation, where.nominal, where.eta0, where.eta_dot0, seed,
+                  jnp.arange(size), fixed=where.actuators)  # fmt: skip
 
 
 def _scenario_rollout(space: GainSpace, scenario: Scenario, eps, checkpoint: bool) -> Rollout:

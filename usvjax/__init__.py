@@ -41,6 +41,7 @@ from usvjax.path_following import GuidanceSpec, follow_path, path_of
 from usvjax.rollout import Rollout, make_rollout
 from usvjax.scenario import load_scenario
 from usvjax.scenario_run import run_scenario
+from usvjax.sea_variation import SeaVariation
 from usvjax.simulation import SimulationResult, initial_state, simulate
 from usvjax.stability import StepSizeError, check_step_size, closed_loop_eigenvalues
 from usvjax.sweep import SweepConfig, run_sweep, sensitivity
@@ -78,6 +79,7 @@ __all__ = [
     "pid_gains", "simulate", "smc_gains", "make_vessel", "with_nonlinear_damping", "LINEAR",
     "LinearGains", "LinearModel", "linear_gains", "linearise", "waterjet_allocation",
     "waterjet_force", "SweepConfig", "run_sweep", "sensitivity", "VariationSpec", "sample",
+    "SeaVariation",
     "Vec3", "batch_rollouts", "jit", "PLAIN", "StepContext", "StepOutput", "Continuous",
     "Sampled", "Rollout", "check_grid", "register_controller", "register_trajectory",
     "register_vessel", "waypoint_trajectory", "GuidanceSpec", "follow_path", "path_of",

@@ -12,6 +12,7 @@ import math
 import sys
 
 from usvjax._version import __version__
+from usvjax.cli_sea import add_sea_arguments
 
 __all__ = ["main", "build_parser"]
 
@@ -151,6 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _gains_arg(sw)
     sw.add_argument("--json", action="store_true", help="print the summary JSON to stdout")
+    add_sea_arguments(sw)
     sw.add_argument(
         "--coordinator",
         default=None,
@@ -183,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--out", required=True)
     tu.add_argument("--no-figures", action="store_true")
     tu.add_argument("--json", action="store_true", help="print the summary JSON")
+    add_sea_arguments(tu)
     _dtype_arg(tu)
     _devices_arg(tu)
 
@@ -291,6 +294,7 @@ def _reproduce(args, parser) -> int:
 def _sweep(args, parser) -> int:
     import jax
 
+    from usvjax.cli_sea import sea_of
     from usvjax.gainfile import load_gain_overrides
     from usvjax.runfiles import dumps
     from usvjax.sweep import SweepConfig, run_sweep
@@ -307,6 +311,7 @@ def _sweep(args, parser) -> int:
         nonlinear_damping=args.nonlinear_damping,
         dm=not args.no_dm,
         dm_scale=args.dm_scale,
+        sea=sea_of(args),
     )
     cfg = SweepConfig(
         trajectory=args.trajectory.upper(),
@@ -357,6 +362,7 @@ def _bench(args, parser) -> int:
 def _tune(args, parser) -> int:
     from tuning.loss import Scenario
     from tuning.run import print_table, tune
+    from usvjax.cli_sea import sea_of
     from usvjax.controllers import get_controller
     from usvjax.gainfile import load_gain_overrides, resolve_gains
     from usvjax.runfiles import dumps
@@ -368,7 +374,7 @@ def _tune(args, parser) -> int:
         ts=_sample_time(args, parser),
         dt=args.dt,
         t_final=args.t_final,
-        variation=VariationSpec(args.variation),
+        variation=VariationSpec(args.variation, sea=sea_of(args)),
         file=_scenario_file(args),
     ).validate()
     tuned = (

@@ -220,6 +220,23 @@ class ClosedLoop(NamedTuple):
             return as_vec3(tau).map(smooth_clip, limit, Vec3.of(self.dist.tau_smoothing))
         return as_vec3(tau).map(lambda a, m: jnp.clip(a, -m, m), limit)
 
+    def saturated(self, tau):
+        """Per axis 1 where the actuators cannot deliver the command ``tau``, else 0, or
+        None without limits: ``|tau| > max_tau`` when there is a per-axis limit, else
+        where the thrusters' clipped allocation gives less than ``tau`` (to rounding:
+        B B^+ tau differs from tau in the last bits). The command, not the delivered
+        force, is compared: with thruster lag the delivered force is short while it
+        builds up, which is not saturation."""
+        tau = as_vec3(tau)
+        if self.dist.max_tau is not None:
+            return tau.map(lambda a, m: (jnp.abs(a) > m).astype(a.dtype),
+                           Vec3.of(self.dist.max_tau))  # fmt: skip
+        if self.dist.thrusters is None:
+            return None
+        given = as_vec3(allocated_force(self.dist.thrusters, tau)[1])
+        return tau.map(lambda a, b: (jnp.abs(b - a) > 1e-6 * (1.0 + jnp.abs(a))).astype(a.dtype),
+                       given)  # fmt: skip
+
     @property
     def lagged(self) -> bool:
         """Whether the thrusters have dynamics (a state tau_a, :mod:`usvjax.actuators`)."""

@@ -32,6 +32,10 @@ class Metrics(NamedTuple):
         t_diverged: time of that event, NaN if it did not happen.
         smooth_miac: (3,) MIAC with |e| replaced by ``sqrt(e^2 + eps^2) - eps`` when the
             rollout was built with ``abs_smoothing=eps`` (for gradients); else = miac.
+        saturated_fraction: (3,) the fraction of the N RK4 steps whose command, at the
+            step's start, the actuators cannot deliver (beyond ``max_tau``, or cut by
+            the thrusters' limits; :meth:`~usvjax.closed_loop.ClosedLoop.saturated`);
+            zero without actuator limits.
     """
 
     miac: jnp.ndarray
@@ -40,6 +44,7 @@ class Metrics(NamedTuple):
     diverged: jnp.ndarray
     t_diverged: jnp.ndarray
     smooth_miac: jnp.ndarray
+    saturated_fraction: jnp.ndarray
 
 
 class _Accumulator(NamedTuple):
@@ -47,12 +52,13 @@ class _Accumulator(NamedTuple):
     sum_abs_tau: jnp.ndarray
     max_abs_e: jnp.ndarray
     sum_smooth_e: jnp.ndarray
+    sum_saturated: jnp.ndarray
 
 
 def init_accumulator(out0, dtype):
     z = jnp.zeros((), dtype)
     z3 = Vec3(z, z, z)
-    return _Accumulator(z3, z3, z3, z3)
+    return _Accumulator(z3, z3, z3, z3, z3)
 
 
 def smooth_abs(e, eps):
@@ -70,7 +76,9 @@ def smooth_abs(e, eps):
     return jnp.sqrt(e**2 + eps**2) - eps
 
 
-def update_accumulator(acc: _Accumulator, e: Vec3, tau: Vec3, eps=None) -> _Accumulator:
+def update_accumulator(
+    acc: _Accumulator, e: Vec3, tau: Vec3, eps=None, saturated=None
+) -> _Accumulator:
     ae = abs(as_vec3(e))
     smooth = ae if eps is None else smooth_abs(as_vec3(e), eps)
     return _Accumulator(
@@ -78,6 +86,7 @@ def update_accumulator(acc: _Accumulator, e: Vec3, tau: Vec3, eps=None) -> _Accu
         acc.sum_abs_tau + abs(as_vec3(tau)),
         acc.max_abs_e.map(jnp.maximum, ae),
         acc.sum_smooth_e + smooth,
+        acc.sum_saturated if saturated is None else acc.sum_saturated + saturated,
     )
 
 
@@ -97,6 +106,7 @@ def finish_metrics(raw, n_intervals: int, eps=None) -> Metrics:
     s0 = smooth_abs(to_array(as_vec3(out0.e)), eps)
     sn = smooth_abs(to_array(as_vec3(out_n.e)), eps)
     smooth_ = (acc.sum_smooth_e + 0.5 * (sn - s0)) / n_intervals
+    saturated_ = acc.sum_saturated / n_intervals
     nan = jnp.full_like(miac_, jnp.nan)
     return Metrics(
         jnp.where(diverged, nan, miac_),
@@ -105,6 +115,7 @@ def finish_metrics(raw, n_intervals: int, eps=None) -> Metrics:
         diverged,
         t_div,
         jnp.where(diverged, nan, smooth_),
+        jnp.where(diverged, nan, saturated_),
     )
 
 

@@ -72,7 +72,7 @@ class Continuous:
     def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
         t = k.astype(opts.dtype) * dt
         y_next, out = rk4_step_with_breaks(loop.rhs, t, y, dt, loop.trajectory.breakpoints)
-        acc = update_accumulator(acc, out.e, out.tau, opts.eps)
+        acc = update_accumulator(acc, out.e, out.tau, opts.eps, loop.saturated(out.tau))
         return y_next, acc, out.e, t, t + dt, out
 
     def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
@@ -138,6 +138,7 @@ class Sampled:
         out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y, self._seen(loop, t_k, y))
         # the measurement now joins the buffer, the oldest leaves it
         meas_n = ((y.e, eta_dot - ref.eta_d_dot),) + y.meas[:-1] if self.delay else ()
+        saturated = loop.saturated(out.tau)  # the command is held over the period
 
         def substep(inner, j):
             plant, acc = inner
@@ -146,7 +147,7 @@ class Sampled:
                 lambda tt, yy: loop.plant_rhs(tt, yy, out.tau), t, plant, dt,
                 loop.trajectory.breakpoints,
             )  # fmt: skip
-            acc = update_accumulator(acc, plant[0], out.tau, opts.eps)
+            acc = update_accumulator(acc, plant[0], out.tau, opts.eps, saturated)
             return (plant_n, acc), None
 
         plant0 = (y.e, y.V, y.act)  # the thrusters' tau_a, if any, evolve with the plant

@@ -319,12 +319,14 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
 
 class Setting(NamedTuple):
     """Where a sweep or a tuning run happens: the reference, the nominal vessel (the
-    controllers' model and the centre the plants vary around) and the initial state."""
+    controllers' model and the centre the plants vary around), the initial state and
+    the actuators every sample shares (a file's ``[actuators]``; None: none)."""
 
     trajectory: Trajectory
     nominal: VesselParams
     eta0: tuple
     eta_dot0: tuple
+    actuators: DisturbanceParams | None = None
 
 
 def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
@@ -347,15 +349,16 @@ def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
     if "model" in file:
         raise ValueError("a scenario's [model] table: a sweep or a tuning run uses the "
                          "[vessel] as the controllers' model; remove [model]")  # fmt: skip
-    for name in ("actuators", "environment", "sensors"):
+    for name, flags in (("environment", "--sea-states, --current"), ("sensors", "--eta-std")):
         if name in file:
-            raise ValueError(f"a scenario's [{name}] table: the variation model does not "
-                             "sample it; remove it for a sweep or a tuning run")  # fmt: skip
+            raise ValueError(f"a scenario's [{name}] table: in a sweep or a tuning run the "
+                             f"variation model draws it ({flags}); remove [{name}]")  # fmt: skip
     if any(v is not True for v in file.get("disturbance", {}).values()):
         raise ValueError("a scenario's [disturbance] other than dm = ds = true: the variation "
                          "model sets the disturbances (--no-dm, --dm-scale)")  # fmt: skip
     traj = sc.trajectory
-    return Setting(traj, sc.plant, sc.eta0 or traj.eta0, sc.eta_dot0 or traj.eta_dot0)
+    actuators = sc.dist if "actuators" in file else None
+    return Setting(traj, sc.plant, sc.eta0 or traj.eta0, sc.eta_dot0 or traj.eta_dot0, actuators)
 
 
 def apply_file(config, file_fields: tuple[str, ...]):

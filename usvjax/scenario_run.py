@@ -30,16 +30,13 @@ from usvjax.validation import dtype_name
 __all__ = ["run_scenario", "metrics_entry"]
 
 
-def metrics_entry(metrics, history=None, max_tau=None) -> dict:
+def metrics_entry(metrics, history=None) -> dict:
     """One controller's JSON entry: miac, mean_abs_tau, max_abs_e, diverged, t_diverged,
-    and from the history max_abs_tau_delivered and saturated_fraction.
+    and with the history max_abs_tau_delivered and saturated_fraction.
 
     Args:
         metrics: a rollout's :class:`~usvjax.metrics.Metrics` (one rollout, no batch).
         history: its :data:`~usvjax.closed_loop.History`, or None (no actuator figures).
-        max_tau: the per-axis limit, or None: saturated is then where the delivered
-            force differs from the commanded one (a thruster at its limit; without
-            thruster lag, the same points).
     """
     t_div = float(metrics.t_diverged)
     entry = {
@@ -50,16 +47,11 @@ def metrics_entry(metrics, history=None, max_tau=None) -> dict:
         "t_diverged": t_div if math.isfinite(t_div) else None,
     }
     if history is not None:
-        tau, delivered = np.asarray(history.tau), np.asarray(history.tau_delivered)
-        # the grid points where the actuators deliver less than commanded (a NaN of a
-        # diverged run counts as neither)
+        delivered = np.asarray(history.tau_delivered)
+        # a NaN of a diverged run does not count
         entry["max_abs_tau_delivered"] = np.nanmax(np.abs(delivered), axis=0).tolist()
-        # with thruster lag, delivered < commanded also while the force builds up: that
-        # is not saturation, so the command is compared with the limit itself
-        # (to rounding: through an allocation, B B^+ tau differs from tau in the last bits)
-        short = np.abs(delivered - tau) > 1e-6 * (1.0 + np.abs(tau))
-        saturated = short if max_tau is None else np.abs(tau) > max_tau
-        entry["saturated_fraction"] = np.mean(saturated, axis=0).tolist()
+        # the rollout's own count (ClosedLoop.saturated), the number a sweep reports
+        entry["saturated_fraction"] = np.asarray(metrics.saturated_fraction, float).tolist()
     return entry
 
 
@@ -99,8 +91,6 @@ def run_scenario(
                             scenario.mode, scenario.ts)  # fmt: skip
     folder = None if out is None else prepare_output_folder(out)
     results, entries = {}, {}
-    limit = scenario.dist.max_tau
-    max_tau = None if limit is None else np.asarray(limit)
     for i, name in enumerate(scenario.controllers, 1):
         t0 = time.perf_counter()
         with warnings.catch_warnings(record=True) as caught:
@@ -120,7 +110,7 @@ def run_scenario(
                 ts=None if scenario.delay else scenario.ts,
                 history=True,  # the same program as `usvjax reproduce`: equal numbers
             )
-        results[name], entries[name] = res, metrics_entry(res.metrics, res.history, max_tau)
+        results[name], entries[name] = res, metrics_entry(res.metrics, res.history)
         if not quiet:
             for w in caught:
                 print(f"      warning ({name}): {w.message}", file=sys.stderr)

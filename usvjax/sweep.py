@@ -47,26 +47,23 @@ from usvjax.rollout import make_rollout
 from usvjax.runfiles import atomic_write, check_manifest, dumps, prepare_output_folder, write_json
 from usvjax.scenario import Setting, apply_file, setting_of
 from usvjax.stability import check_step_size
+from usvjax.sweep_records import METRIC_FIELDS, flatten_samples, record_fields
 from usvjax.sweep_summary import ranking_check, sensitivity, summarise
 from usvjax.validation import dtype_name, float32_allowed, integer
 from usvjax.validation import seed as check_seed
 from usvjax.variation import VariationSpec, sample
-from usvjax.vessel import PRESETS, VesselParams
+from usvjax.vessel import PRESETS
 
 __all__ = [
     "SweepConfig", "run_sweep", "summarise", "sensitivity", "load_results", "default_chunk",
 ]  # fmt: skip
 
 CONFIG_FILE = "sweep.json"
-METRIC_FIELDS = ("miac", "mean_abs_tau", "max_abs_e", "diverged", "t_diverged")
 
 
 #: Largest sweep and chunk accepted (a chunk's rollouts share one device's memory).
 MAX_SAMPLES = 10**9
 MAX_CHUNK = 2**16
-#: The disturbance fields the variation model draws (the rest, current, actuators,
-#: waves and noise, stay None in a sweep).
-SAMPLED_DIST_FIELDS = ("dm_scale", "ds_scale", "ds_phase")
 _FILE_FIELDS = ("trajectory", "dt", "mode", "ts", "t_final", "gains", "controllers", "preset")
 
 
@@ -202,7 +199,7 @@ def _prepare_folder(cfg: SweepConfig, out: Path, mine) -> tuple[dict, list[int]]
     prepare_output_folder(out)
     manifest = cfg.manifest()
     held = check_manifest(out / CONFIG_FILE, manifest, "sweep")
-    todo = sweep_store.chunks_to_compute(out, mine, manifest, _rows_of(cfg), _record_fields(cfg))
+    todo = sweep_store.chunks_to_compute(out, mine, manifest, _rows_of(cfg), record_fields(cfg))
     if not held and jax.process_index() == 0:
         write_json(out / CONFIG_FILE, manifest)
     return manifest, todo
@@ -210,26 +207,6 @@ def _prepare_folder(cfg: SweepConfig, out: Path, mine) -> tuple[dict, list[int]]
 
 def _rows_of(cfg: SweepConfig):
     return lambda c: min(cfg.chunk, cfg.n - c * cfg.chunk)
-
-
-def _record_fields(cfg: SweepConfig) -> list[str]:
-    fields = ["index", "eta0", "eta_dot0"]
-    fields += [f"plant.{n}" for n in VesselParams._fields]
-    fields += [f"dist.{n}" for n in SAMPLED_DIST_FIELDS]
-    return fields + [f"{c}.{f}" for c in cfg.controllers for f in METRIC_FIELDS]
-
-
-def _flatten_samples(s) -> dict[str, np.ndarray]:
-    flat = {
-        "index": np.asarray(s.index),
-        "eta0": np.asarray(s.eta0),
-        "eta_dot0": np.asarray(s.eta_dot0),
-    }
-    for name in VesselParams._fields:
-        flat[f"plant.{name}"] = np.asarray(getattr(s.plant, name))
-    for name in SAMPLED_DIST_FIELDS:
-        flat[f"dist.{name}"] = np.asarray(getattr(s.dist, name))
-    return flat
 
 
 @functools.lru_cache(maxsize=16)
@@ -256,13 +233,14 @@ def _runner(rollout, mesh: Mesh, block_size: int | None):
 
 def _build(cfg: SweepConfig, mesh: Mesh):
     """Jitted sampler and per-controller batched rollouts, sharded over ``mesh``."""
-    _, nominal, eta0, eta_dot0 = cfg.setting()
-    eta0, eta_dot0 = jnp.asarray(eta0, float), jnp.asarray(eta_dot0, float)
+    where = cfg.setting()
+    nominal = where.nominal
+    eta0, eta_dot0 = jnp.asarray(where.eta0, float), jnp.asarray(where.eta_dot0, float)
     batch = NamedSharding(mesh, PartitionSpec("batch"))
 
     @jax.jit
     def draw(indices):
-        return sample(cfg.variation, nominal, eta0, eta_dot0, cfg.seed, indices)
+        return sample(cfg.variation, nominal, eta0, eta_dot0, cfg.seed, indices, where.actuators)
 
     runners = {}
     for name in cfg.controllers:
@@ -313,7 +291,7 @@ def run_sweep(
     mine = [c for c in range(n_chunks) if c % nproc == pid]
     manifest, todo = _prepare_folder(cfg, out, mine)
     manifest_json = dumps(manifest, indent=None)
-    fields = _record_fields(cfg)
+    fields = record_fields(cfg)
     devices = jax.local_devices()
     mesh = Mesh(np.array(devices), ("batch",))
     n_dev = len(devices)
@@ -338,7 +316,7 @@ def run_sweep(
             slots = group + [group[-1]] * (n_dev - len(group))  # pad the last group
             indices = np.concatenate([c * cfg.chunk + np.arange(cfg.chunk) for c in slots])
             s = jax.device_put(draw(jnp.asarray(indices, jnp.int32)), batch)
-            flat = _flatten_samples(s)
+            flat = flatten_samples(s, cfg.variation.sea)
             metrics = {}
             for name, (fn, gains, _) in runners.items():
                 m = fn(gains, s.plant, nominal, s.dist, s.eta0, s.eta_dot0)
@@ -409,5 +387,5 @@ def load_results(out: str | Path, cfg: SweepConfig) -> dict[str, np.ndarray]:
         cfg = replace(cfg, chunk=chunk)
     n_chunks = int(math.ceil(cfg.n / cfg.chunk))
     return sweep_store.load_chunks(
-        Path(out), n_chunks, cfg.manifest(), _rows_of(cfg), _record_fields(cfg)
+        Path(out), n_chunks, cfg.manifest(), _rows_of(cfg), record_fields(cfg)
     )

@@ -1,4 +1,5 @@
-"""Figures of a robustness sweep: distributions, ECDFs, influence scatter, sensitivity bars."""
+"""Figures of a robustness sweep: distributions, ECDFs, influence scatter, sensitivity bars,
+and with sea states MIAC and time in saturation per sea state."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np  # noqa: E402
 from usvjax.controllers import controller_color
 from usvjax.metrics import AXES  # noqa: E402
 from usvjax.runfiles import save_figure
+from usvjax.sweep_summary import sampled_factors
 
 
 def _finite(v):
@@ -22,6 +24,7 @@ def _finite(v):
 def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
     out = Path(out)
     names = list(cfg.controllers)
+    factors = sampled_factors(cfg, results)
     paths = []
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
@@ -67,7 +70,7 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
                 ax.set_visible(False)
                 continue
             p = info["parameter"]
-            x = _param_values(results, p)
+            x = factors[p]
             ax.scatter(x, results[f"{n}.miac"][:, j], s=3, alpha=0.4, color=controller_color(n))
             ax.set_yscale("log")
             ax.set(xlabel=p, ylabel=f"{n} MIAC {a}", title=f"Spearman {info['spearman']:+.2f}")
@@ -97,11 +100,33 @@ def sweep_figures(cfg, results: dict, summary: dict, out: Path) -> list[Path]:
         paths.append(out / "sensitivity.png")
         save_figure(fig, paths[-1])
         plt.close(fig)
+    if summary.get("sea_states"):
+        paths.append(_sea_state_figure(summary["sea_states"], names, out / "sea_states.png"))
     return paths
 
 
-def _param_values(results, p):
-    if "[" in p:
-        name, axis = p[:-1].split("[")
-        return results[f"dist.{name}"][:, AXES.index(axis)]
-    return results[f"plant.{p}"]
+def _sea_state_figure(rows: list, names: list, path: Path) -> Path:
+    """Mean MIAC per axis (log) and mean time in saturation per axis against the sea state."""
+    labels = [f"{r['hs']:g} m / {r['tp']:g} s" for r in rows]
+    x = np.arange(len(rows))
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7), sharex=True)
+    for j, a in enumerate(AXES):
+        for k, (key, ax) in enumerate((("miac_mean", axes[0, j]),
+                                       ("saturated_fraction_mean", axes[1, j]))):  # fmt: skip
+            for n in names:
+                y = [r["controllers"][n][key][j] for r in rows]
+                y = np.array([np.nan if v is None else v for v in y], dtype=float)
+                ax.plot(x, y, "o-", color=controller_color(n), label=n)
+            if k == 0:
+                ax.set_yscale("log")
+                ax.set_title(f"mean MIAC {a}_e")
+            else:
+                ax.set_title(f"time in saturation, {('X', 'Y', 'N')[j]}")
+                ax.set_xticks(x, labels, rotation=30)
+                ax.set_xlabel("sea state (Hs / Tp)")
+            ax.grid(alpha=0.3, which="both")
+    axes[0, 0].legend()
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+    return path

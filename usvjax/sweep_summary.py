@@ -12,7 +12,8 @@ from usvjax.metrics import AXES
 from usvjax.variation import PERTURBED_FIELDS
 from usvjax.vessel import VesselParams
 
-__all__ = ["summarise", "sensitivity", "ranking_check", "print_table", "DIST_FIELDS"]
+__all__ = ["summarise", "sampled_factors", "by_sea_state", "sensitivity", "ranking_check",
+           "print_table", "DIST_FIELDS"]  # fmt: skip
 
 DIST_FIELDS = ("dm_scale", "ds_scale")
 
@@ -35,8 +36,14 @@ def _stats(values: np.ndarray) -> dict:
     }
 
 
-def _sampled_factors(cfg, results) -> dict[str, np.ndarray]:
-    """Each varied parameter as sampled (plant coefficients relative to nominal)."""
+def sampled_factors(cfg, results) -> dict[str, np.ndarray]:
+    """Each varied parameter as sampled (plant coefficients relative to nominal), the
+    values the Spearman influence is computed on.
+
+    Args:
+        cfg: the validated sweep.
+        results: its records.
+    """
     nominal = cfg.setting().nominal
     factors = {}
     for name in PERTURBED_FIELDS:
@@ -49,7 +56,50 @@ def _sampled_factors(cfg, results) -> dict[str, np.ndarray]:
             vals = results[f"dist.{dname}"][:, j]
             if np.ptp(vals) > 0:
                 factors[f"{dname}[{a}]"] = vals
+    # the sea's draws (usvjax.sea_variation), where the sweep has them
+    sea = {"hs": results.get("hs"), "noise_level": results.get("noise_level")}
+    if "current" in results:
+        sea["current_speed"] = np.hypot(results["current"][:, 0], results["current"][:, 1])
+    factors.update({k: v for k, v in sea.items() if v is not None and np.ptp(v) > 0})
     return factors
+
+
+def _axis_values(values: np.ndarray, fn) -> list:
+    """``fn`` of each axis's finite values (None where there are none)."""
+    out = []
+    for j in range(values.shape[1]):
+        ok = values[np.isfinite(values[:, j]), j]
+        out.append(float(fn(ok)) if ok.size else None)
+    return out
+
+
+def by_sea_state(cfg, results: dict) -> list | None:
+    """Per sea state and controller: the samples, divergences, mean and p90 MIAC per axis
+    and the mean time in saturation per axis; None without sea states.
+
+    Args:
+        cfg: the validated sweep.
+        results: its records (:func:`~usvjax.sweep.load_results`).
+    """
+    sea = cfg.variation.sea
+    if sea is None or not sea.has_waves:
+        return None
+    rows = []
+    for j, (hs, tp) in enumerate(sea.sea_states):
+        mask = results["sea_state"] == j
+        row = {"sea_state": j, "hs": hs, "tp": tp, "n": int(mask.sum()), "controllers": {}}
+        for name in cfg.controllers:
+            miac = results[f"{name}.miac"][mask]
+            row["controllers"][name] = {
+                "n_diverged": int(results[f"{name}.diverged"][mask].astype(bool).sum()),
+                "miac_mean": _axis_values(miac, np.mean),
+                "miac_p90": _axis_values(miac, lambda v: np.percentile(v, 90)),
+                "saturated_fraction_mean": _axis_values(
+                    results[f"{name}.saturated_fraction"][mask], np.mean
+                ),
+            }
+        rows.append(row)
+    return rows
 
 
 def _spearman(a: np.ndarray, b: np.ndarray) -> float:
@@ -62,7 +112,7 @@ def _spearman(a: np.ndarray, b: np.ndarray) -> float:
 
 def summarise(cfg, results: dict) -> dict:
     """Per controller and axis: mean, std, p50/p90/p99, max over non-diverged samples."""
-    factors = _sampled_factors(cfg, results)
+    factors = sampled_factors(cfg, results)
     summary: dict = {"config": cfg.to_dict(), "controllers": {}}
     for name in cfg.controllers:
         miac = results[f"{name}.miac"]
@@ -80,10 +130,12 @@ def summarise(cfg, results: dict) -> dict:
                 best = max(corr, key=lambda p: abs(corr[p]))
                 entry[a]["most_influential"] = {"parameter": best, "spearman": corr[best]}
                 entry[a]["spearman"] = corr
-        entry["mean_abs_tau"] = {
-            a: _stats(results[f"{name}.mean_abs_tau"][:, j]) for j, a in enumerate(AXES)
-        }
+        for key in ("mean_abs_tau", "saturated_fraction"):
+            entry[key] = {a: _stats(results[f"{name}.{key}"][:, j]) for j, a in enumerate(AXES)}
         summary["controllers"][name] = entry
+    seas = by_sea_state(cfg, results)
+    if seas is not None:
+        summary["sea_states"] = seas
     return summary
 
 
@@ -100,7 +152,7 @@ def sensitivity(cfg) -> dict:
     Args:
         cfg: a validated :class:`~usvjax.sweep.SweepConfig` (its trajectory, grid and controllers).
     """
-    _, nominal, eta0, eta_dot0 = cfg.setting()
+    _, nominal, eta0, eta_dot0 = cfg.setting()[:4]
     eta0, eta_dot0 = jnp.asarray(eta0, float), jnp.asarray(eta_dot0, float)
     dist0 = disturbance(
         dm=cfg.variation.dm_scale if cfg.variation.dm else 0.0, ds=cfg.variation.ds_scale
@@ -181,9 +233,26 @@ def print_table(summary: dict) -> None:
                 for k in ("mean", "p50", "p90", "p99", "max")
             ]
             print(f"| {name} | {a} | " + " | ".join(cells) + f" | {entry['n_diverged']} |")
+    if summary.get("sea_states"):
+        _print_sea_states(summary["sea_states"])
     run = summary.get("run", {})
     if run.get("rollout_steps_per_s"):
         print(
             f"\n{run['rollouts_this_run']} rollouts in {run['compute_s']:.1f} s "
             f"({run['rollout_steps_per_s']:.3g} rollout-steps/s, {run['devices']} device(s))"
         )
+
+
+def _print_sea_states(rows: list) -> None:
+    from usvjax.metrics import format_value
+
+    print("\n| sea state | Hs [m] | Tp [s] | controller | mean MIAC x, y, psi | "
+          "time saturated X, Y, N | diverged |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
+    for row in rows:
+        for name, c in row["controllers"].items():
+            miac = ", ".join(format_value(v) for v in c["miac_mean"])
+            fractions = c["saturated_fraction_mean"]
+            sat = ", ".join("n/a" if v is None else f"{v:.1%}" for v in fractions)
+            print(f"| {row['sea_state']} | {row['hs']:g} | {row['tp']:g} | {name} | {miac} | "
+                  f"{sat} | {c['n_diverged']}/{row['n']} |")  # fmt: skip

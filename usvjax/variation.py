@@ -14,7 +14,11 @@ Per sample (DESIGN.md section 3, "unknown parts" Delta M', Delta C', Delta D'):
 - d_s (47): per-axis amplitude scale ``ds_scale * (1 + delta)`` and, unless the variation is zero,
   random phases ``U(-pi, pi)`` on both harmonics of every axis;
 - d_m (44)-(46): on or off, per-axis scale ``dm_scale * (1 + delta)``;
-- initial pose and velocity offsets ``U(-a, a)`` per component (default zero).
+- initial pose and velocity offsets ``U(-a, a)`` per component (default zero);
+- with ``sea``, the sea state, current and sensor noise (:mod:`usvjax.sea_variation`).
+
+Fields the model does not draw (actuator limits, thrusters, thruster lag) come from a
+``fixed`` :class:`~usvjax.disturbances.DisturbanceParams`, the same for every sample.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from usvjax.disturbances import DisturbanceParams
+from usvjax.sea_variation import SeaVariation, sea_sample
 from usvjax.validation import real
 from usvjax.vessel import NONLINEAR_DAMPING, VesselParams, with_nonlinear_damping
 
@@ -53,6 +58,8 @@ class VariationSpec:
         random_phase: random d_s phases (default: whenever r > 0).
         dm: d_m on or off; dm_scale: its nominal scale; dm_scale_spread: its spread (r).
         eta0_offset, eta_dot0_offset: half-widths of uniform initial-state offsets.
+        sea: None, or the sea states, current and noise the samples meet
+            (:class:`~usvjax.sea_variation.SeaVariation`).
     """
 
     relative: float = 0.2
@@ -67,6 +74,7 @@ class VariationSpec:
     dm_scale_spread: float | None = None
     eta0_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     eta_dot0_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    sea: SeaVariation | None = None
 
     def __post_init__(self):
         def spread(value, name):
@@ -104,6 +112,8 @@ class VariationSpec:
                 raise ValueError(f"{name} must be three non-negative numbers, got {value!r}")
             for v in value:
                 real(v, name, nonnegative=True)
+        if self.sea is not None and not isinstance(self.sea, SeaVariation):
+            raise ValueError(f"sea must be a SeaVariation or None, got {self.sea!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -127,7 +137,7 @@ def _relative_draw(key, spread, distribution, shape=()):
     return jnp.maximum(1.0 + spread * delta, 0.05)
 
 
-def _one_sample(spec: VariationSpec, nominal: VesselParams, eta0, eta_dot0, key):
+def _one_sample(spec: VariationSpec, nominal: VesselParams, eta0, eta_dot0, base, index, key):
     keys = jax.random.split(key, len(PERTURBED_FIELDS) + 6)
     plant = with_nonlinear_damping(nominal) if spec.nonlinear_damping else nominal
     fields = PERTURBED_FIELDS if spec.nonlinear_damping else LINEAR_FIELDS
@@ -157,7 +167,11 @@ def _one_sample(spec: VariationSpec, nominal: VesselParams, eta0, eta_dot0, key)
     off_etad = jnp.asarray(spec.eta_dot0_offset) * jax.random.uniform(
         k_etad, (3,), minval=-1, maxval=1
     )
-    return plant, DisturbanceParams(dm_scale, ds_scale, phase), eta0 + off_eta, eta_dot0 + off_etad
+    dist = base._replace(dm_scale=dm_scale, ds_scale=ds_scale, ds_phase=phase)
+    if spec.sea is not None:
+        # the last key, unused before the sea existed: the other draws stay as they were
+        dist = dist._replace(**sea_sample(spec.sea, index, keys[-1], plant.m))
+    return plant, dist, eta0 + off_eta, eta_dot0 + off_etad
 
 
 def sample(
@@ -167,6 +181,7 @@ def sample(
     eta_dot0: ArrayLike,
     seed: int,
     indices: ArrayLike,
+    fixed: DisturbanceParams | None = None,
 ) -> Samples:
     """Draw the samples ``indices`` (1-D int array) of the sweep with ``seed``.
 
@@ -176,6 +191,8 @@ def sample(
         eta0, eta_dot0: the nominal initial state.
         seed: the sweep's seed, in [0, 2^31 - 1].
         indices: which samples to draw (any subset gives the same members).
+        fixed: the fields the model does not draw (actuators), shared by every sample;
+            its dm_scale, ds_scale and ds_phase are ignored (None: no actuator model).
 
     >>> import jax.numpy as jnp, usvjax
     >>> from usvjax.variation import VariationSpec, sample
@@ -189,5 +206,13 @@ def sample(
     keys = jax.vmap(lambda i: jax.random.fold_in(base, i))(indices)
     eta0 = jnp.asarray(eta0, dtype=float)
     eta_dot0 = jnp.asarray(eta_dot0, dtype=float)
-    plant, dist, e0, ed0 = jax.vmap(lambda k: _one_sample(spec, nominal, eta0, eta_dot0, k))(keys)
+    if fixed is None:
+        fixed = DisturbanceParams(jnp.zeros(3), jnp.zeros(3), jnp.zeros((3, 2)))
+    elif not isinstance(fixed, DisturbanceParams):
+        raise ValueError(f"fixed must be a DisturbanceParams or None, got {fixed!r}")
+
+    def one(i, k):
+        return _one_sample(spec, nominal, eta0, eta_dot0, fixed, i, k)
+
+    plant, dist, e0, ed0 = jax.vmap(one)(indices, keys)
     return Samples(indices, plant, dist, e0, ed0)

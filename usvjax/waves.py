@@ -41,7 +41,7 @@ import jax.numpy as jnp
 from usvjax.validation import check_nonnegative, integer, real
 from usvjax.vec3 import Vec3
 
-__all__ = ["WaveParams", "jonswap", "wave_components", "wave_elevation", "wave_force"]
+__all__ = ["WaveParams", "jonswap", "realise", "wave_components", "wave_elevation", "wave_force"]
 
 G = 9.81
 
@@ -106,17 +106,34 @@ def wave_components(
     if gamma < 1:
         raise ValueError(f"gamma (peak enhancement) must be >= 1, got {gamma!r}")
     n = integer(n, "n (wave components)", minimum=1, maximum=10_000)
+    along = jnp.asarray([math.cos(direction), math.sin(direction)])
+    return realise(jax.random.PRNGKey(seed), hs, tp, along, mass, gamma, n, band)
+
+
+def realise(key, hs, tp, along, mass, gamma=3.3, n: int = 100, band=(0.5, 4.0)) -> WaveParams:
+    """The realisation of :func:`wave_components`, unchecked and traceable in every value
+    but ``n`` and ``band`` (a sweep draws sea states, directions and phases per sample).
+
+    Args:
+        key: the PRNG key of the frequencies and phases.
+        hs: H_s [m].
+        tp: T_p [s].
+        along: (2,) ``(cos beta_w, sin beta_w)``.
+        mass: the hull's mass [kg].
+        gamma: peak enhancement.
+        n: the number of components (static).
+        band: ``[w_lo, w_hi]`` as multiples of w_p (static).
+    """
     wp = 2 * math.pi / tp
     lo, hi = band[0] * wp, band[1] * wp
     dw = (hi - lo) / n
-    k_freq, k_phase = jax.random.split(jax.random.PRNGKey(seed))
+    k_freq, k_phase = jax.random.split(key)
     omega = lo + dw * (jnp.arange(n) + jax.random.uniform(k_freq, (n,)))
     phase = jax.random.uniform(k_phase, (n,), maxval=2 * jnp.pi)
     amplitude = jnp.sqrt(2 * jonswap(omega, hs, tp, gamma) * dw)
     k = omega**2 / G
-    along = jnp.asarray([math.cos(direction), math.sin(direction)])
     return WaveParams(omega, amplitude, jnp.cos(phase), jnp.sin(phase), mass * G * k * amplitude,
-                      along)  # fmt: skip
+                      jnp.asarray(along))  # fmt: skip
 
 
 def wave_elevation(waves: WaveParams, t):

@@ -1,0 +1,192 @@
+"""The sea in the variation model: sea states, wave and current directions, current speeds
+and sensor-noise levels drawn per sample (:mod:`usvjax.variation`).
+
+Sample ``i`` of a sweep gets, from its own key (so again reproducible from (seed, i)):
+
+- sea state ``j = i mod K`` of the K given ``(H_s, T_p)`` pairs: stratified, so that each
+  sea state holds ``n / K`` samples (to one) and the summary per sea state compares
+  equal groups. Its waves are a fresh JONSWAP realisation (:func:`usvjax.waves.realise`:
+  random frequencies in their bins, random phases) on the sample's own hull mass,
+  travelling towards ``wave_direction_deg`` or, if that is None, a direction uniform in
+  [0, 360) deg;
+- a constant current (:mod:`usvjax.current`) of speed ``U(lo, hi)`` flowing towards
+  ``current_direction_deg`` or a uniform direction;
+- sensor noise (:mod:`usvjax.sensors`) of standard deviations ``level * eta_std`` and
+  ``level * eta_dot_std`` with ``level ~ U(lo, hi)``, on the sample's own noise key.
+
+Each part is present in every sample or in none (the rollouts of a chunk share one
+program): waves when ``sea_states`` is non-empty, a current when its upper speed is
+positive, noise when a standard deviation is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import jax
+import jax.numpy as jnp
+
+from usvjax.current import current_velocity
+from usvjax.sensors import SensorNoise
+from usvjax.validation import integer, real
+from usvjax.waves import realise
+
+__all__ = ["SeaVariation", "sea_sample", "sea_state_of"]
+
+#: At most this many sea states (the summary prints one row per sea state).
+MAX_SEA_STATES = 64
+
+
+def _range(value, name: str) -> tuple[float, float]:
+    """``(lo, hi)`` of one number (a fixed value) or two, both >= 0 and lo <= hi."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = (value, value)
+    if not isinstance(value, (tuple, list)) or len(value) != 2:
+        raise ValueError(f"{name} must be one number or [lo, hi], got {value!r}")
+    lo, hi = (real(v, name, nonnegative=True) for v in value)
+    if lo > hi:
+        raise ValueError(f"{name} must have lo <= hi, got {list(value)!r}")
+    return lo, hi
+
+
+def _direction(value, name: str) -> float | None:
+    return None if value is None else real(value, name)
+
+
+def _triple(value, name: str) -> tuple[float, float, float]:
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = (value,) * 3
+    if not isinstance(value, (tuple, list)) or len(value) != 3:
+        raise ValueError(f"{name} must be one number or three, got {value!r}")
+    return tuple(real(v, name, nonnegative=True) for v in value)
+
+
+@dataclass(frozen=True)
+class SeaVariation:
+    """Which sea the samples of a sweep or a tuning batch meet (module docstring).
+
+    Attributes:
+        sea_states: ``((H_s [m], T_p [s]), ...)``: sample i meets sea state ``i mod K``
+            (empty: no waves).
+        wave_direction_deg: where the waves travel towards [deg]; None: uniform.
+        wave_components: components of each realisation (:func:`usvjax.waves.realise`).
+        gamma: the JONSWAP peak enhancement (>= 1).
+        current_speed: V_c [m/s], one number or ``[lo, hi]`` drawn uniformly (0: none).
+        current_direction_deg: where the water flows towards [deg]; None: uniform.
+        eta_std, eta_dot_std: the noise's standard deviations at level 1 (one number or
+            three) [m, m, rad] and [m/s, m/s, rad/s] (0: no noise).
+        noise_level: the multiplier of both, one number or ``[lo, hi]`` drawn uniformly.
+    """
+
+    sea_states: tuple = ()
+    wave_direction_deg: float | None = None
+    wave_components: int = 100
+    gamma: float = 3.3
+    current_speed: float | tuple = 0.0
+    current_direction_deg: float | None = None
+    eta_std: float | tuple = 0.0
+    eta_dot_std: float | tuple = 0.0
+    noise_level: float | tuple = 1.0
+
+    def __post_init__(self):
+        states = self.sea_states
+        if not isinstance(states, (tuple, list)) or len(states) > MAX_SEA_STATES:
+            raise ValueError(
+                f"sea_states must be a list of at most {MAX_SEA_STATES} (hs, tp) pairs, "
+                f"got {states!r}"
+            )
+        pairs = []
+        for pair in states:
+            if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+                raise ValueError(f"a sea state must be (hs, tp), got {pair!r}")
+            pairs.append(
+                (real(pair[0], "sea state hs", nonnegative=True),
+                 real(pair[1], "sea state tp", positive=True))
+            )  # fmt: skip
+        # canonical forms, so that equal seas compare (and record) equal
+        object.__setattr__(self, "sea_states", tuple(pairs))
+        object.__setattr__(
+            self, "wave_direction_deg", _direction(self.wave_direction_deg, "wave_direction_deg")
+        )
+        integer(self.wave_components, "wave_components", minimum=1, maximum=10_000)
+        if real(self.gamma, "gamma (peak enhancement)", positive=True) < 1:
+            raise ValueError(f"gamma (peak enhancement) must be >= 1, got {self.gamma!r}")
+        object.__setattr__(self, "current_speed", _range(self.current_speed, "current_speed"))
+        object.__setattr__(
+            self,
+            "current_direction_deg",
+            _direction(self.current_direction_deg, "current_direction_deg"),
+        )
+        object.__setattr__(self, "eta_std", _triple(self.eta_std, "eta_std"))
+        object.__setattr__(self, "eta_dot_std", _triple(self.eta_dot_std, "eta_dot_std"))
+        object.__setattr__(self, "noise_level", _range(self.noise_level, "noise_level"))
+
+    @property
+    def has_waves(self) -> bool:
+        return bool(self.sea_states)
+
+    @property
+    def has_current(self) -> bool:
+        return self.current_speed[1] > 0
+
+    @property
+    def has_noise(self) -> bool:
+        return any(self.eta_std) or any(self.eta_dot_std)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def sea_state_of(sea: SeaVariation | None, index):
+    """The sea state of sample ``index`` (``index mod K``), or -1 without sea states.
+
+    Args:
+        sea: the sea's variation (None: none).
+        index: sample indices (an int or an integer array).
+    """
+    if sea is None or not sea.has_waves:
+        return jnp.full_like(jnp.asarray(index), -1)
+    return jnp.asarray(index) % len(sea.sea_states)
+
+
+def _uniform(key, lo_hi):
+    lo, hi = lo_hi
+    return lo + (hi - lo) * jax.random.uniform(key)
+
+
+def _direction_draw(key, degrees):
+    if degrees is None:
+        return jax.random.uniform(key, maxval=2 * jnp.pi)
+    return jnp.deg2rad(jnp.asarray(degrees, dtype=float))
+
+
+def sea_sample(sea: SeaVariation, index, key, mass) -> dict:
+    """The disturbance fields of one sample (``waves``, ``current``, ``noise``; those the
+    sea leaves out are absent).
+
+    Args:
+        sea: the sea's variation.
+        index: the sample's index (traced).
+        key: the sample's sea key.
+        mass: the sample's true hull mass [kg] (the waves' load scales with it).
+    """
+    k_waves, k_wdir, k_speed, k_cdir, k_level, k_noise = jax.random.split(key, 6)
+    fields = {}
+    if sea.has_waves:
+        table = jnp.asarray(sea.sea_states, dtype=float)
+        hs, tp = table[sea_state_of(sea, index)]
+        beta = _direction_draw(k_wdir, sea.wave_direction_deg)
+        along = jnp.stack([jnp.cos(beta), jnp.sin(beta)])
+        fields["waves"] = realise(k_waves, hs, tp, along, mass, sea.gamma, sea.wave_components)
+    if sea.has_current:
+        speed = _uniform(k_speed, sea.current_speed)
+        beta = _direction_draw(k_cdir, sea.current_direction_deg)
+        fields["current"] = jnp.stack(list(current_velocity(speed, beta)))
+    if sea.has_noise:
+        level = _uniform(k_level, sea.noise_level)
+        fields["noise"] = SensorNoise(
+            k_noise,
+            level * jnp.asarray(sea.eta_std, dtype=float),
+            level * jnp.asarray(sea.eta_dot_std, dtype=float),
+        )
+    return fields

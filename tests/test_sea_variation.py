@@ -54,8 +54,8 @@ def test_sea_states_are_stratified_by_index(drawn):
     ok = hs > 0
     force, amp, omega = (np.asarray(a)[ok] for a in (waves.force, waves.amplitude, waves.omega))
     mass = np.asarray(drawn.plant.m)[ok]
-    np.testing.assert_allclose(force / (amp * omega**2), np.broadcast_to(mass[:, None], force.shape),
-                               rtol=1e-12)  # fmt: skip
+    expected = np.broadcast_to(mass[:, None], force.shape)
+    np.testing.assert_allclose(force / (amp * omega**2), expected, rtol=1e-12)
 
 
 def test_draws_lie_in_their_ranges_and_directions_cover_the_circle(drawn):

@@ -118,46 +118,29 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--trajectory", default="SET2")
     sw.add_argument("--controllers", default="C2,C3,C4", help="comma-separated labels")
     sw.add_argument("--n", type=int, default=1000, help="number of sampled vessels")
-    sw.add_argument(
-        "--variation",
-        type=float,
-        default=0.2,
-        help="relative spread of every coefficient and scale, in [0, 1)",
-    )
+    sw.add_argument("--variation", type=float, default=0.2,
+                    help="relative spread of every coefficient and scale, in [0, 1)")  # fmt: skip
     sw.add_argument("--distribution", default="uniform", choices=["uniform", "normal"])
     sw.add_argument("--seed", type=int, default=0)
     sw.add_argument("--out", required=True, help="output folder (resumable)")
-    sw.add_argument(
-        "--chunk",
-        type=int,
-        default=None,
-        help="rollouts per chunk (default: n / devices, at most 1024)",
-    )
+    sw.add_argument("--chunk", type=int, default=None,
+                    help="rollouts per chunk (default: n / devices, at most 1024)")  # fmt: skip
     sw.add_argument("--dt", type=_positive_float, default=1e-3)
     sw.add_argument("--mode", default="continuous", choices=["continuous", "sampled"])
     sw.add_argument("--ts", type=_positive_float, default=None)
     sw.add_argument("--t-final", type=_positive_float, default=None)
-    sw.add_argument(
-        "--nonlinear-damping",
-        action="store_true",
-        help="true plant with the 2004 nonlinear damping",
-    )
+    sw.add_argument("--nonlinear-damping", action="store_true",
+                    help="true plant with the 2004 nonlinear damping")  # fmt: skip
     sw.add_argument("--no-dm", action="store_true", help="switch d_m (44)-(46) off")
     sw.add_argument("--dm-scale", type=float, default=1.0, help="nominal d_m scale")
     sw.add_argument("--no-figures", action="store_true")
-    sw.add_argument(
-        "--no-sensitivity",
-        action="store_true",
-        help="skip the autodiff sensitivity at the nominal point",
-    )
+    sw.add_argument("--no-sensitivity", action="store_true",
+                    help="skip the autodiff sensitivity at the nominal point")  # fmt: skip
     _gains_arg(sw)
     sw.add_argument("--json", action="store_true", help="print the summary JSON to stdout")
     add_sea_arguments(sw)
-    sw.add_argument(
-        "--coordinator",
-        default=None,
-        help="host:port of jax.distributed's coordinator (multi-process)",
-    )
+    sw.add_argument("--coordinator", default=None,
+                    help="host:port of jax.distributed's coordinator (multi-process)")  # fmt: skip
     sw.add_argument("--num-processes", type=int, default=None)
     sw.add_argument("--process-id", type=int, default=None)
     _dtype_arg(sw)
@@ -313,6 +296,11 @@ def _sweep(args, parser) -> int:
         dm_scale=args.dm_scale,
         sea=sea_of(args),
     )
+    file = _scenario_file(args)
+    if file is not None and "guidance" in file:
+        from usvjax.cli_path import path_sweep_command
+
+        return path_sweep_command(args, file, spec)
     cfg = SweepConfig(
         trajectory=args.trajectory.upper(),
         controllers=_labels(args.controllers),
@@ -325,7 +313,7 @@ def _sweep(args, parser) -> int:
         ts=ts,
         t_final=args.t_final,
         gains=load_gain_overrides(args.gains),
-        file=_scenario_file(args),
+        file=file,
     ).validate()
     summary = run_sweep(
         cfg, args.out, figures=not args.no_figures, with_sensitivity=not args.no_sensitivity

@@ -134,15 +134,17 @@ def _ssa(angle):
     return jnp.mod(angle + jnp.pi, 2 * jnp.pi) - jnp.pi
 
 
-def _rhs(t, y: PathState, leg, plant: VesselParams, path: Path, g: GuidanceSpec, v_c, ds_scale):
-    """``(PathState_dot, (cross-track error, tau))`` with the active leg held."""
+def _rhs(t, y: PathState, leg, plant: VesselParams, model: VesselParams, path: Path,
+         g: GuidanceSpec, v_c, ds_scale):  # fmt: skip
+    """``(PathState_dot, (cross-track error, tau))`` with the active leg held; the
+    autopilot's pole placement uses ``model``, the hull moves as ``plant``."""
     x, y_pos, psi = y.eta
     p0, pi_p = path.start[leg], path.course[leg]
     cross = track_errors(x, y_pos, p0[0], p0[1], pi_p).cross
     kappa = g.kappa if g.kind == "ilos" else 0.0
     chi_d, y_int_dot = ilos_course(cross, y.y_int, pi_p, g.lookahead, kappa)
-    m11, m33 = plant.m - plant.X_udot, plant.Iz - plant.N_rdot
-    d11, d33 = -plant.X_u, -plant.N_r
+    m11, m33 = model.m - model.X_udot, model.Iz - model.N_rdot
+    d11, d33 = -model.X_u, -model.N_r
     e_psi = _ssa(psi - chi_d)
     k_p = m33 * g.wn**2
     tau_N = -k_p * e_psi - (2 * g.zeta * g.wn * m33 - d33) * y.V_r.r - k_p * g.wn / 10 * y.z_psi
@@ -175,11 +177,12 @@ def follow_path(
     eta0=None,
     history: bool = False,
     threshold: float = 1e3,
+    model: VesselParams | None = None,
 ):
     """One path-following run of ``n_steps`` RK4 steps of ``dt``.
 
     Args:
-        plant: the vessel (7); the autopilot uses its M' and D' too.
+        plant: the vessel (7); the autopilot uses its M' and D' too unless ``model``.
         path: the legs (:func:`path_of`).
         guidance: a validated :class:`GuidanceSpec` (static).
         dt, n_steps: the grid (static).
@@ -189,11 +192,14 @@ def follow_path(
             speed U relative to the water).
         history: also return ``(t, eta, cross, tau)`` at every grid point.
         threshold: |y_e| beyond which the run counts as diverged [m].
+        model: the vessel the autopilot's pole placement assumes (None: ``plant``), as
+            in a sweep where the true plant varies around it.
 
     Returns:
         :class:`PathMetrics`, or ``(PathMetrics, history)``.
     """
     v_c = current_velocity(*current)
+    model = plant if model is None else model
     ds_scale = jnp.broadcast_to(jnp.asarray(ds_scale, dtype=float), (3,))
     if eta0 is None:
         eta0 = jnp.stack([path.start[0, 0], path.start[0, 1], path.course[0]])
@@ -205,7 +211,7 @@ def follow_path(
         y, leg = carry
         t = k * dt
         y_next, (cross, tau) = rk4_step(
-            lambda t, y: _rhs(t, y, leg, plant, path, guidance, v_c, ds_scale), t, y, dt
+            lambda t, y: _rhs(t, y, leg, plant, model, path, guidance, v_c, ds_scale), t, y, dt
         )
         leg = _next_leg(y_next, leg, path, guidance.acceptance)
         return (y_next, leg), (t, jnp.stack(list(y.eta)), cross, jnp.stack(list(tau)))

@@ -342,8 +342,9 @@ def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
         return Setting(traj, make_vessel(preset), traj.eta0, traj.eta_dot0)
     sc = parse_scenario(file)
     if sc.guidance is not None:
-        raise ValueError("a scenario with [guidance]: sweeps and tuning run the trackers "
-                         "C1-C4; remove [guidance] (usvjax run follows the path)")  # fmt: skip
+        raise ValueError("a scenario with [guidance]: tracking sweeps and tuning run C1-C4; "
+                         "a path-following sweep is usvjax.path_sweep (usvjax sweep picks "
+                         "it), tuning of the guidance is not supported")  # fmt: skip
     # the variation model draws the plants and disturbances around the nominal: a file
     # that sets them otherwise would be silently overruled, so it is refused
     if "model" in file:

@@ -356,6 +356,11 @@ def _tune(args, parser) -> int:
     from usvjax.runfiles import dumps
     from usvjax.variation import VariationSpec
 
+    file = _scenario_file(args)
+    if file is not None and "guidance" in file:
+        from usvjax.cli_path import path_tune_command
+
+        return path_tune_command(args, file, VariationSpec(args.variation, sea=sea_of(args)))
     scenario = Scenario(
         trajectory=args.trajectory.upper(),
         mode=args.mode,
@@ -363,7 +368,7 @@ def _tune(args, parser) -> int:
         dt=args.dt,
         t_final=args.t_final,
         variation=VariationSpec(args.variation, sea=sea_of(args)),
-        file=_scenario_file(args),
+        file=file,
     ).validate()
     tuned = (
         None

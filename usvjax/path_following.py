@@ -178,6 +178,7 @@ def follow_path(
     history: bool = False,
     threshold: float = 1e3,
     model: VesselParams | None = None,
+    tuned: dict | None = None,
 ):
     """One path-following run of ``n_steps`` RK4 steps of ``dt``.
 
@@ -194,12 +195,17 @@ def follow_path(
         threshold: |y_e| beyond which the run counts as diverged [m].
         model: the vessel the autopilot's pole placement assumes (None: ``plant``), as
             in a sweep where the true plant varies around it.
+        tuned: None, or ``{field: value}`` of numeric :class:`GuidanceSpec` fields that
+            replace the static spec's, traced: what a gradient tunes
+            (:mod:`tuning.path_tune`).
 
     Returns:
         :class:`PathMetrics`, or ``(PathMetrics, history)``.
     """
     v_c = current_velocity(*current)
     model = plant if model is None else model
+    if tuned:
+        guidance = guidance._replace(**tuned)
     ds_scale = jnp.broadcast_to(jnp.asarray(ds_scale, dtype=float), (3,))
     if eta0 is None:
         eta0 = jnp.stack([path.start[0, 0], path.start[0, 1], path.course[0]])

@@ -343,8 +343,8 @@ def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
     sc = parse_scenario(file)
     if sc.guidance is not None:
         raise ValueError("a scenario with [guidance]: tracking sweeps and tuning run C1-C4; "
-                         "a path-following sweep is usvjax.path_sweep (usvjax sweep picks "
-                         "it), tuning of the guidance is not supported")  # fmt: skip
+                         "its laws are swept by usvjax.path_sweep and tuned by "
+                         "tuning.path_tune (usvjax sweep and tune pick them)")  # fmt: skip
     # the variation model draws the plants and disturbances around the nominal: a file
     # that sets them otherwise would be silently overruled, so it is refused
     if "model" in file:

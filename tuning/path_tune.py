@@ -1,0 +1,215 @@
+"""Gradient tuning of a path-following scenario's guidance law (``usvjax tune --scenario
+FILE`` with ``[guidance]``): its lookahead, ILOS gain and autopilot bandwidths.
+
+Parameters ``theta = log(p)`` for p of :data:`TUNABLE` (positive by construction). For a
+batch of vessels from the variation model (:func:`usvjax.variation.sample`: plants, d_s
+scales, initial offsets and, with a sea, currents; the autopilot keeps the nominal
+vessel, as in :mod:`usvjax.path_sweep`), per sample::
+
+    J_i = mean|y_e|_i / mean|y_e|_0 + w (mean|tau_X|_i / tau_X,0 + mean|tau_N|_i / tau_N,0) / 2
+
+normalised by the batch means at the starting values (subscript 0), so that J = 1 + w
+there; the loss is the batch mean of J_i. |y_e| is the cross-track error of
+:func:`~usvjax.path_following.follow_path`, differentiated through the rollout (the leg
+switches are where the gradient ignores a jump). Adam as for the gains
+(:func:`tuning.optimise.adam_tune`), resumable from the run folder; held-out vessels from
+``seed + 1000``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import usvjax
+from tuning.optimise import AdamConfig, adam_tune
+from usvjax.current import current_velocity
+from usvjax.path_following import follow_path, path_of
+from usvjax.runfiles import check_manifest, dumps, prepare_output_folder, write_json
+from usvjax.scenario import parse_scenario
+from usvjax.validation import dtype_name, integer, real
+from usvjax.validation import seed as check_seed
+from usvjax.variation import VariationSpec, sample
+
+__all__ = ["TUNABLE", "draw_vessels", "path_loss", "tune_guidance"]
+
+TUNABLE = ("lookahead", "kappa", "wn", "zeta", "wu")
+HELDOUT_SEED_OFFSET = 1000
+
+
+def _mission(file: dict):
+    sc = parse_scenario(file)
+    traj = file["trajectory"]
+    path = path_of(traj["points"], closed=traj.get("closed", False))
+    t_final = sc.t_final or float(np.sum(np.asarray(path.length))) / sc.guidance[0].speed
+    start = (float(path.start[0, 0]), float(path.start[0, 1]), float(path.course[0]))
+    return sc, path, math.ceil(t_final / sc.dt - 1e-9), jnp.asarray(sc.eta0 or start, float)
+
+
+def draw_vessels(file: dict, variation: VariationSpec, seed: int, size: int):
+    """``(Samples, currents (size, 3))``: ``size`` vessels of the variation model around
+    the file's, each with its current (the sea's draw, else the file's).
+
+    Args:
+        file: the scenario's tables.
+        variation: the variation model.
+        seed: the draw's seed.
+        size: how many.
+    """
+    sc, _, _, eta0 = _mission(file)
+    s = sample(variation, sc.plant, eta0, jnp.zeros(3), seed, jnp.arange(size))
+    if s.dist.current is None:
+        v_c = jnp.broadcast_to(jnp.stack(list(current_velocity(*sc.current))), (size, 3))
+    else:
+        v_c = s.dist.current
+    return s, v_c
+
+
+def path_loss(file: dict, kind: str, batch, tuned: tuple[str, ...], effort_weight: float = 0.1):
+    """``(loss_fn, theta0)``: ``loss_fn(theta) -> (loss, per-sample (cross, tau_X, tau_N))``
+    of the module docstring, pure (jit and grad apply), and the starting log-values.
+
+    Args:
+        file: the scenario's tables (with ``[guidance]``).
+        kind: the law tuned ("los" or "ilos", one of the file's).
+        batch: ``(Samples, currents)`` of the vessels.
+        tuned: the fields of :data:`TUNABLE` tuned.
+        effort_weight: w, >= 0.
+    """
+    sc, path, n_steps, _ = _mission(file)
+    specs = {g.kind: g for g in sc.guidance}
+    if kind not in specs:
+        raise ValueError(f"guidance law {kind!r} is not in the file's [guidance] {list(specs)}")
+    spec = specs[kind]
+    s, v_c = batch
+    ds = sc.dist.ds_scale
+
+    def one(values, plant, ds_scale, current, e0):
+        polar = (jnp.hypot(current[0], current[1]), jnp.arctan2(current[1], current[0]))
+        m = follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=polar,
+                        ds_scale=ds_scale * ds, eta0=e0, model=sc.plant,
+                        tuned=dict(zip(tuned, values, strict=True)))  # fmt: skip
+        return jnp.stack([m.mean_abs_cross_track, m.mean_abs_tau[0], m.mean_abs_tau[2]])
+
+    def raw(theta):
+        values = jnp.exp(theta)
+        return jax.vmap(one, in_axes=(None, 0, 0, 0, 0))(values, s.plant, s.dist.ds_scale,
+                                                           v_c, s.eta0)  # fmt: skip
+
+    theta0 = jnp.log(jnp.asarray([float(getattr(spec, f)) for f in tuned]))
+    scale = jnp.mean(jax.jit(raw)(theta0), axis=0)
+
+    def loss_fn(theta):
+        parts = raw(theta) / scale
+        per_sample = parts[:, 0] + effort_weight * 0.5 * (parts[:, 1] + parts[:, 2])
+        return jnp.mean(per_sample), parts * scale
+
+    return loss_fn, theta0
+
+
+def _evaluate(loss_fn, theta) -> dict:
+    loss, parts = jax.jit(loss_fn)(theta)
+    parts = np.asarray(parts)
+    ok = np.all(np.isfinite(parts), axis=1)
+    return {"loss": float(loss), "mean_abs_cross_track": float(np.mean(parts[ok, 0])),
+            "mean_abs_tau_X": float(np.mean(parts[ok, 1])),
+            "mean_abs_tau_N": float(np.mean(parts[ok, 2])),
+            "n_failed": int((~ok).sum())}  # fmt: skip
+
+
+def tune_guidance(
+    file: dict,
+    out: str | Path,
+    *,
+    kind: str | None = None,
+    tuned: tuple[str, ...] | None = None,
+    variation: VariationSpec | None = None,
+    iters: int = 50,
+    lr: float = 0.05,
+    batch: int = 8,
+    heldout: int = 16,
+    seed: int = 0,
+    effort_weight: float = 0.1,
+    progress: bool = True,
+) -> dict:
+    """Tune the guidance law ``kind`` of ``file`` by Adam; write ``guidance.json`` (the
+    tuned ``[guidance]`` values), ``summary.json`` and the resumable state to ``out``.
+
+    Args:
+        file: the scenario's tables (with ``[guidance]``).
+        out: the run folder.
+        kind: the law (default: the file's last, "ilos" for ``["los", "ilos"]``).
+        tuned: fields of :data:`TUNABLE` (default: all; ``kappa`` only for ILOS).
+        variation: the vessels' variation model (default 0.2, no sea).
+        iters, lr: Adam's iterations and learning rate.
+        batch, heldout: training and held-out vessels.
+        seed: the training batch's seed (held-out: ``seed + 1000``).
+        effort_weight: w of the module docstring.
+        progress: a progress bar on stderr.
+
+    Returns:
+        The summary: held-out loss, mean cross-track and effort before and after, the
+        tuned values.
+    """
+    sc = parse_scenario(file)
+    if sc.guidance is None:
+        raise ValueError("tune_guidance needs a scenario file with [guidance]")
+    kind = sc.guidance[-1].kind if kind is None else kind
+    laws = [g.kind for g in sc.guidance]
+    if kind not in laws:
+        raise ValueError(f"guidance law {kind!r} is not in the file's [guidance] {laws}")
+    if tuned is None:
+        tuned = tuple(f for f in TUNABLE if f != "kappa" or kind == "ilos")
+    unknown = sorted(set(tuned) - set(TUNABLE))
+    if unknown or not tuned or len(set(tuned)) != len(tuned):
+        raise ValueError(f"tuned guidance fields must be distinct names of {TUNABLE}, got {tuned}")
+    if kind == "los" and "kappa" in tuned:
+        raise ValueError("kappa is ILOS's integral gain: plain LOS does not use it")
+    variation = VariationSpec(0.2) if variation is None else variation
+    sea = variation.sea
+    if sea is not None and (sea.has_waves or sea.has_noise):
+        raise ValueError("--sea-states and sensor noise do not apply with [guidance]")
+    batch = integer(batch, "batch", minimum=1, maximum=4096)
+    heldout = integer(heldout, "heldout", minimum=1, maximum=4096)
+    check_seed(seed)
+    check_seed(seed + HELDOUT_SEED_OFFSET, "seed + 1000 (held-out seed)")
+    real(effort_weight, "effort_weight", nonnegative=True)
+    adam = AdamConfig(iters=iters, lr=lr).validate()
+    manifest = json.loads(dumps({
+        "what": "guidance tuning", "file": file, "kind": kind, "tuned": list(tuned),
+        "variation": variation.to_dict(), "iters": iters, "lr": lr, "batch": batch,
+        "heldout": heldout, "seed": seed, "effort_weight": effort_weight,
+        "dtype": dtype_name(), "usvjax_version": usvjax.__version__,
+    }))  # fmt: skip
+    folder = prepare_output_folder(out)
+    if not check_manifest(folder / "tune.json", manifest, "guidance tuning"):
+        write_json(folder / "tune.json", manifest)
+    train = draw_vessels(file, variation, seed, batch)
+    test = draw_vessels(file, variation, seed + HELDOUT_SEED_OFFSET, heldout)
+    loss_fn, theta0 = path_loss(file, kind, train, tuned, effort_weight)
+    held_fn, _ = path_loss(file, kind, test, tuned, effort_weight)
+    history = adam_tune(loss_fn, theta0, adam, batch, state_path=folder / "adam_state.npz",
+                        manifest=manifest, progress=progress)  # fmt: skip
+    best = jnp.asarray(history.best_theta)
+    values = {f: float(v) for f, v in zip(tuned, np.exp(np.asarray(best)), strict=True)}
+    spec = {g.kind: g for g in sc.guidance}[kind]
+    summary = {
+        "kind": kind,
+        "initial": {f: float(getattr(spec, f)) for f in tuned},
+        "tuned": values,
+        "train_loss_initial": history.loss[0],
+        "train_loss_final": history.best_loss[-1],
+        "heldout_before": _evaluate(held_fn, theta0),
+        "heldout_after": _evaluate(held_fn, best),
+        "iterations": len(history.loss),
+        "rejected_steps": history.rejected,
+        "wall_s": history.wall_s[-1],
+    }
+    write_json(folder / "guidance.json", {"guidance": {"kind": kind, **values}})
+    write_json(folder / "summary.json", summary)
+    return summary

@@ -48,14 +48,23 @@ def test_sea_states_are_stratified_by_index(drawn):
     hs = np.array([0.0, 0.05, 0.1])[state]
     np.testing.assert_allclose(variance[hs > 0], hs[hs > 0] ** 2 / 16, rtol=0.05)
     assert np.all(variance[hs == 0] == 0)
-    # the Froude-Krylov load scales with the sample's own (perturbed) hull mass
+    # one frequency grid for every sample, K n components, non-zero only in the
+    # sample's own sea state's block, whose phases are the sample's own
     waves = drawn.dist.waves
-    # force = m g k a with k = w^2 / g: force / (a w^2) is the mass
-    ok = hs > 0
-    force, amp, omega = (np.asarray(a)[ok] for a in (waves.force, waves.amplitude, waves.omega))
-    mass = np.asarray(drawn.plant.m)[ok]
-    expected = np.broadcast_to(mass[:, None], force.shape)
-    np.testing.assert_allclose(force / (amp * omega**2), expected, rtol=1e-12)
+    omega, amp = np.asarray(waves.omega), np.asarray(waves.amplitude)
+    assert omega.shape == (60, 300) and np.all(omega == omega[:1])
+    block = np.arange(300) // 100
+    for i in range(60):
+        assert np.all(amp[i, block != state[i]] == 0)
+        assert np.all(amp[i, block == state[i]] > 0) or hs[i] == 0
+    cos_phase = np.asarray(waves.cos_phase)
+    assert not np.allclose(cos_phase[1, block == 1], cos_phase[4, block == 1])
+    # the Froude-Krylov load m g k a, with k = w^2 / g, on the sample's own hull mass
+    ok = amp > 0
+    mass = np.broadcast_to(np.asarray(drawn.plant.m)[:, None], amp.shape)
+    force = np.asarray(waves.force)
+    np.testing.assert_allclose(force[ok] / (amp[ok] * omega[ok] ** 2), mass[ok], rtol=1e-12)
+    assert np.all(force[~ok] == 0)
 
 
 def test_draws_lie_in_their_ranges_and_directions_cover_the_circle(drawn):
@@ -231,3 +240,25 @@ def test_robust_tuning_over_sea_states_lowers_the_loss():
     loss_fn, _ = make_loss(space, scenario, batch)
     hist = adam_tune(loss_fn, space.initial(), AdamConfig(iters=4, lr=0.05), 4, progress=False)
     assert hist.best_loss[-1] < hist.loss[0] and hist.rejected == 0
+
+
+def test_shared_wave_frequencies_change_no_number():
+    """The sweep's and the tuning loss's batches pass the frequencies once
+    (usvjax.batching.shared_wave_frequencies): the same MIAC as every member's own copy,
+    to rounding; a batch whose frequencies differ is passed as it is."""
+    from usvjax.batching import batch_rollouts, shared_wave_frequencies
+
+    s = _draw(VariationSpec(0.1, sea=SeaVariation(sea_states=[(0.05, 1.2), (0.1, 1.5)])),
+              np.arange(4))  # fmt: skip
+    rollout = usvjax.make_rollout("C4", "SET1", dt=5e-3, t_final=3.0)
+    gains = resolve_gains("C4", None)
+    dist, axes = shared_wave_frequencies(s.dist)
+    assert dist.waves.omega.shape == (200,) and axes.waves.omega is None
+    shared = batch_rollouts(rollout, in_axes=(None, 0, None, axes, 0, 0))
+    own = batch_rollouts(rollout, in_axes=(None, 0, None, 0, 0, 0))
+    a = shared(gains, s.plant, NOMINAL, dist, s.eta0, s.eta_dot0).miac
+    b = own(gains, s.plant, NOMINAL, s.dist, s.eta0, s.eta_dot0).miac
+    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12)
+    other = s.dist._replace(waves=s.dist.waves._replace(omega=s.dist.waves.omega.at[1, 0].add(1.0)))
+    passed, axes = shared_wave_frequencies(other)
+    assert passed is other and axes == 0

@@ -29,6 +29,7 @@ from jax.sharding import Mesh, PartitionSpec
 
 from tuning.space import GainSpace
 from usvjax import jit
+from usvjax.batching import shared_wave_frequencies
 from usvjax.modes import check_grid
 from usvjax.rollout import Rollout, make_rollout
 from usvjax.scenario import Setting, apply_file, setting_of
@@ -121,25 +122,29 @@ def _batched(rollout: Rollout):
     separately. Per-member copies accumulate elementwise and are summed once, after the
     scan (the operation counts are in benchmarks/README.md).
     """
-    batched = jax.vmap(rollout, in_axes=(0, 0, None, 0, 0, 0))
     devices = jax.local_devices()
     P = PartitionSpec
-    # every device takes an equal share of the batch (all cores on a CPU, where
-    # usvjax.devices gives one device per core); shard_map's transpose sums nothing
-    # across devices, since the gains are per-member copies
-    sharded = jax.shard_map(
-        batched,
-        mesh=Mesh(np.array(devices), ("batch",)),
-        in_specs=(P("batch"), P("batch"), P(), P("batch"), P("batch"), P("batch")),
-        out_specs=P("batch"),
-        check_vma=False,
-    )
 
     def run(gains, plants, model, dists, eta0s, eta_dot0s):
         n = eta0s.shape[0]
         copies = jax.tree_util.tree_map(lambda g: jnp.broadcast_to(g, (n, *jnp.shape(g))), gains)
-        fn = sharded if len(devices) > 1 and n % len(devices) == 0 else batched
-        return fn(copies, plants, model, dists, eta0s, eta_dot0s)
+        # a batch of the variation model's seas shares its wave frequencies
+        dists, dist_axes = shared_wave_frequencies(dists)
+        batched = jax.vmap(rollout, in_axes=(0, 0, None, dist_axes, 0, 0))
+        if len(devices) > 1 and n % len(devices) == 0:
+            # every device takes an equal share of the batch (all cores on a CPU, where
+            # usvjax.devices gives one device per core); shard_map's transpose sums
+            # nothing across devices, since the gains are per-member copies
+            dist_spec = jax.tree_util.tree_map(lambda a: P() if a is None else P("batch"),
+                                               dist_axes, is_leaf=lambda a: a is None)  # fmt: skip
+            batched = jax.shard_map(
+                batched,
+                mesh=Mesh(np.array(devices), ("batch",)),
+                in_specs=(P("batch"), P("batch"), P(), dist_spec, P("batch"), P("batch")),
+                out_specs=P("batch"),
+                check_vma=False,
+            )
+        return batched(copies, plants, model, dists, eta0s, eta_dot0s)
 
     return run
 

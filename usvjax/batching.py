@@ -11,10 +11,11 @@ from collections.abc import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from usvjax.backend.context import devices_for
 
-__all__ = ["batch_rollouts", "default_block_size", "BLOCK_SIZE"]
+__all__ = ["batch_rollouts", "default_block_size", "shared_wave_frequencies", "BLOCK_SIZE"]
 
 #: Rollouts advanced together by :func:`batch_rollouts`.
 BLOCK_SIZE = 256
@@ -106,3 +107,27 @@ def batch_rollouts(
         )
 
     return run
+
+
+def shared_wave_frequencies(dists):
+    """``(dists, in_axes)`` for a batch of disturbances (leading axis = member): where
+    every member's wave frequencies are equal (as the variation model draws them,
+    :mod:`usvjax.sea_variation`), ``dists`` with one row of them and ``in_axes`` 0 on
+    every leaf but that row's None; else ``dists`` unchanged and ``in_axes`` 0.
+
+    The sines and cosines of ``w_i t`` are then computed once per evaluation for the
+    whole batch instead of once per member (benchmarks/README.md, "a sweep at sea").
+
+    Args:
+        dists: a batched :class:`~usvjax.disturbances.DisturbanceParams` with concrete
+            (not traced) arrays.
+    """
+    waves = dists.waves
+    if waves is None or isinstance(waves.omega, jax.core.Tracer):
+        return dists, 0
+    omega = np.asarray(waves.omega)
+    if omega.ndim != 2 or not np.all(omega == omega[:1]):
+        return dists, 0
+    axes = jax.tree_util.tree_map(lambda _: 0, dists)
+    axes = axes._replace(waves=axes.waves._replace(omega=None))
+    return dists._replace(waves=waves._replace(omega=jnp.asarray(omega[0]))), axes

@@ -5,10 +5,14 @@ Sample ``i`` of a sweep gets, from its own key (so again reproducible from (seed
 
 - sea state ``j = i mod K`` of the K given ``(H_s, T_p)`` pairs: stratified, so that each
   sea state holds ``n / K`` samples (to one) and the summary per sea state compares
-  equal groups. Its waves are a fresh JONSWAP realisation (:func:`usvjax.waves.realise`:
-  random frequencies in their bins, random phases) on the sample's own hull mass,
-  travelling towards ``wave_direction_deg`` or, if that is None, a direction uniform in
-  [0, 360) deg;
+  equal groups. Each sea state has one set of frequencies (drawn in their bins,
+  :func:`usvjax.waves.frequency_grid`, from the seed and the state alone); each sample
+  its own phases, on its own hull mass, travelling towards ``wave_direction_deg`` or, if
+  that is None, a direction uniform in [0, 360) deg: the random-phase model, every sample
+  an independent realisation of its sea state. A sample's waves hold the components of
+  all K sea states, zero but its own: every sample of a sweep then has the same
+  frequencies, whose sines and cosines the batch computes once per stage
+  (:func:`usvjax.batching.shared_wave_frequencies`), for K n multiply-adds per sample;
 - a constant current (:mod:`usvjax.current`) of speed ``U(lo, hi)`` flowing towards
   ``current_direction_deg`` or a uniform direction;
 - sensor noise (:mod:`usvjax.sensors`) of standard deviations ``level * eta_std`` and
@@ -29,12 +33,13 @@ import jax.numpy as jnp
 from usvjax.current import current_velocity
 from usvjax.sensors import SensorNoise
 from usvjax.validation import integer, real
-from usvjax.waves import realise
+from usvjax.waves import components, frequency_grid
 
 __all__ = ["SeaVariation", "sea_sample", "sea_state_of"]
 
-#: At most this many sea states (the summary prints one row per sea state).
-MAX_SEA_STATES = 64
+#: At most this many sea states: a sample carries K n components (memory and
+#: multiply-adds grow with K), and the summary prints one row per sea state.
+MAX_SEA_STATES = 16
 
 
 def _range(value, name: str) -> tuple[float, float]:
@@ -160,7 +165,23 @@ def _direction_draw(key, degrees):
     return jnp.deg2rad(jnp.asarray(degrees, dtype=float))
 
 
-def sea_sample(sea: SeaVariation, index, key, mass) -> dict:
+def _union_waves(sea: SeaVariation, state, key, sea_key, mass, along):
+    """The sample's waves over every sea state's components, zero but those of ``state``."""
+    n = sea.wave_components
+    phases = jax.random.uniform(key, (len(sea.sea_states), n), maxval=2 * jnp.pi)
+    parts = []
+    for k, (hs, tp) in enumerate(sea.sea_states):
+        omega, dw = frequency_grid(jax.random.fold_in(sea_key, k), tp, n)
+        # H_s = 0 off the sample's own sea state: amplitudes and forces exactly zero
+        own = jnp.where(state == k, hs, 0.0)
+        parts.append(components(omega, dw, phases[k], own, tp, along, mass, sea.gamma))
+    return parts[0]._replace(**{
+        f: jnp.concatenate([getattr(p, f) for p in parts])
+        for f in ("omega", "amplitude", "cos_phase", "sin_phase", "force")
+    })  # fmt: skip
+
+
+def sea_sample(sea: SeaVariation, index, key, mass, sea_key) -> dict:
     """The disturbance fields of one sample (``waves``, ``current``, ``noise``; those the
     sea leaves out are absent).
 
@@ -169,15 +190,16 @@ def sea_sample(sea: SeaVariation, index, key, mass) -> dict:
         index: the sample's index (traced).
         key: the sample's sea key.
         mass: the sample's true hull mass [kg] (the waves' load scales with it).
+        sea_key: the sweep's key of the sea states' frequencies (the same for every
+            sample).
     """
     k_waves, k_wdir, k_speed, k_cdir, k_level, k_noise = jax.random.split(key, 6)
     fields = {}
     if sea.has_waves:
-        table = jnp.asarray(sea.sea_states, dtype=float)
-        hs, tp = table[sea_state_of(sea, index)]
         beta = _direction_draw(k_wdir, sea.wave_direction_deg)
         along = jnp.stack([jnp.cos(beta), jnp.sin(beta)])
-        fields["waves"] = realise(k_waves, hs, tp, along, mass, sea.gamma, sea.wave_components)
+        state = sea_state_of(sea, index)
+        fields["waves"] = _union_waves(sea, state, k_waves, sea_key, mass, along)
     if sea.has_current:
         speed = _uniform(k_speed, sea.current_speed)
         beta = _direction_draw(k_cdir, sea.current_direction_deg)

@@ -39,7 +39,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from usvjax import sweep_store
 from usvjax._version import __version__
 from usvjax.backend import jit
-from usvjax.batching import batch_rollouts, default_block_size
+from usvjax.batching import batch_rollouts, default_block_size, shared_wave_frequencies
 from usvjax.controllers import get_controller
 from usvjax.gainfile import gains_to_json, resolve_gains, validate_gain_overrides
 from usvjax.modes import check_grid
@@ -210,25 +210,31 @@ def _rows_of(cfg: SweepConfig):
 
 
 @functools.lru_cache(maxsize=16)
-def _runner(rollout, mesh: Mesh, block_size: int | None):
+def _runner(rollout, mesh: Mesh, block_size: int | None, dist_axes=0):
     """The jitted chunk program of one rollout configuration, built once per process
-    (a Rollout compares by value): a resumed or repeated sweep traces nothing again."""
+    (a Rollout compares by value): a resumed or repeated sweep traces nothing again.
+    ``dist_axes``: the disturbances' in_axes (:func:`shared_wave_frequencies`)."""
     # block by block: a device's chunk runs as L2-sized blocks of rollouts
-    batched = batch_rollouts(rollout, in_axes=(None, 0, None, 0, 0, 0), block_size=block_size)
+    batched = batch_rollouts(
+        rollout, in_axes=(None, 0, None, dist_axes, 0, 0), block_size=block_size
+    )
     # shard_map: each device compiles the very program a single device would run on
     # one chunk, so results are bitwise independent of the device count.
     P = PartitionSpec
+    dist_spec = jax.tree_util.tree_map(lambda a: P() if a is None else P("batch"), dist_axes,
+                                       is_leaf=lambda a: a is None)  # fmt: skip
     per_device = jax.shard_map(
         batched,
         mesh=mesh,
-        in_specs=(P(), P("batch"), P(), P("batch"), P("batch"), P("batch")),
+        in_specs=(P(), P("batch"), P(), dist_spec, P("batch"), P("batch")),
         out_specs=P("batch"),
         check_vma=False,
     )
     batch, repl = NamedSharding(mesh, P("batch")), NamedSharding(mesh, P())
-    return jit(
-        per_device, in_shardings=(repl, batch, repl, batch, batch, batch), out_shardings=batch
-    )
+    dist_sharding = jax.tree_util.tree_map(lambda a: repl if a is None else batch, dist_axes,
+                                           is_leaf=lambda a: a is None)  # fmt: skip
+    return jit(per_device, in_shardings=(repl, batch, repl, dist_sharding, batch, batch),
+               out_shardings=batch)  # fmt: skip
 
 
 def _build(cfg: SweepConfig, mesh: Mesh):
@@ -245,8 +251,7 @@ def _build(cfg: SweepConfig, mesh: Mesh):
     runners = {}
     for name in cfg.controllers:
         gains, rollout = cfg.rollout_of(name)
-        fn = _runner(rollout, mesh, default_block_size())
-        runners[name] = (fn, gains, rollout.n_steps * rollout.substeps)
+        runners[name] = (rollout, gains, rollout.n_steps * rollout.substeps)
     return draw, runners, nominal, batch
 
 
@@ -318,8 +323,10 @@ def run_sweep(
             s = jax.device_put(draw(jnp.asarray(indices, jnp.int32)), batch)
             flat = flatten_samples(s, cfg.variation.sea)
             metrics = {}
-            for name, (fn, gains, _) in runners.items():
-                m = fn(gains, s.plant, nominal, s.dist, s.eta0, s.eta_dot0)
+            dist, dist_axes = shared_wave_frequencies(s.dist)
+            for name, (rollout, gains, _) in runners.items():
+                fn = _runner(rollout, mesh, default_block_size(), dist_axes)
+                m = fn(gains, s.plant, nominal, dist, s.eta0, s.eta_dot0)
                 metrics[name] = {f: np.asarray(getattr(m, f)) for f in METRIC_FIELDS}
             for slot, c in enumerate(group):
                 count = min(cfg.chunk, cfg.n - c * cfg.chunk)

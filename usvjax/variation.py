@@ -137,7 +137,7 @@ def _relative_draw(key, spread, distribution, shape=()):
     return jnp.maximum(1.0 + spread * delta, 0.05)
 
 
-def _one_sample(spec: VariationSpec, nominal: VesselParams, eta0, eta_dot0, base, index, key):
+def _one_sample(spec, nominal: VesselParams, eta0, eta_dot0, base, index, key, sea_key):
     keys = jax.random.split(key, len(PERTURBED_FIELDS) + 6)
     plant = with_nonlinear_damping(nominal) if spec.nonlinear_damping else nominal
     fields = PERTURBED_FIELDS if spec.nonlinear_damping else LINEAR_FIELDS
@@ -170,7 +170,7 @@ def _one_sample(spec: VariationSpec, nominal: VesselParams, eta0, eta_dot0, base
     dist = base._replace(dm_scale=dm_scale, ds_scale=ds_scale, ds_phase=phase)
     if spec.sea is not None:
         # the last key, unused before the sea existed: the other draws stay as they were
-        dist = dist._replace(**sea_sample(spec.sea, index, keys[-1], plant.m))
+        dist = dist._replace(**sea_sample(spec.sea, index, keys[-1], plant.m, sea_key))
     return plant, dist, eta0 + off_eta, eta_dot0 + off_etad
 
 
@@ -211,8 +211,11 @@ def sample(
     elif not isinstance(fixed, DisturbanceParams):
         raise ValueError(f"fixed must be a DisturbanceParams or None, got {fixed!r}")
 
+    # the sea states' frequencies: a key no sample index reaches (indices < 2^31 - 1)
+    sea_key = jax.random.fold_in(base, 2**31 - 1)
+
     def one(i, k):
-        return _one_sample(spec, nominal, eta0, eta_dot0, fixed, i, k)
+        return _one_sample(spec, nominal, eta0, eta_dot0, fixed, i, k, sea_key)
 
     plant, dist, e0, ed0 = jax.vmap(one)(indices, keys)
     return Samples(indices, plant, dist, e0, ed0)

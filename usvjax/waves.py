@@ -41,7 +41,16 @@ import jax.numpy as jnp
 from usvjax.validation import check_nonnegative, integer, real
 from usvjax.vec3 import Vec3
 
-__all__ = ["WaveParams", "jonswap", "realise", "wave_components", "wave_elevation", "wave_force"]
+__all__ = [
+    "WaveParams",
+    "jonswap",
+    "frequency_grid",
+    "components",
+    "realise",
+    "wave_components",
+    "wave_elevation",
+    "wave_force",
+]
 
 G = 9.81
 
@@ -110,9 +119,45 @@ def wave_components(
     return realise(jax.random.PRNGKey(seed), hs, tp, along, mass, gamma, n, band)
 
 
+def frequency_grid(key, tp, n: int, band=(0.5, 4.0)):
+    """``(omega (n,), dw)``: one frequency drawn uniformly inside each of ``n`` equal bins
+    of ``[band[0] w_p, band[1] w_p]`` (module docstring).
+
+    Args:
+        key: the PRNG key of the draws.
+        tp: T_p [s] (may be traced).
+        n: the number of components (static).
+        band: the band as multiples of w_p (static).
+    """
+    wp = 2 * math.pi / tp
+    lo, hi = band[0] * wp, band[1] * wp
+    dw = (hi - lo) / n
+    return lo + dw * (jnp.arange(n) + jax.random.uniform(key, (n,))), dw
+
+
+def components(omega, dw, phase, hs, tp, along, mass, gamma=3.3) -> WaveParams:
+    """The sea of frequencies ``omega`` (bin width ``dw``) and phases ``phase``: amplitudes
+    ``sqrt(2 S(w) dw)`` and Froude-Krylov forces ``m g k a`` (module docstring).
+
+    Args:
+        omega: (n,) frequencies [rad/s].
+        dw: the bin width [rad/s].
+        phase: (n,) phases [rad].
+        hs: H_s [m].
+        tp: T_p [s].
+        along: (2,) ``(cos beta_w, sin beta_w)``.
+        mass: the hull's mass [kg].
+        gamma: peak enhancement.
+    """
+    amplitude = jnp.sqrt(2 * jonswap(omega, hs, tp, gamma) * dw)
+    k = omega**2 / G
+    return WaveParams(omega, amplitude, jnp.cos(phase), jnp.sin(phase), mass * G * k * amplitude,
+                      jnp.asarray(along))  # fmt: skip
+
+
 def realise(key, hs, tp, along, mass, gamma=3.3, n: int = 100, band=(0.5, 4.0)) -> WaveParams:
     """The realisation of :func:`wave_components`, unchecked and traceable in every value
-    but ``n`` and ``band`` (a sweep draws sea states, directions and phases per sample).
+    but ``n`` and ``band``.
 
     Args:
         key: the PRNG key of the frequencies and phases.
@@ -124,16 +169,10 @@ def realise(key, hs, tp, along, mass, gamma=3.3, n: int = 100, band=(0.5, 4.0)) 
         n: the number of components (static).
         band: ``[w_lo, w_hi]`` as multiples of w_p (static).
     """
-    wp = 2 * math.pi / tp
-    lo, hi = band[0] * wp, band[1] * wp
-    dw = (hi - lo) / n
     k_freq, k_phase = jax.random.split(key)
-    omega = lo + dw * (jnp.arange(n) + jax.random.uniform(k_freq, (n,)))
+    omega, dw = frequency_grid(k_freq, tp, n, band)
     phase = jax.random.uniform(k_phase, (n,), maxval=2 * jnp.pi)
-    amplitude = jnp.sqrt(2 * jonswap(omega, hs, tp, gamma) * dw)
-    k = omega**2 / G
-    return WaveParams(omega, amplitude, jnp.cos(phase), jnp.sin(phase), mass * G * k * amplitude,
-                      jnp.asarray(along))  # fmt: skip
+    return components(omega, dw, phase, hs, tp, along, mass, gamma)
 
 
 def wave_elevation(waves: WaveParams, t):

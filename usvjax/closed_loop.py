@@ -38,6 +38,7 @@ from usvjax.actuators import actuator_rate
 from usvjax.allocation import allocated_force
 from usvjax.backend.context import GENERIC, PLAIN, StepContext
 from usvjax.controllers.base import Controller
+from usvjax.current import current_at
 from usvjax.disturbances import (
     DisturbanceParams,
     environmental_force_from_phase_trig,
@@ -196,7 +197,7 @@ class ClosedLoop(NamedTuple):
             d_s = d_s + wind_force(self.dist.wind, t, heading, ref.eta_d_dot + e_dot)
         return d_m, d_s
 
-    def kinematics(self, ref, e, V, ctx: StepContext):
+    def kinematics(self, t, ref, e, V, ctx: StepContext):
         """The heading R(psi_d + e_psi), ``eta_dot = R V`` (5) and ``e_dot`` (module docstring).
 
         With a current, V is the velocity relative to the water and the ground velocity
@@ -204,7 +205,7 @@ class ClosedLoop(NamedTuple):
         heading = ctx.heading(ref.eta_d.psi + e.psi)
         eta_dot = heading.to_earth(V)
         if self.dist.current is not None:
-            eta_dot = eta_dot + Vec3.of(self.dist.current)
+            eta_dot = eta_dot + current_at(self.dist.current, self.dist.current_variation, t)
         return heading, eta_dot, eta_dot - ref.eta_d_dot
 
     def delivered(self, tau):
@@ -267,7 +268,7 @@ class ClosedLoop(NamedTuple):
         # In reverse mode the cotangents of the stage input (a sum over every use) and of
         # its derivative are formed once.
         y = ctx.share_cotangent(y)
-        heading, eta_dot, e_dot = self.kinematics(ref, y.e, y.V, ctx)
+        heading, eta_dot, e_dot = self.kinematics(t, ref, y.e, y.V, ctx)
         out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref,
                                             *self.measured(y.e, e_dot))  # fmt: skip
         d_m, d_s = self.plant_forces(t, y.e, e_dot, ref, ctx)
@@ -282,7 +283,7 @@ class ClosedLoop(NamedTuple):
         ctx = self.context(t)
         ref = self.trajectory(t)
         e, V, act = ctx.share_cotangent(y)  # as in rhs
-        heading, _, e_dot = self.kinematics(ref, e, V, ctx)
+        heading, _, e_dot = self.kinematics(t, ref, e, V, ctx)
         d_m, d_s = self.plant_forces(t, e, e_dot, ref, ctx)
         tau_delivered = act if self.lagged else self.delivered(tau)
         V_dot = body_acceleration(self.plant, heading, V, tau_delivered, d_m + d_s)
@@ -296,7 +297,7 @@ class ClosedLoop(NamedTuple):
         to either."""
         ctx = self.context(t)
         ref = self.trajectory(t)
-        _, eta_dot, e_dot = self.kinematics(ref, y.e, y.V, ctx)
+        _, eta_dot, e_dot = self.kinematics(t, ref, y.e, y.V, ctx)
         e_seen, e_dot_seen = (y.e, e_dot) if seen is None else seen
         out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref,
                                             *self.measured(e_seen, e_dot_seen))  # fmt: skip

@@ -66,6 +66,8 @@ class DisturbanceParams(NamedTuple):
             N m/s] (needs ``tau_time_constant``).
         noise: None, or the sensors' noise (:class:`~usvjax.sensors.SensorNoise`): the
             controller sees a noisy pose and velocity.
+        current_variation: None (a constant current), or the Gauss-Markov fluctuation
+            of its speed (:class:`~usvjax.current.CurrentVariation`; needs ``current``).
     """
 
     dm_scale: jnp.ndarray
@@ -80,6 +82,7 @@ class DisturbanceParams(NamedTuple):
     tau_rate_limit: jnp.ndarray | None = None
     wind: Any = None
     thrusters: Any = None
+    current_variation: Any = None
 
 
 def disturbance(
@@ -95,6 +98,7 @@ def disturbance(
     rate_limit=None,
     wind=None,
     thrusters=None,
+    current_variation=None,
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -120,6 +124,9 @@ def disturbance(
             (:func:`~usvjax.wind.wind_components`).
         thrusters: None, or a :class:`~usvjax.allocation.Thrusters`
             (:func:`~usvjax.allocation.thrusters`).
+        current_variation: None, or a :class:`~usvjax.current.CurrentVariation`
+            (:func:`~usvjax.current.gauss_markov_current`): the current's speed varies
+            about its mean (needs ``current``).
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -165,6 +172,16 @@ def disturbance(
             raise ValueError(f"wind must be a WindParams, got {type(wind).__name__}")
         check_fields_finite(wind, "wind.")
         params = params._replace(wind=wind)
+    if current_variation is not None:
+        from usvjax.current import CurrentVariation
+
+        if not isinstance(current_variation, CurrentVariation):
+            raise ValueError("current_variation must be a CurrentVariation, got "
+                             f"{type(current_variation).__name__}")  # fmt: skip
+        if current is None:
+            raise ValueError("current_variation needs current (the mean it varies about)")
+        check_fields_finite(current_variation, "current_variation.")
+        params = params._replace(current_variation=current_variation)
     if thrusters is not None:
         from usvjax.allocation import Thrusters
 

@@ -107,7 +107,7 @@ class Sampled:
             return y0
         zero = jnp.zeros_like(y0.e.x)
         ref0 = loop.trajectory(zero)
-        _, _, e_dot0 = loop.kinematics(ref0, y0.e, y0.V, loop.context(zero))
+        _, _, e_dot0 = loop.kinematics(zero, ref0, y0.e, y0.V, loop.context(zero))
         return y0._replace(meas=((y0.e, e_dot0),) * self.delay)
 
     def _seen(self, loop: ClosedLoop, t_k, y: LoopState):

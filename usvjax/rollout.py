@@ -21,6 +21,7 @@ import jax.numpy as jnp
 from usvjax.backend.context import devices_for
 from usvjax.closed_loop import ClosedLoop, initial_loop_state, split_per_axis_gains
 from usvjax.controllers import Controller, get_controller
+from usvjax.current import current_at
 from usvjax.metrics import Metrics, finish_metrics
 from usvjax.modes import Continuous, Options, Sampled, check_grid, run_periods
 from usvjax.trajectories import Trajectory, get_trajectory
@@ -84,7 +85,10 @@ class Rollout:
         eta_dot0 = as_vec3(jnp.asarray(eta_dot0, dtype=float))
         dtype = eta0.x.dtype
         ref0 = self.trajectory(jnp.zeros((), dtype))
-        y0 = initial_loop_state(self.controller, gains, model, ref0, eta0, eta_dot0, dist.current)
+        t0 = jnp.zeros((), dtype)
+        current0 = (None if dist.current is None else
+                    current_at(dist.current, dist.current_variation, t0))  # fmt: skip
+        y0 = initial_loop_state(self.controller, gains, model, ref0, eta0, eta_dot0, current0)
         loop = ClosedLoop.build(
             self.controller, self.trajectory, gains, plant, model, dist,
             self.fusion_boundaries, self.devices,

@@ -42,7 +42,7 @@ from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturba
 from usvjax.gainfile import validate_gain_overrides
 from usvjax.modes import MODES, check_grid
 from usvjax.scenario_actuators import limits_of, smoothing_of, thrusters_of
-from usvjax.scenario_guidance import parse_guidance, parse_wind
+from usvjax.scenario_guidance import parse_current_variation, parse_guidance, parse_wind
 from usvjax.scenario_sensors import delay_of, sensor_noise_of
 from usvjax.trajectories import Trajectory, get_trajectory
 from usvjax.vessel import VesselParams, make_vessel
@@ -276,12 +276,14 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
     dist_table = _table(data, "disturbance")
     act = _table(data, "actuators")
     guidance, current, sea = parse_guidance(data, data.get("trajectory", {}), mode)
+    varying = parse_current_variation(data, current[1])
     smoothing = smoothing_of(act)  # of max_tau's clips and of the thrusters'
     dist = disturbance(
         dm=_scale(dist_table.get("dm", True), "[disturbance] dm"),
         ds=_scale(dist_table.get("ds", True), "[disturbance] ds"),
         ds_phase=dist_table.get("ds_phase"),
-        current=current if current[0] > 0 and guidance is None else None,
+        current=current if (current[0] > 0 or varying is not None) and guidance is None else None,
+        current_variation=varying,
         max_tau=limits_of(act, "max_tau"),
         time_constant=limits_of(act, "time_constant"),
         rate_limit=limits_of(act, "rate_limit"),

@@ -8,7 +8,9 @@ tracking the time-parametrised reference with C1-C4. Keys::
                           lookahead, kappa, speed (default: [trajectory] speed),
                           acceptance, wn, zeta, wu (GuidanceSpec)
     [environment.current] speed [m/s], direction_deg (the direction it flows towards;
-                          with or without [guidance])
+                          with or without [guidance]); sigma [m/s], time_constant [s]
+                          (60), seed, n (50): a Gauss-Markov fluctuation of the speed
+                          (:mod:`usvjax.current`), trajectory tracking only
     [environment.waves]   hs, tp, direction_deg, seed, gamma (3.3), n (100): a JONSWAP sea
                           (:mod:`usvjax.waves`), trajectory tracking only
 
@@ -50,7 +52,7 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
         got = sorted(env) if isinstance(env, dict) else env
         raise ValueError(f"[environment] holds only [environment.current], "
                          f"[environment.waves] and [environment.wind], got {got!r}")  # fmt: skip
-    cur = _subtable(env, "current", {"speed", "direction_deg"})
+    cur = _subtable(env, "current", {"speed", "direction_deg"} | _VARYING)
     current = check_current(cur.get("speed", 0.0), cur.get("direction_deg", 0.0),
                             "[environment.current]") if cur else (0.0, 0.0)  # fmt: skip
     sea = _subtable(env, "waves", {"hs", "tp", "direction_deg", "seed", "gamma", "n"})
@@ -74,6 +76,9 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
     table = data.get("guidance")
     if table is None:
         return None, current, waves
+    if set(cur) & _VARYING:
+        raise ValueError("[environment.current] sigma does not apply with [guidance] (path "
+                         "following takes a constant current)")  # fmt: skip
     for name in ("waves", "wind"):
         if name in env:
             raise ValueError(f"[environment.{name}] does not apply with [guidance] (path "
@@ -108,6 +113,36 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
     numbers.setdefault("speed", trajectory["speed"])
     specs = tuple(GuidanceSpec(kind=k, **numbers).validate() for k in kinds)
     return specs, current, None
+
+
+_VARYING = {"sigma", "time_constant", "seed", "n"}
+
+
+def parse_current_variation(data: dict, direction: float):
+    """The Gauss-Markov fluctuation of ``[environment.current]`` (``sigma`` [m/s],
+    ``time_constant`` [s], ``seed``, ``n``), or None without ``sigma``.
+
+    Args:
+        data: the scenario's tables (already checked by :func:`parse_guidance`).
+        direction: the current's direction beta_c [rad].
+    """
+    cur = data.get("environment", {}).get("current", {})
+    if "sigma" not in cur:
+        extra = sorted(set(cur) & (_VARYING - {"sigma"}))
+        if extra:
+            raise ValueError(f"[environment.current] {extra} need sigma (the speed's "
+                             "standard deviation)")  # fmt: skip
+        return None
+    from usvjax.current import gauss_markov_current
+
+    where = "[environment.current]"
+    return gauss_markov_current(
+        real(cur["sigma"], f"{where} sigma", nonnegative=True),
+        real(cur.get("time_constant", 60.0), f"{where} time_constant", positive=True),
+        direction,
+        integer(cur.get("seed", 0), f"{where} seed", minimum=0, maximum=2**31 - 1),
+        integer(cur.get("n", 50), f"{where} n", minimum=1, maximum=10_000),
+    )
 
 
 _WIND_KEYS = {"speed", "direction_deg", "gusts", "seed", "n", "length", "area_front",

@@ -131,3 +131,12 @@ def test_conflicting_flags_fail_in_one_line_and_write_nothing(
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and match in err, err
     assert not out.exists()
+
+
+def test_a_flag_sets_what_the_file_leaves_out():
+    file = {k: v for k, v in FILE.items() if k != "simulation"} | {"simulation": {"dt": 0.01}}
+    cfg = SweepConfig(file=file, t_final=3.0).validate()
+    assert cfg.t_final == 3.0 and cfg.dt == 0.01  # t_final: the flag's; dt: the file's
+    assert Scenario(file=file, t_final=3.0).validate().t_final == 3.0
+    with pytest.raises(ValueError, match=r"t_final = 3\.0 conflicts with the scenario file's 5\.0"):
+        SweepConfig(file=FILE, t_final=3.0).validate()

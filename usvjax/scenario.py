@@ -364,10 +364,18 @@ def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
     return Setting(traj, sc.plant, sc.eta0 or traj.eta0, sc.eta_dot0 or traj.eta_dot0, actuators)
 
 
+#: Where a scenario file sets each field of a sweep or tuning config.
+_FILE_KEYS = {"trajectory": ("trajectory", "kind"), "dt": ("simulation", "dt"),
+              "mode": ("simulation", "mode"), "ts": ("simulation", "ts"),
+              "t_final": ("simulation", "t_final"), "gains": ("gains", None),
+              "controllers": ("controllers", "list"), "preset": ("vessel", "preset")}  # fmt: skip
+
+
 def apply_file(config, file_fields: tuple[str, ...]):
     """``config`` (a dataclass with a ``file`` field) with its grid, trajectory name,
-    gains and controllers taken from its scenario file; a field set to something else
-    than its default and the file's value is a ``ValueError`` naming it.
+    gains and controllers taken from its scenario file; a field the file sets, set to
+    something else than its default and the file's value, is a ``ValueError`` naming
+    it; a field the file leaves out keeps the config's value.
 
     Args:
         config: a :class:`~usvjax.sweep.SweepConfig` or a ``tuning.loss.Scenario``.
@@ -385,11 +393,18 @@ def apply_file(config, file_fields: tuple[str, ...]):
         "preset": config.file.get("vessel", {}).get("preset", "cybership2"),
     }  # fmt: skip
     defaults = {f.name: f.default for f in fields(config)}
+    taken = {}
     for name in file_fields:
+        # a field the file leaves out (its default then) is the flag's to set
+        where, key = _FILE_KEYS[name]
+        given = where in config.file and (key is None or key in config.file[where])
         value = getattr(config, name)
+        if not given and value != defaults[name]:
+            continue
         if value != defaults[name] and value != from_file[name]:
             raise ValueError(
                 f"{name} = {value!r} conflicts with the scenario file's {from_file[name]!r} "
                 "(leave it out: the file sets it)"
             )
-    return replace(config, **{name: from_file[name] for name in file_fields})
+        taken[name] = from_file[name]
+    return replace(config, **taken)

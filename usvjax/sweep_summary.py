@@ -146,17 +146,21 @@ def sensitivity(cfg) -> dict:
     """d MIAC / d theta by forward-mode autodiff through the rollout, at the nominal point.
 
     theta: every vessel coefficient of the true plant (the controller's model held
-    fixed) and the per-axis d_m and d_s scales. Reported as normalised elasticities
+    fixed) and the per-axis d_m and d_s scales, in calm water (no sea of the variation
+    model) with the scenario file's actuators, if any. Reported as normalised elasticities
     ``d log MIAC / d log theta`` (zero where theta is zero) and as raw gradients.
 
     Args:
         cfg: a validated :class:`~usvjax.sweep.SweepConfig` (its trajectory, grid and controllers).
     """
-    _, nominal, eta0, eta_dot0 = cfg.setting()[:4]
+    _, nominal, eta0, eta_dot0, actuators = cfg.setting()
     eta0, eta_dot0 = jnp.asarray(eta0, float), jnp.asarray(eta_dot0, float)
     dist0 = disturbance(
         dm=cfg.variation.dm_scale if cfg.variation.dm else 0.0, ds=cfg.variation.ds_scale
     )
+    if actuators is not None:  # the file's actuators, as every sample has them
+        dist0 = actuators._replace(dm_scale=dist0.dm_scale, ds_scale=dist0.ds_scale,
+                                   ds_phase=dist0.ds_phase)  # fmt: skip
     out = {}
     for name in cfg.controllers:
         gains, rollout = cfg.rollout_of(name)

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from missions import otter_mission
 
 from usvjax.cli import main
 from usvjax.path_sweep import PathSweepConfig, run_path_sweep
@@ -14,30 +15,7 @@ from usvjax.scenario_guidance import run_path_following
 from usvjax.sea_variation import SeaVariation
 from usvjax.variation import VariationSpec
 
-MISSION = """
-[simulation]
-dt = 0.05
-t_final = 60.0
-
-[vessel]
-preset = "otter"
-
-[trajectory]
-kind = "waypoints"
-points = [[0.0, 0.0], [20.0, 0.0], [20.0, 40.0]]
-speed = 1.0
-turn_radius = 5.0
-
-[guidance]
-kind = ["los", "ilos"]
-lookahead = 5.0
-kappa = 0.5
-wn = 1.0
-
-[disturbance]
-dm = false
-ds = false
-"""
+MISSION = otter_mission([[0.0, 0.0], [20.0, 0.0], [20.0, 40.0]], 60.0)
 CURRENT = "\n[environment.current]\nspeed = 0.2\ndirection_deg = 90.0\n"
 
 

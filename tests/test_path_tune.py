@@ -8,39 +8,13 @@ import jax
 import numpy as np
 import pytest
 import tomllib
+from missions import otter_mission
 
 from tuning.path_tune import draw_vessels, path_loss, tune_guidance
 from usvjax.cli import main
 from usvjax.variation import VariationSpec
 
-MISSION = """
-[simulation]
-dt = 0.05
-t_final = 40.0
-
-[vessel]
-preset = "otter"
-
-[trajectory]
-kind = "waypoints"
-points = [[0.0, 0.0], [20.0, 0.0], [20.0, 25.0]]
-speed = 1.0
-turn_radius = 5.0
-
-[guidance]
-kind = ["los", "ilos"]
-lookahead = 5.0
-kappa = 0.5
-wn = 1.0
-
-[environment.current]
-speed = 0.2
-direction_deg = 0.0
-
-[disturbance]
-dm = false
-ds = false
-"""
+MISSION = otter_mission([[0.0, 0.0], [20.0, 0.0], [20.0, 25.0]], 40.0, current_deg=0.0)
 FILE = tomllib.loads(MISSION)
 TUNED = ("lookahead", "kappa", "wn")
 

@@ -14,6 +14,15 @@ _FILE_SET = {"trajectory": "SET2", "controllers": "C2,C3,C4", "dt": 1e-3, "mode"
              "ts": None, "t_final": None, "gains": None}  # fmt: skip
 
 
+def _refuse_given(args: argparse.Namespace, defaults: dict, what: str) -> None:
+    """A ValueError naming the first flag of ``defaults`` given another value."""
+    for name, default in defaults.items():
+        if getattr(args, name) != default:
+            flag = "--" + name.replace("_", "-")
+            raise ValueError(f"{flag} does not apply to {what} (the file's [simulation], "
+                             "[trajectory] and [guidance] set the mission)")  # fmt: skip
+
+
 def path_sweep_command(args: argparse.Namespace, file: dict, spec) -> int:
     """Run the path-following sweep of ``file``; print its table or JSON.
 
@@ -25,11 +34,7 @@ def path_sweep_command(args: argparse.Namespace, file: dict, spec) -> int:
     from usvjax.path_sweep import PathSweepConfig, print_path_table, run_path_sweep
     from usvjax.runfiles import dumps
 
-    for name, default in _FILE_SET.items():
-        if getattr(args, name) != default:
-            flag = "--" + name.replace("_", "-")
-            raise ValueError(f"{flag} does not apply to a path-following scenario (its "
-                             "[simulation], [trajectory] and [guidance] set them)")  # fmt: skip
+    _refuse_given(args, _FILE_SET, "a path-following sweep")
     if args.coordinator:
         raise ValueError("--coordinator: a path-following sweep runs in one process")
     cfg = PathSweepConfig(file=file, n=args.n, variation=spec, seed=args.seed,
@@ -61,11 +66,7 @@ def path_tune_command(args: argparse.Namespace, file: dict, spec) -> int:
     from tuning.path_tune import tune_guidance
     from usvjax.runfiles import dumps
 
-    for name, default in _TUNE_FILE_SET.items():
-        if getattr(args, name) != default:
-            flag = "--" + name.replace("_", "-")
-            raise ValueError(f"{flag} does not apply to tuning a guidance law (the file's "
-                             "[simulation] and [trajectory] set the mission)")  # fmt: skip
+    _refuse_given(args, _TUNE_FILE_SET, "tuning a guidance law")
     if args.method != "adam":
         raise ValueError(f"--method {args.method}: a guidance law is tuned by adam only")
     kind = None if args.controller.upper() == "C4" else args.controller.lower()

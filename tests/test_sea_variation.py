@@ -11,7 +11,7 @@ import pytest
 
 import usvjax
 from tuning.loss import Scenario, draw_batch, make_loss
-from tuning.optimise import AdamConfig, adam_tune
+from tuning.optimise import AdamConfig, _jitted_value_and_grad, adam_tune
 from tuning.space import GainSpace
 from usvjax.cli import main
 from usvjax.gainfile import resolve_gains
@@ -238,6 +238,15 @@ def test_robust_tuning_over_sea_states_lowers_the_loss():
     assert batch.dist.waves is not None and batch.dist.noise is not None
     space = GainSpace.create("C2")
     loss_fn, _ = make_loss(space, scenario, batch)
+    # the gradient through waves (frequencies shared by the batch), current and noise
+    vg = _jitted_value_and_grad(loss_fn)  # the very program adam_tune runs below
+    theta = space.initial() + 0.05 * jnp.cos(jnp.arange(space.size))
+    grad = np.asarray(vg(theta)[1])
+    for name in ("Kp[x]", "Kd[psi]"):
+        i, h = space.labels().index(name), 1e-5
+        e = jnp.zeros_like(theta).at[i].set(h)
+        fd = (float(vg(theta + e)[0][0]) - float(vg(theta - e)[0][0])) / (2 * h)
+        np.testing.assert_allclose(grad[i], fd, rtol=1e-4, err_msg=name)
     hist = adam_tune(loss_fn, space.initial(), AdamConfig(iters=4, lr=0.05), 4, progress=False)
     assert hist.best_loss[-1] < hist.loss[0] and hist.rejected == 0
 

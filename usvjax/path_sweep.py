@@ -17,6 +17,7 @@ behave as a tracking sweep's (``sweep_store``: resumable, nothing stale adopted)
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -34,6 +35,8 @@ from usvjax.current import current_velocity
 from usvjax.path_following import follow_path, path_of
 from usvjax.runfiles import atomic_write, check_manifest, dumps, prepare_output_folder, write_json
 from usvjax.scenario import parse_scenario
+from usvjax.sweep import default_chunk
+from usvjax.sweep_summary import stats
 from usvjax.validation import dtype_name, integer
 from usvjax.validation import seed as check_seed
 from usvjax.variation import VariationSpec, sample
@@ -91,14 +94,13 @@ class PathSweepConfig:
         return replace(self, n=n, chunk=chunk)
 
     def manifest(self) -> dict:
+        """The recorded configuration: the fields, dtype and version."""
         d = asdict(self) | {"what": "path-following sweep", "dtype": dtype_name(),
                             "usvjax_version": __version__}  # fmt: skip
-        import json
-
         return json.loads(dumps(d))
 
 
-def _record_fields(cfg: PathSweepConfig, kinds) -> list[str]:
+def _record_fields(kinds) -> list[str]:
     fields = ["index", "eta0", "current"] + [f"plant.{n}" for n in VesselParams._fields]
     fields += ["dist.ds_scale"]
     return fields + [f"{k}.{f}" for k in kinds for f in PATH_FIELDS]
@@ -149,11 +151,11 @@ def run_path_sweep(
     """
     cfg = cfg.validate()
     if cfg.chunk is None:
-        cfg = replace(cfg, chunk=max(1, min(1024, -(-cfg.n // jax.device_count()))))
+        cfg = replace(cfg, chunk=default_chunk(cfg.n, jax.device_count()))
     out = Path(out)
     runs, draw, n_steps = _program(cfg)
     kinds = list(runs)
-    fields = _record_fields(cfg, kinds)
+    fields = _record_fields(kinds)
     n_chunks = math.ceil(cfg.n / cfg.chunk)
 
     def rows_of(c):
@@ -203,22 +205,13 @@ def run_path_sweep(
     return summary
 
 
-def _stats(values: np.ndarray) -> dict:
-    ok = values[np.isfinite(values)]
-    if ok.size == 0:
-        return {k: None for k in ("mean", "p50", "p90", "max")}
-    p50, p90 = np.percentile(ok, [50, 90])
-    return {"mean": float(ok.mean()), "p50": float(p50), "p90": float(p90),
-            "max": float(ok.max())}  # fmt: skip
-
-
 def _summarise(cfg: PathSweepConfig, kinds, results: dict) -> dict:
     summary = {"config": cfg.manifest(), "guidance": {}}
     for kind in kinds:
         div = results[f"{kind}.diverged"].astype(bool)
         entry = {"n": int(div.size), "n_diverged": int(div.sum())}
         for f in _CROSS:
-            entry[f] = _stats(results[f"{kind}.{f}"])
+            entry[f] = stats(results[f"{kind}.{f}"])
         summary["guidance"][kind] = entry
     return summary
 

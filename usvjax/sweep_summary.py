@@ -12,7 +12,7 @@ from usvjax.metrics import AXES
 from usvjax.variation import PERTURBED_FIELDS
 from usvjax.vessel import VesselParams
 
-__all__ = ["summarise", "sampled_factors", "by_sea_state", "sensitivity", "ranking_check",
+__all__ = ["summarise", "stats", "sampled_factors", "by_sea_state", "sensitivity", "ranking_check",
            "print_table", "DIST_FIELDS"]  # fmt: skip
 
 DIST_FIELDS = ("dm_scale", "ds_scale")
@@ -21,7 +21,12 @@ DIST_FIELDS = ("dm_scale", "ds_scale")
 # ------------------------------------------------------------------------------ summary
 
 
-def _stats(values: np.ndarray) -> dict:
+def stats(values: np.ndarray) -> dict:
+    """mean, std, p50, p90, p99 and max of the finite ``values`` (None for each if none).
+
+    Args:
+        values: a 1-D array.
+    """
     ok = values[np.isfinite(values)]
     if ok.size == 0:
         return {k: None for k in ("mean", "std", "p50", "p90", "p99", "max")}
@@ -120,7 +125,7 @@ def summarise(cfg, results: dict) -> dict:
         entry: dict = {"n": int(miac.shape[0]), "n_diverged": int(diverged.sum())}
         ok = ~diverged
         for j, a in enumerate(AXES):
-            entry[a] = _stats(miac[:, j])
+            entry[a] = stats(miac[:, j])
             corr = (
                 {p: _spearman(v[ok], miac[ok, j]) for p, v in factors.items()}
                 if ok.sum() > 2
@@ -131,7 +136,7 @@ def summarise(cfg, results: dict) -> dict:
                 entry[a]["most_influential"] = {"parameter": best, "spearman": corr[best]}
                 entry[a]["spearman"] = corr
         for key in ("mean_abs_tau", "saturated_fraction"):
-            entry[key] = {a: _stats(results[f"{name}.{key}"][:, j]) for j, a in enumerate(AXES)}
+            entry[key] = {a: stats(results[f"{name}.{key}"][:, j]) for j, a in enumerate(AXES)}
         summary["controllers"][name] = entry
     seas = by_sea_state(cfg, results)
     if seas is not None:

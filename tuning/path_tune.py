@@ -30,6 +30,7 @@ import usvjax
 from tuning.optimise import AdamConfig, adam_tune
 from usvjax.current import current_velocity
 from usvjax.path_following import follow_path, path_of
+from usvjax.path_sweep import check_path_variation
 from usvjax.runfiles import check_manifest, dumps, prepare_output_folder, write_json
 from usvjax.scenario import parse_scenario
 from usvjax.validation import dtype_name, integer, real
@@ -102,7 +103,10 @@ def path_loss(file: dict, kind: str, batch, tuned: tuple[str, ...], effort_weigh
                                                            v_c, s.eta0)  # fmt: skip
 
     theta0 = jnp.log(jnp.asarray([float(getattr(spec, f)) for f in tuned]))
-    scale = jnp.mean(jax.jit(raw)(theta0), axis=0)
+    start = np.asarray(jax.jit(raw)(theta0))
+    if not np.all(np.isfinite(start)):
+        raise ValueError(f"the {kind} law's starting values diverge on part of the batch")
+    scale = jnp.asarray(np.mean(start, axis=0))
 
     def loss_fn(theta):
         parts = raw(theta) / scale
@@ -171,9 +175,7 @@ def tune_guidance(
     if kind == "los" and "kappa" in tuned:
         raise ValueError("kappa is ILOS's integral gain: plain LOS does not use it")
     variation = VariationSpec(0.2) if variation is None else variation
-    sea = variation.sea
-    if sea is not None and (sea.has_waves or sea.has_noise):
-        raise ValueError("--sea-states and sensor noise do not apply with [guidance]")
+    check_path_variation(variation, sc)
     batch = integer(batch, "batch", minimum=1, maximum=4096)
     heldout = integer(heldout, "heldout", minimum=1, maximum=4096)
     check_seed(seed)

@@ -42,7 +42,8 @@ from usvjax.validation import seed as check_seed
 from usvjax.variation import VariationSpec, sample
 from usvjax.vessel import VesselParams
 
-__all__ = ["PathSweepConfig", "run_path_sweep", "PATH_FIELDS", "print_path_table"]
+__all__ = ["PathSweepConfig", "run_path_sweep", "PATH_FIELDS", "print_path_table",
+           "check_path_variation"]  # fmt: skip
 
 PATH_FIELDS = ("mean_abs_cross_track", "max_abs_cross_track", "final_abs_cross_track",
                "mean_abs_tau", "diverged", "t_diverged")  # fmt: skip
@@ -74,20 +75,7 @@ class PathSweepConfig:
         sc = parse_scenario(self.file)
         n = integer(self.n, "n (number of samples)", minimum=1, maximum=10**9)
         check_seed(self.seed)
-        if not isinstance(self.variation, VariationSpec):
-            raise ValueError("variation must be a VariationSpec")
-        sea = self.variation.sea
-        if sea is not None and (sea.has_waves or sea.has_noise):
-            raise ValueError("--sea-states and sensor noise do not apply with [guidance] "
-                             "(path following models the current only)")  # fmt: skip
-        if sea is not None and sea.has_current and sc.current[0] > 0:
-            raise ValueError("both the file's [environment.current] and --current set the "
-                             "current; give one")  # fmt: skip
-        if self.variation.nonlinear_damping:
-            raise ValueError("--nonlinear-damping does not apply with [guidance]")
-        if any(self.variation.eta_dot0_offset):
-            raise ValueError("eta_dot0_offset does not apply with [guidance] (a run starts "
-                             "at the guidance speed)")  # fmt: skip
+        check_path_variation(self.variation, sc)
         chunk = self.chunk
         if chunk is not None:
             chunk = min(integer(chunk, "chunk", minimum=1, maximum=2**16), n)
@@ -98,6 +86,29 @@ class PathSweepConfig:
         d = asdict(self) | {"what": "path-following sweep", "dtype": dtype_name(),
                             "usvjax_version": __version__}  # fmt: skip
         return json.loads(dumps(d))
+
+
+def check_path_variation(variation: VariationSpec, sc) -> None:
+    """Refuse what the variation model may draw but path following does not model.
+
+    Args:
+        variation: the variation model.
+        sc: the parsed scenario (:func:`~usvjax.scenario.parse_scenario`).
+    """
+    if not isinstance(variation, VariationSpec):
+        raise ValueError("variation must be a VariationSpec")
+    sea = variation.sea
+    if sea is not None and (sea.has_waves or sea.has_noise):
+        raise ValueError("--sea-states and sensor noise do not apply with [guidance] "
+                         "(path following models the current only)")  # fmt: skip
+    if sea is not None and sea.has_current and sc.current[0] > 0:
+        raise ValueError("both the file's [environment.current] and --current set the "
+                         "current; give one")  # fmt: skip
+    if variation.nonlinear_damping:
+        raise ValueError("--nonlinear-damping does not apply with [guidance]")
+    if any(variation.eta_dot0_offset):
+        raise ValueError("eta_dot0_offset does not apply with [guidance] (a run starts "
+                         "at the guidance speed)")  # fmt: skip
 
 
 def _record_fields(kinds) -> list[str]:

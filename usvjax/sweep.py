@@ -238,7 +238,8 @@ def _runner(rollout, mesh: Mesh, block_size: int | None, dist_axes=0):
 
 
 def _build(cfg: SweepConfig, mesh: Mesh):
-    """Jitted sampler and per-controller batched rollouts, sharded over ``mesh``."""
+    """The jitted sampler and each controller's (rollout, gains, steps); the chunk
+    programs (:func:`_runner`) are built per disturbance layout in :func:`run_sweep`."""
     where = cfg.setting()
     nominal = where.nominal
     eta0, eta_dot0 = jnp.asarray(where.eta0, float), jnp.asarray(where.eta_dot0, float)

@@ -3,10 +3,12 @@
 Tests compare numbers in float64 (the library never flips this flag). Many tests build
 the same rollout afresh (a new Python function each time), which ``jax.jit`` compiles
 again; JAX's persistent compilation cache makes each distinct program compile once per
-run, shared by both xdist workers and, in CI, by the fast and the slow set. Results do
-not depend on it: ``tests/test_compile_cache.py`` runs one program with and without it.
-The cache lives in ``USVJAX_TEST_JAX_CACHE`` (``.ci/run`` points it at a fresh folder),
-else in ``.pytest_cache/jax`` of the checkout.
+run, shared by both xdist workers, by the processes the tests start (the CLI, the
+benchmarks, the notebooks' kernels: JAX reads the same settings from the environment) and,
+in CI, by the fast and the slow set. Results do not depend on it:
+``tests/test_compile_cache.py`` runs one program with and without it. The cache lives in
+``USVJAX_TEST_JAX_CACHE`` (``.ci/run`` points it at a fresh folder), else in
+``.pytest_cache/jax`` of the checkout.
 """
 
 import os
@@ -19,7 +21,12 @@ jax.config.update("jax_enable_x64", True)
 _cache = os.environ.get("USVJAX_TEST_JAX_CACHE") or str(
     Path(__file__).resolve().parent / ".pytest_cache" / "jax"
 )
-jax.config.update("jax_compilation_cache_dir", _cache)
-# every program, however quick to compile: the test suite compiles hundreds of them
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
-jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+_settings = {
+    "jax_compilation_cache_dir": _cache,
+    # every program, however quick to compile: the test suite compiles hundreds of them
+    "jax_persistent_cache_min_compile_time_secs": 0,
+    "jax_persistent_cache_min_entry_size_bytes": 0,
+}
+for _name, _value in _settings.items():
+    jax.config.update(_name, _value)
+    os.environ[_name.upper()] = str(_value)  # inherited by every child process

@@ -125,6 +125,7 @@ def test_smooth_clip_is_near_the_clip_and_passes_gradients_through_saturation():
     assert float(jax.grad(lambda t: smooth_clip(t, 10.0, width))(10.1)) > 0.3
 
 
+@pytest.mark.slow  # reverse mode through the saturation: ~19 s cold
 def test_gradient_through_smoothly_saturated_actuators_matches_differences():
     import jax
 

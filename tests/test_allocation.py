@@ -53,6 +53,7 @@ def test_in_the_loop_every_thrust_stays_inside_its_limit():
     np.testing.assert_allclose(delivered[free], tau[free], rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.slow  # reverse mode through the allocation: ~19 s cold
 def test_gradient_through_the_smoothed_allocation_matches_differences():
     traj = usvjax.get_trajectory("SET1")
     run = usvjax.make_rollout(usvjax.PID, traj, dt=2e-3, t_final=1.0)

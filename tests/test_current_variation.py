@@ -68,6 +68,7 @@ def test_a_ship_at_rest_in_the_water_drifts_with_the_varying_current():
     assert np.ptp(np.hypot(*np.asarray(h.eta_dot)[:, :2].T)) > 0.01
 
 
+@pytest.mark.slow  # reverse mode through the varying current: ~13 s cold
 def test_gradient_through_the_varying_current_matches_differences():
     v = gauss_markov_current(SIGMA, TAU, 1.2, seed=2)
     dist = usvjax.disturbance(current=(0.1, 1.2), current_variation=v)

@@ -66,6 +66,7 @@ def test_the_controller_sees_the_state_d_samples_ago(d):
     assert not np.allclose(tau[k], -20.0 * (e[k] + e_dot[k]), rtol=1e-6)
 
 
+@pytest.mark.slow  # reverse mode through the delay line: ~21 s cold
 def test_a_longer_delay_tracks_worse_and_the_gradient_flows():
     traj = usvjax.get_trajectory("SET1")
     plant = usvjax.cybership2()

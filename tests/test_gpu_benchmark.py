@@ -1,12 +1,10 @@
 """benchmarks/gpu.py runs anywhere: on the CPU with a small batch it writes its JSON."""
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-import jax
 import pytest
 
 SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "gpu.py"
@@ -15,13 +13,11 @@ SCRIPT = Path(__file__).resolve().parent.parent / "benchmarks" / "gpu.py"
 @pytest.mark.slow
 def test_gpu_benchmark_runs_on_the_cpu_with_a_small_batch(tmp_path):
     out = tmp_path / "bench.json"
-    # the test run's compilation cache (conftest.py), shared with the child processes
-    env = dict(os.environ, JAX_COMPILATION_CACHE_DIR=jax.config.jax_compilation_cache_dir or "")
     args = ["--out", str(out), "--batches", "8", "--steps", "50", "--grad-batch", "4",
             "--sweep-n", "8"]  # fmt: skip
     proc = subprocess.run(
-        [sys.executable, str(SCRIPT), *args], capture_output=True, text=True, env=env
-    )
+        [sys.executable, str(SCRIPT), *args], capture_output=True, text=True
+    )  # the child shares the test run's compilation cache (conftest.py)
     assert proc.returncode == 0, proc.stderr[-3000:]
     report = json.loads(out.read_text())
     assert {(r["controller"], r["dtype"]) for r in report["rows"]} == {

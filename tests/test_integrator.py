@@ -30,6 +30,7 @@ def _assert_converged(ctrl, traj):
     assert np.all(rel < 1e-3), rel
 
 
+@pytest.mark.slow  # dt convergence, C4 at two step sizes: ~22 s cold
 def test_miac_converged_at_default_dt_c4_set1():
     _assert_converged("C4", "SET1")
 

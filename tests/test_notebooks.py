@@ -7,6 +7,16 @@ from pathlib import Path
 import pytest
 
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
+# Notebook 06 runs the small network study and fit of tests/test_rbf_study.py: one xdist
+# group runs them on one worker, one after the other, so the later ones read the compiled
+# programs from the run's cache (conftest.py) instead of compiling them at the same time.
+_GROUPS = {"06_does_the_network_help": "rbf_study"}
+
+
+def _executed(path):
+    group = _GROUPS.get(path.stem)
+    marks = [pytest.mark.xdist_group(group)] if group else []
+    return pytest.param(path, marks=marks, id=path.stem)
 
 
 def test_six_notebooks_exist():
@@ -31,7 +41,7 @@ def test_stored_clean_and_public(path):
 
 
 @pytest.mark.slow  # ~80 s each, mostly compilation; CI runs the slow set
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", [_executed(p) for p in NOTEBOOKS])
 def test_notebook_executes(path, tmp_path, monkeypatch):
     nbformat = pytest.importorskip("nbformat")
     nbclient = pytest.importorskip("nbclient")

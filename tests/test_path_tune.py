@@ -19,6 +19,7 @@ FILE = tomllib.loads(MISSION)
 TUNED = ("lookahead", "kappa", "wn")
 
 
+@pytest.mark.slow  # reverse mode through path following: ~17 s cold
 def test_gradient_matches_central_differences():
     batch = draw_vessels(FILE, VariationSpec(0.1), 0, 2)
     loss_fn, theta0 = path_loss(FILE, "ilos", batch, TUNED, effort_weight=0.5)
@@ -35,6 +36,7 @@ def test_gradient_matches_central_differences():
         np.testing.assert_allclose(float(grad[i]), fd, rtol=1e-3, err_msg=name)
 
 
+@pytest.mark.slow  # end-to-end guidance tuning: ~16 s cold
 def test_tuning_lowers_the_loss_and_writes_a_guidance_table(tmp_path):
     kwargs = dict(kind="ilos", tuned=TUNED, variation=VariationSpec(0.1), iters=4, batch=2,
                   heldout=2, progress=False)  # fmt: skip

@@ -113,6 +113,7 @@ SMALL = Scenario(
 )  # fmt: skip
 
 
+@pytest.mark.slow  # reverse mode through C4's network: ~85 s cold
 def test_loss_gradient_through_the_network_matches_differences():
     """Gradients with respect to centres, width and delta (scaled map, where h is O(1))."""
     base = usvjax.smc_gains(input_map="scaled", width=3.0, n_nodes=2)

@@ -137,6 +137,7 @@ def test_bad_fit_config_exits_2(tmp_path, capsys):
 
 
 @pytest.mark.slow  # ~3 min: three tuning runs and two evaluations compile
+@pytest.mark.xdist_group("rbf_study")  # notebook 06 runs the same (tests/test_notebooks.py)
 def test_small_study_end_to_end(tmp_path, capsys):
     out = tmp_path / "study"
     assert rbf_study.main(["--small", "--out", str(out), "--json"]) == 0
@@ -156,6 +157,7 @@ def test_small_study_end_to_end(tmp_path, capsys):
 
 
 @pytest.mark.slow  # ~90 s: one program of four rollouts and their Jacobian
+@pytest.mark.xdist_group("rbf_study")
 def test_small_fit_end_to_end(tmp_path, capsys):
     assert table2_fit.main(["--small", "--out", str(tmp_path), "--json"]) == 0
     fit = json.loads(capsys.readouterr().out)

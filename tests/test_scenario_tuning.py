@@ -65,6 +65,7 @@ def waypoint_loss():
     return space, loss_fn
 
 
+@pytest.mark.slow  # reverse mode through split SET2-like steps: ~35 s cold
 def test_gradient_through_split_steps_matches_central_differences(waypoint_loss):
     from tuning.optimise import _jitted_value_and_grad
 
@@ -80,6 +81,7 @@ def test_gradient_through_split_steps_matches_central_differences(waypoint_loss)
         np.testing.assert_allclose(grad[i], fd, rtol=1e-4, err_msg=name)
 
 
+@pytest.mark.slow  # end-to-end tuning, the gradient test's program: ~40 s cold
 def test_tuning_c2_on_a_waypoint_mission_lowers_the_loss(waypoint_loss):
     space, loss_fn = waypoint_loss
     hist = adam_tune(loss_fn, space.initial(), AdamConfig(iters=4, lr=0.05), 2, progress=False)

@@ -118,6 +118,7 @@ def jax_take(tree, rows):
     return jax.tree_util.tree_map(lambda x: np.asarray(x)[np.asarray(rows)], tree)
 
 
+@pytest.mark.slow  # six rollout programs: ~30 s cold
 def test_silent_sensors_change_no_bit_and_a_calm_sea_only_the_last():
     """Noise at level 0 enters the loop as exact zeros: the same MIAC, bit for bit, as
     no noise. H_s = 0 waves add exact zeros too, but the longer expression lets XLA
@@ -173,6 +174,7 @@ LIMITED = {
 }
 
 
+@pytest.mark.slow  # an end-to-end sweep at sea: ~23 s cold
 def test_a_sweep_over_sea_states_reports_each_with_its_saturation(tmp_path):
     sea = SeaVariation(sea_states=[(0.0, 1.0), (0.15, 1.5)], current_speed=[0.0, 0.05])
     cfg = SweepConfig(n=6, variation=VariationSpec(0.05, sea=sea), file=LIMITED)
@@ -229,6 +231,7 @@ def test_an_environment_table_in_a_sweep_points_to_the_flags():
         SweepConfig(n=2, file=file).validate()
 
 
+@pytest.mark.slow  # end-to-end tuning at sea: ~35 s cold
 def test_robust_tuning_over_sea_states_lowers_the_loss():
     sea = SeaVariation(sea_states=[(0.05, 1.2), (0.1, 1.5)], current_speed=[0.0, 0.05],
                        eta_std=0.001, noise_level=[0.0, 1.0])  # fmt: skip
@@ -251,6 +254,7 @@ def test_robust_tuning_over_sea_states_lowers_the_loss():
     assert hist.best_loss[-1] < hist.loss[0] and hist.rejected == 0
 
 
+@pytest.mark.slow  # two batched programs at sea: ~22 s cold
 def test_shared_wave_frequencies_change_no_number():
     """The sweep's and the tuning loss's batches pass the frequencies once
     (usvjax.batching.shared_wave_frequencies): the same MIAC as every member's own copy,

@@ -62,6 +62,7 @@ def test_a_fast_thruster_approaches_the_instant_one():
     assert np.all(d_fast < 0.05) and np.all(d_slow > d_fast)
 
 
+@pytest.mark.slow  # reverse mode through the thruster lag: ~18 s cold
 def test_gradient_through_the_lag_matches_differences():
     traj = usvjax.get_trajectory("SET1")
     rollout = usvjax.make_rollout(usvjax.PID, traj, dt=2e-3, t_final=1.0)

@@ -57,6 +57,7 @@ def test_force_is_froude_krylov_along_the_wave_direction():
     np.testing.assert_allclose(f[:, 2], 0.0)
 
 
+@pytest.mark.slow  # reverse mode through the waves: ~21 s cold
 def test_rollout_with_waves_batches_and_its_gradient_matches_differences():
     rollout = usvjax.make_rollout("C2", "SET1", dt=2e-3, t_final=2.0)
     gains, plant = usvjax.pid_gains(), usvjax.cybership2()

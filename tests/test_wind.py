@@ -85,6 +85,7 @@ def test_still_air_drags_the_moving_hull_in_the_loop():
                                / math.sqrt(2), rtol=1e-6)  # fmt: skip
 
 
+@pytest.mark.slow  # reverse mode through the wind: ~18 s cold
 def test_gradient_through_the_wind_matches_differences():
     traj = usvjax.get_trajectory("SET1")
     rollout = usvjax.make_rollout(usvjax.PID, traj, dt=2e-3, t_final=1.0)

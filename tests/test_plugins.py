@@ -127,11 +127,8 @@ def test_pd_plugin_installed_by_pip_is_found_by_its_entry_point(tmp_path):
         "tune": ["tune", "--controller", "PD", "--iters", "2", "--batch", "2", "--heldout", "2",
                  "--t-final", "1", "--no-figures"],
     }  # fmt: skip
-    import jax
-
-    # the test run's compilation cache (conftest.py), shared with the CLI processes
-    cache = {"JAX_COMPILATION_CACHE_DIR": jax.config.jax_compilation_cache_dir or ""}
-    env = dict(os.environ, PYTHONPATH=str(target), **cache)
+    # the CLI processes share the test run's compilation cache (conftest.py)
+    env = dict(os.environ, PYTHONPATH=str(target))
     for name, args in runs.items():
         out = tmp_path / name
         proc = subprocess.run(

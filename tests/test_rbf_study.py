@@ -71,11 +71,36 @@ def test_study_cli_refuses_before_any_work(tmp_path, capsys):
     assert rbf_study.main(["--out", str(out), "--iters", "0"]) == 2
     assert "iters" in capsys.readouterr().err and not out.exists()
     out.mkdir()
-    (out / "study_config.json").write_text(json.dumps({"study": "rbf", **SMALL.to_dict()}))
+    recorded = {"study": "rbf", **SMALL.to_dict(), "dtype": "float64"}
+    (out / "study_config.json").write_text(json.dumps(recorded))
     assert rbf_study.main(["--out", str(out), "--iters", "4"]) == 2  # another configuration
     assert "iters" in capsys.readouterr().err and sorted(p.name for p in out.iterdir()) == [
         "study_config.json"
     ]
+    # the same study run in float32: its numbers are not these
+    (out / "study_config.json").write_text(json.dumps(recorded | {"dtype": "float32"}))
+    assert rbf_study.main(["--out", str(out), "--small"]) == 2
+    assert "dtype" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["study_config.json"]
+
+
+@pytest.mark.parametrize("module", ["rbf_study", "table2_fit"])
+def test_the_command_lines_run_in_float64(tmp_path, module):
+    """Like ``usvjax``'s CLI, the study and the fit switch float64 on (a fresh process
+    without ``JAX_ENABLE_X64``; an output path that is a file stops each before any work)."""
+    import os
+    import subprocess
+    import sys
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    code = (f"import sys, jax; from tuning import {module}; "
+            f"rc = {module}.main(['--out', sys.argv[1], '--small']); "
+            "print(rc, jax.config.jax_enable_x64)")  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k != "JAX_ENABLE_X64"}
+    proc = subprocess.run([sys.executable, "-c", code, str(blocker)], capture_output=True,
+                          text=True, env=env, check=True)  # fmt: skip
+    assert proc.stdout.split() == ["2", "True"], proc.stdout + proc.stderr
 
 
 def test_levenberg_marquardt_fits_an_exponential_in_the_box():

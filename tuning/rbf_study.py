@@ -26,6 +26,7 @@ import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+import jax
 import numpy as np
 
 from tuning.loss import Scenario, batch_metrics, draw_batch
@@ -34,7 +35,7 @@ from tuning.space import GainSpace
 from usvjax.controllers.rbf import INPUT_MAPS
 from usvjax.gainfile import resolve_gains
 from usvjax.runfiles import check_manifest, dumps, prepare_output_folder, write_json
-from usvjax.validation import integer, real
+from usvjax.validation import dtype_name, integer, real
 from usvjax.validation import seed as check_seed
 from usvjax.variation import VariationSpec
 
@@ -188,7 +189,7 @@ def run_study(cfg: StudyConfig = StudyConfig(), out=None) -> dict:
         ``{"config", "conditions": [{trajectory, condition, mode, variants, ratios}], ...}``.
     """
     cfg = cfg.validate()
-    manifest = {"study": "rbf", **cfg.to_dict()}
+    manifest = {"study": "rbf", **cfg.to_dict(), "dtype": dtype_name()}
     manifest = {k: list(v) if isinstance(v, tuple) else v for k, v in manifest.items()}
     if out is not None:
         out = prepare_output_folder(out)
@@ -280,6 +281,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--heldout", type=int, default=None, help="held-out vessels")
     parser.add_argument("--json", action="store_true", help="print study.json to stdout")
     args = parser.parse_args(argv)
+    # C4/C3 ratios of ~1e-4 m errors: float64, as usvjax's CLI runs
+    jax.config.update("jax_enable_x64", True)
     cfg = SMALL if args.small else StudyConfig()
     if args.iters is not None:
         cfg = replace(cfg, iters=args.iters)

@@ -48,7 +48,7 @@ from usvjax.runfiles import check_manifest, dumps, prepare_output_folder, write_
 from usvjax.sensors import SensorNoise
 from usvjax.simulation import initial_state
 from usvjax.trajectories import get_trajectory
-from usvjax.validation import integer, real
+from usvjax.validation import dtype_name, integer, real
 from usvjax.vessel import make_vessel
 
 __all__ = ["CONTINUOUS", "DISCRETE", "FitConfig", "SMALL", "fit_table2", "main"]
@@ -205,6 +205,7 @@ def fit_table2(cfg: FitConfig = FitConfig(), progress: bool = True, out=None) ->
     hi = np.log([CONTINUOUS[n][2] for n in names])
     t0 = time.perf_counter()
     config = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(cfg).items()}
+    config["dtype"] = dtype_name()  # a cached candidate of another dtype is not adopted
     done = None if out is None else _candidate_folder(out, config)
     candidates = []
     combos = list(itertools.product(cfg.samplings, cfg.observer_starts, cfg.presets))
@@ -319,6 +320,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--small", action="store_true", help="the few-second fit (SMALL)")
     parser.add_argument("--json", action="store_true", help="print fit.json to stdout")
     args = parser.parse_args(argv)
+    # the fit compares sliding-mode errors of ~1e-4 m: float64, as usvjax's CLI runs
+    jax.config.update("jax_enable_x64", True)
     try:
         cfg = (SMALL if args.small else FitConfig()).validate()
         out = prepare_output_folder(args.out)

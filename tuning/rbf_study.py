@@ -276,7 +276,9 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m tuning.rbf_study", description=__doc__.split("\n")[0]
     )
     parser.add_argument("--out", required=True, help="the study folder (resumable)")
-    parser.add_argument("--small", action="store_true", help="the few-second study (SMALL)")
+    parser.add_argument(
+        "--small", action="store_true", help="the small study (SMALL), about 2 minutes"
+    )
     parser.add_argument("--iters", type=int, default=None, help="Adam iterations per tuning")
     parser.add_argument("--heldout", type=int, default=None, help="held-out vessels")
     parser.add_argument("--json", action="store_true", help="print study.json to stdout")

@@ -317,7 +317,9 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m tuning.table2_fit", description=__doc__.split("\n")[0]
     )
     parser.add_argument("--out", required=True, help="folder for fit.json")
-    parser.add_argument("--small", action="store_true", help="the few-second fit (SMALL)")
+    parser.add_argument(
+        "--small", action="store_true", help="the small fit (SMALL), about 1 minute"
+    )
     parser.add_argument("--json", action="store_true", help="print fit.json to stdout")
     args = parser.parse_args(argv)
     # the fit compares sliding-mode errors of ~1e-4 m: float64, as usvjax's CLI runs

@@ -40,7 +40,7 @@ def test_stored_clean_and_public(path):
     assert nb["cells"][0]["cell_type"] == "markdown"  # opens with what it shows
 
 
-@pytest.mark.slow  # ~80 s each, mostly compilation; CI runs the slow set
+@pytest.mark.slow  # 40-190 s each, mostly compilation; CI runs the slow set
 @pytest.mark.parametrize("path", [_executed(p) for p in NOTEBOOKS])
 def test_notebook_executes(path, tmp_path, monkeypatch):
     nbformat = pytest.importorskip("nbformat")

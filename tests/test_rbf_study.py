@@ -161,7 +161,7 @@ def test_bad_fit_config_exits_2(tmp_path, capsys):
     assert err.value.code == 2 and not (tmp_path / "f").exists()
 
 
-@pytest.mark.slow  # ~3 min: three tuning runs and two evaluations compile
+@pytest.mark.slow  # ~2 min cold: three tuning runs and two evaluations compile
 @pytest.mark.xdist_group("rbf_study")  # notebook 06 runs the same (tests/test_notebooks.py)
 def test_small_study_end_to_end(tmp_path, capsys):
     out = tmp_path / "study"
@@ -181,7 +181,7 @@ def test_small_study_end_to_end(tmp_path, capsys):
             assert np.all(np.abs(approx - r["mean"]) <= 3 * np.array(r["std"]) + 1e-3)
 
 
-@pytest.mark.slow  # ~90 s: one program of four rollouts and their Jacobian
+@pytest.mark.slow  # ~1 min cold: one program of four rollouts and their Jacobian
 @pytest.mark.xdist_group("rbf_study")
 def test_small_fit_end_to_end(tmp_path, capsys):
     assert table2_fit.main(["--small", "--out", str(tmp_path), "--json"]) == 0

@@ -123,6 +123,7 @@ def test_function_trajectory_and_missing_file(tmp_path, capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("reproduce")  # one worker: the float64 reproduce compiles once
 def test_set1_scenario_reproduces_reproduce_exactly(tmp_path, capsys):
     args = ["--no-figures", "--json"]
     assert (

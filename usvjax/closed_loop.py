@@ -36,7 +36,7 @@ import jax.numpy as jnp
 
 from usvjax.actuators import actuator_rate
 from usvjax.allocation import allocated_force
-from usvjax.backend.context import GENERIC, PLAIN, StepContext
+from usvjax.backend.context import GENERIC, PLAIN, StepContext, loops_stages
 from usvjax.controllers.base import Controller
 from usvjax.current import current_at
 from usvjax.disturbances import (
@@ -177,6 +177,11 @@ class ClosedLoop(NamedTuple):
         if self.noise_now is None:
             return e, e_dot
         return e + self.noise_now[0], e_dot + self.noise_now[1]
+
+    @property
+    def loops_stages(self) -> bool:
+        """Whether RK4 evaluates its stages in a loop (:func:`usvjax.backend.loops_stages`)."""
+        return loops_stages(self.devices)
 
     def context(self, t) -> StepContext:
         """The context of an evaluation at time ``t``."""

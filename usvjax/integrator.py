@@ -14,33 +14,62 @@ import jax.numpy as jnp
 __all__ = ["rk4_step", "rk4_step_with_breaks"]
 
 
-def rk4_step(f, t, y, dt):
+#: RK4's Butcher tableau: the stage times c_i and the weights b_i (times 6).
+_C = (0.0, 0.5, 0.5, 1.0)
+_B6 = (1.0, 2.0, 2.0, 1.0)
+
+
+def rk4_step(f, t, y, dt, loop_stages: bool = False):
     """One classical RK4 step of ``dy/dt = f(t, y)[0]``.
+
+    ``k_i = f(t + c_i dt, y + a_i dt k_{i-1})`` with ``c = a = (0, 1/2, 1/2, 1)`` and
+    ``y_next = y + dt/6 (k1 + 2 k2 + 2 k3 + k4)``.
 
     Args:
         f: the right-hand side ``f(t, y) -> (dy/dt, aux)``; ``dy/dt`` has ``y``'s structure.
         t: the step's start time.
         y: the state pytree at ``t``.
         dt: the step.
+        loop_stages: evaluate the four stages as a ``lax.scan`` over one copy of ``f``
+            instead of four inlined copies (the same arithmetic; a performance device,
+            chosen by :func:`usvjax.backend.loops_stages`).
 
     Returns:
         ``(y at t + dt, aux of f at (t, y))``.
     """
-    k1, aux = f(t, y)
+    tree_map = jax.tree_util.tree_map
+    if not loop_stages:
+        k1, aux = f(t, y)
+        acc = k1
+        k = k1
+        for c, b6 in zip(_C[1:], _B6[1:], strict=True):
+            k, _ = f(t + c * dt, tree_map(lambda y0, kk, h=c * dt: y0 + h * kk, y, k))
+            acc = tree_map(lambda a, kk, w=b6: a + w * kk, acc, k)
+        return tree_map(lambda y0, a: y0 + (dt / 6.0) * a, y, acc), aux
 
-    def stage(y0, k, c):
-        return jax.tree_util.tree_map(lambda a, b: a + c * b, y0, k)
+    dtype = jnp.result_type(t, float)
+    c, b6 = jnp.asarray(_C, dtype), jnp.asarray(_B6, dtype)
+    c_next = jnp.asarray(_C[1:] + (0.0,), dtype)
+    _, aux_shape = jax.eval_shape(f, t, y)
+    aux0 = tree_map(lambda s: jnp.zeros(s.shape, s.dtype), aux_shape)
 
-    k2, _ = f(t + 0.5 * dt, stage(y, k1, 0.5 * dt))
-    k3, _ = f(t + 0.5 * dt, stage(y, k2, 0.5 * dt))
-    k4, _ = f(t + dt, stage(y, k3, dt))
-    y_next = jax.tree_util.tree_map(
-        lambda y0, a, b, c, d: y0 + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + d), y, k1, k2, k3, k4
-    )
-    return y_next, aux
+    def stage(carry, i):
+        y_i, acc, aux = carry
+        k, aux_i = f(t + c[i] * dt, y_i)
+        first = i == 0
+        acc = tree_map(lambda a, kk: jnp.where(first, kk, a + b6[i] * kk), acc, k)
+        aux = tree_map(lambda a, a_i: jnp.where(first, a_i, a), aux, aux_i)
+        y_i = tree_map(lambda y0, kk: y0 + (c_next[i] * dt) * kk, y, k)
+        return (y_i, acc, aux), None
+
+    acc0 = tree_map(jnp.zeros_like, y)
+    (_, acc, aux), _ = jax.lax.scan(stage, (y, acc0, aux0), jnp.arange(4))
+    return tree_map(lambda y0, a: y0 + (dt / 6.0) * a, y, acc), aux
 
 
-def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
+def rk4_step_with_breaks(
+    f, t, y, dt, breakpoints: tuple[float, ...] = (), loop_stages: bool = False
+):
     """RK4 step that splits at a breakpoint of the right-hand side inside (t, t + dt).
 
     SET2's reference changes its heading rate and acceleration at its joints, which fall
@@ -60,12 +89,13 @@ def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
         y: the state pytree at ``t``.
         dt: the step.
         breakpoints: the times where ``f`` jumps, sorted (static).
+        loop_stages: as in :func:`rk4_step`.
 
     Returns:
         ``(y at t + dt, aux of f at the step's start)``.
     """
     if not breakpoints:
-        return rk4_step(f, t, y, dt)
+        return rk4_step(f, t, y, dt, loop_stages)
     bps = jnp.asarray(breakpoints, dtype=jnp.result_type(t))
     inf = jnp.asarray(jnp.inf, bps.dtype)
     t0 = jnp.where(jnp.any(bps == t), jnp.nextafter(t, inf), t)
@@ -85,7 +115,7 @@ def rk4_step_with_breaks(f, t, y, dt, breakpoints: tuple[float, ...] = ()):
     def part(carry, i):
         def run(carry):
             y, aux = carry
-            y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i])
+            y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i], loop_stages)
             aux = jax.tree_util.tree_map(lambda a, b: jnp.where(i == 0, b, a), aux, aux_i)
             return y_next, aux
 

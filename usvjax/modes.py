@@ -71,7 +71,9 @@ class Continuous:
 
     def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
         t = k.astype(opts.dtype) * dt
-        y_next, out = rk4_step_with_breaks(loop.rhs, t, y, dt, loop.trajectory.breakpoints)
+        y_next, out = rk4_step_with_breaks(
+            loop.rhs, t, y, dt, loop.trajectory.breakpoints, loop.loops_stages
+        )
         acc = update_accumulator(acc, out.e, out.tau, opts.eps, loop.saturated(out.tau))
         return y_next, acc, out.e, t, t + dt, out
 
@@ -145,7 +147,7 @@ class Sampled:
             t = t_k + j.astype(opts.dtype) * dt
             plant_n, _ = rk4_step_with_breaks(
                 lambda tt, yy: loop.plant_rhs(tt, yy, out.tau), t, plant, dt,
-                loop.trajectory.breakpoints,
+                loop.trajectory.breakpoints, loop.loops_stages,
             )  # fmt: skip
             acc = update_accumulator(acc, plant[0], out.tau, opts.eps, saturated)
             return (plant_n, acc), None

@@ -7,7 +7,8 @@ readably; how they run fast lives here and only here:
   the heading, trig);
 - :mod:`usvjax.backend.fusion`: ``lax.cond`` fusion boundaries for XLA:CPU;
 - :mod:`usvjax.backend.trig`: float64 sin/cos as vectorisable polynomials;
-- :mod:`usvjax.backend.compile`: ``jit`` with the backend's compiler options.
+- :mod:`usvjax.backend.compile`: ``jit`` with the backend's compiler options;
+- :func:`loops_stages`: RK4's stages as a loop over one compiled right-hand side.
 
 The CPU devices apply only on XLA:CPU (:func:`devices_for`): on a GPU or TPU a rollout
 gets :data:`GENERIC`, the plain formulation (``jnp`` trig, no boundaries), and ``jit``
@@ -18,8 +19,16 @@ as their vector type (with frame-named accessors).
 """
 
 from usvjax.backend.compile import compiler_options, jit
-from usvjax.backend.context import GENERIC, PLAIN, GenericContext, StepContext, devices_for
+from usvjax.backend.context import (
+    GENERIC,
+    PLAIN,
+    GenericContext,
+    StepContext,
+    devices_for,
+    loops_stages,
+)  # fmt: skip
 
 __all__ = [
     "GENERIC", "PLAIN", "GenericContext", "StepContext", "compiler_options", "devices_for", "jit",
+    "loops_stages",
 ]  # fmt: skip

@@ -26,7 +26,7 @@ from usvjax.backend.fusion import materialize, materialize_cotangent
 from usvjax.backend.trig import sin_cos
 from usvjax.vessel import Heading
 
-__all__ = ["StepContext", "GenericContext", "PLAIN", "GENERIC", "devices_for"]
+__all__ = ["StepContext", "GenericContext", "PLAIN", "GENERIC", "devices_for", "loops_stages"]
 
 
 class StepContext:
@@ -115,3 +115,21 @@ def devices_for(backend: str | None = None) -> str:
     if not isinstance(backend, str):
         raise ValueError(f"backend must be a platform name, got {backend!r}")
     return "cpu" if backend.lower() == "cpu" else "generic"
+
+
+def loops_stages(devices: str) -> bool:
+    """Whether RK4's four stages run as a ``lax.scan`` over one copy of the right-hand
+    side (:func:`usvjax.integrator.rk4_step`) rather than four inlined copies.
+
+    On XLA:CPU the loop compiles in a third to a half of the time (the right-hand side
+    is compiled once, its reverse pass once) and runs as fast or faster: the inlined
+    copies gave XLA four times the fusion work and recomputation to get wrong
+    (``benchmarks/README.md``). Elsewhere (the plain formulation) the stages stay
+    inlined: on a GPU each trip of a loop is a host round trip.
+
+    Args:
+        devices: ``"cpu"`` or ``"generic"`` (:func:`devices_for`).
+    """
+    if devices not in ("cpu", "generic"):
+        raise ValueError(f"devices must be 'cpu' or 'generic', got {devices!r}")
+    return devices == "cpu"

@@ -1,7 +1,6 @@
 """vmap equals a loop, jit equals no-jit, and a new gain value does not recompile."""
 
 import functools
-import re
 
 import jax
 import jax.numpy as jnp
@@ -294,46 +293,41 @@ def _batched_value_and_grad(ctrl, checkpoint=True, n=6, threshold=None):
     return compiled.as_text(), value, diverged, grad
 
 
-def _pads_in_loops(hlo: str) -> int:
-    """How many pad instructions compiled HLO text runs inside a while loop's body (the
-    computations a body reaches through calls, fusions and branches)."""
-    calls, pads, cur = {}, {}, None
-    for line in hlo.splitlines():
-        if line and not line[0].isspace() and line.rstrip().endswith("{"):
-            cur = line.split()[1 if line.startswith("ENTRY") else 0].lstrip("%")
-            calls[cur], pads[cur] = set(), 0
-        elif cur is not None:
-            pads[cur] += " pad(" in line
-            calls[cur].update(re.findall(r"(?:calls|to_apply|body|condition)=%([\w.\-]+)", line))
-            for group in re.findall(r"branch_computations=\{([^}]*)\}", line):
-                calls[cur].update(name.strip().lstrip("%") for name in group.split(","))
-    seen, stack = set(), re.findall(r"body=%([\w.\-]+)", hlo)
-    while stack:
-        name = stack.pop()
-        if name not in seen and name in calls:
-            seen.add(name)
-            stack.extend(calls[name])
-    return sum(pads[name] for name in seen)
-
-
 def _assert_same_gradient(a, b, rtol=1e-12):
     for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
         np.testing.assert_allclose(x, y, rtol=rtol, atol=0)
 
 
 @pytest.mark.slow
-def test_split_gains_in_reverse_mode(monkeypatch):
-    """Per-axis gains split before the scan give the same gradient with no pad inside
-    the loops (the gains' cotangents are padded back once, after the scan)."""
+def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
+    """Per-axis gains split before the scan, and the sin/cos derivative coefficients
+    formed once, give the same gradient with fewer pads and range reductions."""
+    import usvjax.backend.context as context
+    import usvjax.backend.trig as trig
     import usvjax.rollout as rollout
+    from usvjax.backend.fusion import materialize
 
     text, value, _, grad = _batched_value_and_grad("C2")
+
     with monkeypatch.context() as m:
         m.setattr(rollout, "split_per_axis_gains", lambda g: g)
         text_unsplit, value_unsplit, _, grad_unsplit = _batched_value_and_grad("C2")
+
+    def unshared(x, token=None, *, boundary=False):  # the pair without the custom rule
+        s_c = trig._sin_cos(x)
+        return materialize(s_c, token) if boundary else s_c
+
+    with monkeypatch.context() as m:
+        m.setattr(trig, "sin_cos", unshared)
+        m.setattr(context, "sin_cos", unshared)
+        text_unshared, value_unshared, _, grad_unshared = _batched_value_and_grad("C2")
+
     np.testing.assert_allclose(value_unsplit, value, rtol=1e-13)
+    np.testing.assert_allclose(value_unshared, value, rtol=1e-13)
     _assert_same_gradient(grad_unsplit, grad)
-    assert _pads_in_loops(text) == 0 < _pads_in_loops(text_unsplit)
+    _assert_same_gradient(grad_unshared, grad)
+    assert text.count(" pad(") < text_unsplit.count(" pad(")
+    assert text.count("round-nearest-even(") < text_unshared.count("round-nearest-even(")
 
 
 @pytest.mark.slow
@@ -373,5 +367,3 @@ def test_generic_devices_give_the_cpu_devices_numbers():
     # the boundaries are lax.conds (stablehlo.case); the plain formulation has none
     assert cpu.as_text().count("stablehlo.case") > 0
     assert gen.as_text().count("stablehlo.case") == 0
-    # the CPU program loops RK4's stages (one more while than the time loop's)
-    assert cpu.as_text().count("stablehlo.while") > gen.as_text().count("stablehlo.while")

@@ -29,12 +29,13 @@ def test_rk4_step_is_the_classical_tableau(loop_stages):
     np.testing.assert_allclose(y1, y0 * (1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24), rtol=1e-15)
 
 
-def test_the_stages_loop_on_cpu_only():
+def test_the_stages_loop_on_cpu_without_boundaries_only():
     from usvjax.backend import loops_stages
 
-    assert loops_stages("cpu") and not loops_stages("generic")
+    assert loops_stages("cpu", False)
+    assert not loops_stages("cpu", True) and not loops_stages("generic", False)
     with pytest.raises(ValueError, match="'tpu'"):
-        loops_stages("tpu")
+        loops_stages("tpu", False)
 
 
 def test_looped_stages_equal_inlined_stages():

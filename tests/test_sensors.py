@@ -23,16 +23,12 @@ def _metrics(noise=None):
 
 
 def test_zero_noise_gives_the_numbers_without_noise():
-    """To rounding, not bitwise: with and without noise are two programs, and XLA:CPU
-    contracts multiply-adds into FMAs per fused loop, so their last bits may differ (the
-    history of tau differs by 3e-14 relative, the metrics by 2e-16). A noise of 1e-9 m
-    and 1e-9 m/s is far outside the tolerance: the check is not blind to small noise."""
     plain, zero = _metrics(), _metrics(sensor_noise(0.0, 0.0, seed=5))
     for a, b in zip(plain, zero, strict=True):
-        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-14, atol=0)
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    # the control: a noise of 1e-9 (m, m/s) already shows
     tiny = _metrics(sensor_noise(1e-9, 1e-9, seed=5))
-    rel = np.abs(np.asarray(tiny.mean_abs_tau) / np.asarray(plain.mean_abs_tau) - 1)
-    assert np.all(rel > 1e-12), rel
+    assert np.all(np.asarray(tiny.mean_abs_tau) != np.asarray(plain.mean_abs_tau))
 
 
 def test_reproducible_from_the_seed_and_different_across_seeds():

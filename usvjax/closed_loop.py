@@ -181,7 +181,7 @@ class ClosedLoop(NamedTuple):
     @property
     def loops_stages(self) -> bool:
         """Whether RK4 evaluates its stages in a loop (:func:`usvjax.backend.loops_stages`)."""
-        return loops_stages(self.devices)
+        return loops_stages(self.devices, self.boundaries)
 
     def context(self, t) -> StepContext:
         """The context of an evaluation at time ``t``."""

@@ -214,7 +214,7 @@ def follow_path(
     zero = jnp.zeros((), dtype=eta0.x.dtype)
     y0 = PathState(eta0, Vec3(zero + guidance.speed, zero, zero), zero, zero)
 
-    loop_stages = loops_stages(devices_for())
+    loop_stages = loops_stages(devices_for(), boundaries=False)
 
     def step(carry, k):
         y, leg = carry

@@ -117,19 +117,21 @@ def devices_for(backend: str | None = None) -> str:
     return "cpu" if backend.lower() == "cpu" else "generic"
 
 
-def loops_stages(devices: str) -> bool:
+def loops_stages(devices: str, boundaries: bool) -> bool:
     """Whether RK4's four stages run as a ``lax.scan`` over one copy of the right-hand
     side (:func:`usvjax.integrator.rk4_step`) rather than four inlined copies.
 
-    On XLA:CPU the loop compiles in a third to a half of the time (the right-hand side
-    is compiled once, its reverse pass once) and runs as fast or faster: the inlined
-    copies gave XLA four times the fusion work and recomputation to get wrong
-    (``benchmarks/README.md``). Elsewhere (the plain formulation) the stages stay
-    inlined: on a GPU each trip of a loop is a host round trip.
+    On XLA:CPU without fusion boundaries (a single rollout, :func:`usvjax.simulate`;
+    path following) the inlined copies give XLA four times the fusion work and
+    recomputation, and the loop compiles in a fraction of the time and differentiates
+    faster. A batch with boundaries keeps the inlined stages: there the loop cost
+    throughput. On other backends (the plain formulation) the stages stay inlined.
+    The figures are in ``benchmarks/README.md`` (``benchmarks/single_rollout.py``).
 
     Args:
         devices: ``"cpu"`` or ``"generic"`` (:func:`devices_for`).
+        boundaries: whether the evaluations place fusion boundaries.
     """
     if devices not in ("cpu", "generic"):
         raise ValueError(f"devices must be 'cpu' or 'generic', got {devices!r}")
-    return devices == "cpu"
+    return devices == "cpu" and not boundaries

@@ -30,6 +30,8 @@ functions (``custom_jvp``), not by differentiating the polynomials.
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 
@@ -117,21 +119,40 @@ def _sin_cos_jvp(primals, tangents):
     return (s, c), (c * dx, -s * dx)
 
 
+@functools.partial(jax.custom_jvp, nondiff_argnums=(2,))
+def _sin_cos_shared(x, token, boundary):
+    s_c = _sin_cos(x)
+    return materialize(s_c, token) if boundary else s_c
+
+
+@_sin_cos_shared.defjvp
+def _sin_cos_shared_jvp(boundary, primals, tangents):
+    # The derivative's coefficients (cos, -sin) are a fusion boundary: fused, XLA
+    # recomputed the polynomials inside every consumer of a coefficient (the count of
+    # range reductions before and after is in benchmarks/README.md). The primal keeps
+    # its own form, so the forward loop of value-and-grad, which needs no
+    # coefficients, gets no extra boundary.
+    (x, token), (dx, _) = primals, tangents
+    s, c = materialize(_sin_cos(x), token)
+    primal = (s, c) if boundary else _sin_cos(x)
+    return primal, (c * dx, -s * dx)
+
+
 def sin_cos(x, token=None, *, boundary=False):
     """``(sin(x), cos(x))`` elementwise, sharing one range reduction (module docstring).
 
-    With ``boundary=True`` and ``token`` (a traced unbatched scalar, the simulation
-    time; see :func:`usvjax.backend.fusion.materialize`) the pair is a fusion boundary.
-    Same values either way.
-
-    Args:
-        x: the angles.
-        token: the boundary's token, or None for none.
-        boundary: whether the pair is a fusion boundary.
+    ``token`` (a traced unbatched scalar, the simulation time; see
+    :func:`usvjax.backend.fusion.materialize`) puts a fusion boundary on the derivative's
+    coefficients when the pair is differentiated, and with ``boundary=True`` on the
+    pair itself. Same values either way.
     """
     x = jnp.asarray(x)
-    s_c = _sin_cos(x) if x.dtype in (jnp.float64, jnp.float32) else (jnp.sin(x), jnp.cos(x))
-    return materialize(s_c, token) if boundary else s_c
+    if x.dtype not in (jnp.float64, jnp.float32):
+        s_c = jnp.sin(x), jnp.cos(x)
+        return materialize(s_c, token) if boundary else s_c
+    if token is None or not isinstance(token, jax.core.Tracer):
+        return _sin_cos(x)
+    return _sin_cos_shared(x, token, boundary)
 
 
 def sin(x, token=None):

@@ -138,8 +138,8 @@ def _one_step_program(controller: str, dt: float, batch: int):
 
     def step(plant, y, t):
         f = closed_loop_rhs(c, usvjax.SET1, gains, plant, v, dist)
-        # stages inlined (the rollouts loop them on CPU, the same arithmetic): XLA's
-        # cost analysis counts a loop's body once, not per trip
+        # stages inlined, as a batch runs them (single rollouts loop them, the same
+        # arithmetic): XLA's cost analysis counts a loop's body once, not per trip
         return rk4_step(f, t, y, dt, loop_stages=False)[0]
 
     plants = jax.tree_util.tree_map(lambda x: jnp.stack([x] * batch), v)

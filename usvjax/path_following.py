@@ -37,7 +37,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax.backend.context import devices_for, loops_stages
 from usvjax.current import current_velocity
 from usvjax.disturbances import environmental_force
 from usvjax.guidance import ilos_course, track_errors
@@ -214,15 +213,12 @@ def follow_path(
     zero = jnp.zeros((), dtype=eta0.x.dtype)
     y0 = PathState(eta0, Vec3(zero + guidance.speed, zero, zero), zero, zero)
 
-    loop_stages = loops_stages(devices_for(), boundaries=False)
-
     def step(carry, k):
         y, leg = carry
         t = k * dt
         y_next, (cross, tau) = rk4_step(
-            lambda t, y: _rhs(t, y, leg, plant, model, path, guidance, v_c, ds_scale), t, y, dt,
-            loop_stages,
-        )  # fmt: skip
+            lambda t, y: _rhs(t, y, leg, plant, model, path, guidance, v_c, ds_scale), t, y, dt
+        )
         leg = _next_leg(y_next, leg, path, guidance.acceptance)
         return (y_next, leg), (t, jnp.stack(list(y.eta)), cross, jnp.stack(list(tau)))
 

@@ -121,8 +121,8 @@ def loops_stages(devices: str, boundaries: bool) -> bool:
     """Whether RK4's four stages run as a ``lax.scan`` over one copy of the right-hand
     side (:func:`usvjax.integrator.rk4_step`) rather than four inlined copies.
 
-    On XLA:CPU without fusion boundaries (a single rollout, :func:`usvjax.simulate`;
-    path following) the inlined copies give XLA four times the fusion work and
+    On XLA:CPU without fusion boundaries (a single rollout, :func:`usvjax.simulate`)
+    the inlined copies give XLA four times the fusion work and
     recomputation, and the loop compiles in a fraction of the time and differentiates
     faster. A batch with boundaries keeps the inlined stages: there the loop cost
     throughput. On other backends (the plain formulation) the stages stay inlined.

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
+
+from _fresh import fresh_row
 
 _CHILD = r"""
 import json, sys, time
@@ -48,13 +49,10 @@ def main(argv=None) -> int:
     rows = []
     for ctrl in args.controllers.split(","):
         for traj in args.trajectories.split(","):
-            proc = subprocess.run([sys.executable, "-c", _CHILD, ctrl, traj],
-                                  capture_output=True, text=True)  # fmt: skip
-            if proc.returncode != 0:
-                print(f"error: {ctrl} on {traj}: {proc.stderr.strip().splitlines()[-1]}",
-                      file=sys.stderr)  # fmt: skip
+            row = fresh_row(_CHILD, ctrl, traj, label=f"{ctrl} on {traj}")
+            if row is None:
                 return 2
-            rows.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+            rows.append(row)
             if not args.json:
                 r = rows[-1]
                 print(f"{ctrl} {traj}: rollout trace {r['rollout']['trace_s']:.2f} s, compile "

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
+
+from _fresh import fresh_row
 
 _CHILD = r"""
 import json, sys, time
@@ -57,14 +58,10 @@ def main(argv=None) -> int:
     for case in args.cases.split(","):
         ctrl, _, traj = case.partition(":")
         for loop in ("0", "1"):
-            proc = subprocess.run(
-                [sys.executable, "-c", _CHILD, ctrl, traj, loop, str(args.t_final)],
-                capture_output=True, text=True,
-            )  # fmt: skip
-            if proc.returncode != 0:
-                print(f"error: {case}: {proc.stderr.strip().splitlines()[-1]}", file=sys.stderr)
+            r = fresh_row(_CHILD, ctrl, traj, loop, str(args.t_final), label=case)
+            if r is None:
                 return 2
-            rows.append(r := json.loads(proc.stdout.strip().splitlines()[-1]))
+            rows.append(r)
             if not args.json:
                 f, g = r["forward"], r["gradient"]
                 print(f"{ctrl} {traj} {r['stages']}: forward compile {f['compile_s']:.2f} s, "

@@ -1,0 +1,24 @@
+"""Run a benchmark's child code in a fresh Python process and read its JSON row."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+
+def fresh_row(code: str, *argv: str, label: str) -> dict | None:
+    """The JSON object ``code`` prints last, run as ``python -c code *argv``; None (the
+    child's last error line printed to stderr, prefixed by ``label``) when it fails.
+
+    Args:
+        code: the child's source.
+        *argv: its command-line arguments.
+        label: names the case in the error line.
+    """
+    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True)
+    if proc.returncode != 0:
+        lines = proc.stderr.strip().splitlines() or ["(no output)"]
+        print(f"error: {label}: {lines[-1]}", file=sys.stderr)
+        return None
+    return json.loads(proc.stdout.strip().splitlines()[-1])

@@ -2,7 +2,7 @@
 
     python benchmarks/ab_throughput.py --base /path/to/other/checkout [--rounds 2]
 
-Each round times ``usvjax.benchmark.throughput`` (C2 and C4 on SET1, 2 s, batch 1024, as
+Each round times ``usvjax.cli.bench.throughput`` (C2 and C4 on SET1, 2 s, batch 1024, as
 many forced host devices as cores) in a fresh process per checkout and precision,
 alternating base and this checkout; the best of the rounds is printed per row. The base
 checkout runs with ``PYTHONPATH`` pointing at it, so the interpreter must not have this
@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 _CODE = (
-    "import json; from usvjax.benchmark import throughput; "
+    "import json; from usvjax.cli.bench import throughput; "
     "print(json.dumps(throughput({x64}, {devices}, ['C2', 'C4'], [1024], 1e-3, 2.0, 3)))"
 )
 

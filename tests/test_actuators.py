@@ -92,8 +92,8 @@ def test_actuator_limits_and_current_in_a_scenario_file(tmp_path, capsys):
         ("[environment.current]\nspeed = -0.1\n", "speed must be >= 0"),
         ("[environment.gusts]\nspeed = 5.0\n", r"\[environment\] holds only"),
         ("[environment.waves]\nhs = 0.1\n", "needs tp"),
-        ("[environment.waves]\nhs = 0.1\ntp = 1.5\ngamma = 0.5\n", "gamma must be >= 1"),
-        ("[environment.waves]\nhs = 0.1\ntp = -1.5\n", "tp must be > 0"),
+        ("[environment.waves]\nhs = 0.1\ntp = 1.5\ngamma = 0.5\n", r"gamma must be in \[1, 10\]"),
+        ("[environment.waves]\nhs = 0.1\ntp = -1.5\n", r"tp must be in \[0.1, 40\]"),
     ],
 )
 def test_bad_actuator_and_current_tables_fail_in_one_line(tmp_path, capsys, table, match):

@@ -286,7 +286,7 @@ def test_json_safe_and_dumps():
 
 # 11. usvjax bench --json printed a markdown table before the JSON
 def test_bench_json_prints_json_only(monkeypatch, capsys):
-    from usvjax import benchmark as bench
+    from usvjax.cli import bench
 
     row = {
         "controller": "C2", "dtype": "float64", "devices": 1, "batch": 1, "compile_s": 1.0,

@@ -88,7 +88,7 @@ def test_run_writes_metrics_and_figures_and_prints_json_only(tmp_path, capsys):
             "turn_radius = 1.0\n",
             "speed must be > 0",
         ),
-        ("[trajectory]\nkind = 'function'\nfunction = 'no_such_module:f'\n", "does not import"),
+        ("[trajectory]\nkind = 'function'\nfunction = 'no_such_module:f'\n", "--allow-import"),
         ("[trajectory]\nkind = 'SET3'\n", "unknown trajectory"),
         ("[controllers]\nlist = ['C2', 'C9']\n", "unknown controller"),
         ("[controllers]\nlist = ['C2']\n[gains.C4]\nKv = 50.0\n", "does not run"),
@@ -117,7 +117,11 @@ def test_bad_scenarios_fail_in_one_line_and_write_nothing(tmp_path, capsys, chan
 
 def test_function_trajectory_and_missing_file(tmp_path, capsys):
     text = "[trajectory]\nkind = 'function'\nfunction = 'usvjax.trajectories:SET2'\n"
-    assert load_scenario(_write(tmp_path, text)).trajectory.name == "SET2"
+    path = _write(tmp_path, text)
+    assert load_scenario(path, allow_import=True).trajectory.name == "SET2"
+    missing = _write(tmp_path, text.replace("trajectories:SET2", "no_such_module:f"))
+    assert main(["run", str(missing), "--allow-import", "--out", str(tmp_path / "o")]) == 2
+    assert "does not import" in capsys.readouterr().err
     assert main(["run", str(tmp_path / "absent.toml"), "--out", str(tmp_path / "o")]) == 2
     assert "cannot read scenario" in capsys.readouterr().err
 

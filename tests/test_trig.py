@@ -6,8 +6,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from usvjax import benchmark as bench
 from usvjax.backend.trig import cos, sin, sin_cos
+from usvjax.cli import bench
 
 
 def _ulp_error(got, want):

@@ -202,8 +202,14 @@ def make_loss(
     model = scenario.setting().nominal
     exact = _exact(space, scenario)
     m0 = exact(space.base, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
-    if bool(np.any(np.asarray(m0.diverged))):
-        raise ValueError("the initial gains diverge on part of the training batch")
+    diverged = np.asarray(m0.diverged)
+    if bool(np.any(diverged)):
+        first = float(np.min(np.asarray(m0.t_diverged)[diverged]))
+        raise ValueError(
+            f"the starting gains of {space.controller.name} diverge on {int(diverged.sum())} "
+            f"of the {diverged.size} vessels of the batch (the first at t = {first:.3g} s): "
+            "start from gains that hold (--gains) or narrow --variation"
+        )
     miac0 = np.mean(np.asarray(m0.miac), axis=0)
     tau0 = np.mean(np.asarray(m0.mean_abs_tau), axis=0)
     eps = tuple(float(smoothing * x) for x in miac0)

@@ -139,14 +139,19 @@ def tune(
             }
         )
     )  # fmt: skip
-    out = None if out is None else prepare_output_folder(out)
-    if out is not None and not check_manifest(out / MANIFEST, manifest, "tuning run"):
-        write_json(out / MANIFEST, manifest)
+    if out is not None:  # a folder of another run is refused before any work, read-only
+        if Path(out).exists() and not Path(out).is_dir():
+            raise ValueError(f"output folder {str(out)!r} exists and is not a folder")
+        check_manifest(Path(out) / MANIFEST, manifest, "tuning run")
     t_start = time.perf_counter()
     train = draw_batch(scenario, seed, batch)
     test = draw_batch(scenario, seed + HELDOUT_SEED_OFFSET, heldout)
+    # the last checks (the starting gains hold on the batch) before anything is written
     loss_fn, info = make_loss(space, scenario, train, effort_weight=effort_weight, cvar=cvar)
     heldout_loss_fn, _ = make_loss(space, scenario, test, effort_weight=effort_weight, cvar=cvar)
+    out = None if out is None else prepare_output_folder(out)
+    if out is not None and not check_manifest(out / MANIFEST, manifest, "tuning run"):
+        write_json(out / MANIFEST, manifest)
     heldout_loss = jit(lambda th: heldout_loss_fn(th)[0])
     theta0 = space.initial()
 

@@ -33,6 +33,7 @@ import math
 import sys
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -44,7 +45,13 @@ from usvjax.controllers.smc import SMCState
 from usvjax.disturbances import disturbance
 from usvjax.reproduce import PAPER_TABLE2
 from usvjax.rollout import make_rollout
-from usvjax.runfiles import check_manifest, dumps, prepare_output_folder, write_json
+from usvjax.runfiles import (
+    check_manifest,
+    config_differences,
+    dumps,
+    prepare_output_folder,
+    write_json,
+)
 from usvjax.sensors import SensorNoise
 from usvjax.simulation import initial_state
 from usvjax.trajectories import get_trajectory
@@ -212,8 +219,9 @@ def fit_table2(cfg: FitConfig = FitConfig(), progress: bool = True, out=None) ->
     programs = {}
     for k, (sampling, start, preset) in enumerate(combos):
         kept = None if done is None else done / f"{preset}_{sampling or 'continuous'}_{start}.json"
-        if kept is not None and kept.exists():
-            candidates.append(json.loads(kept.read_text()))
+        adopted = None if kept is None else adopted_candidate(kept, config)
+        if adopted is not None:
+            candidates.append(adopted)
             continue
         if (sampling, start) not in programs:
             f = _log_miac_fn(cfg, sampling, start)
@@ -234,8 +242,8 @@ def fit_table2(cfg: FitConfig = FitConfig(), progress: bool = True, out=None) ->
         y0, _ = value_and_jac(x0)
         x, r, J = _levenberg_marquardt(value_and_jac, x0, lo, hi, target, cfg.iters)
         candidates.append(_candidate(preset, sampling, start, names, x, r, y0 - target, J, lo, hi))
-        if kept is not None:
-            write_json(kept, candidates[-1])
+        if kept is not None:  # with its configuration: nothing is adopted by name alone
+            write_json(kept, {"config": config, "candidate": candidates[-1]})
         if progress:
             loss = candidates[-1]["loss"]
             print(f"[{k + 1}/{len(combos)}] {preset} {sampling or 'continuous'} {start}: "
@@ -245,6 +253,28 @@ def fit_table2(cfg: FitConfig = FitConfig(), progress: bool = True, out=None) ->
     best = min(finite, key=lambda c: c["loss"]) if finite else None
     return {"best": best, "candidates": candidates, "config": config,
             "wall_s": time.perf_counter() - t0}  # fmt: skip
+
+
+def adopted_candidate(path: Path, config: dict) -> dict | None:
+    """The candidate kept at ``path`` if it was computed under ``config``, else None (it
+    is then computed again and the file replaced): a file of another fit, of another
+    dtype, unreadable or without its configuration is never adopted.
+
+    Args:
+        path: a ``candidates/*.json`` file (it may not exist).
+        config: this fit's configuration.
+    """
+    try:
+        held = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(held, dict) or set(held) != {"config", "candidate"}:
+        return None
+    if config_differences(held["config"], json.loads(dumps(config))) or not isinstance(
+        held["candidate"], dict
+    ):
+        return None
+    return held["candidate"]
 
 
 def _candidate_folder(out, config: dict):

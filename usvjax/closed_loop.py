@@ -63,7 +63,8 @@ class LoopState(NamedTuple):
     (Vec3s), controller state (module docstring: why the error and not the pose), and
     the delivered force tau_a of thrusters with dynamics (:mod:`usvjax.actuators`), or
     ``()`` without; in sampled mode with a measurement delay of d samples, the d last
-    measurements ``((e, e_dot) at t_{k-1}, ..., at t_{k-d})``, else ``()``."""
+    measurements ``(e, e_dot)``, each leaf with a leading axis of d slots (a ring,
+    :class:`~usvjax.modes.Sampled`), else ``()``."""
 
     e: Vec3
     V: Vec3

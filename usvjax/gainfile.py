@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import numbers
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,10 @@ import numpy as np
 from usvjax.controllers import get_controller
 from usvjax.validation import real
 
-__all__ = ["load_gain_overrides", "validate_gain_overrides", "resolve_gains", "gains_to_json"]
+__all__ = [
+    "load_gain_overrides", "validate_gain_overrides", "resolve_gains", "gains_to_json",
+    "check_gains_run",
+]  # fmt: skip
 
 
 def _refuse_constant(token: str):
@@ -55,7 +59,9 @@ def _check_value(value, where: str, depth: int = 0):
         return [_check_value(v, where, depth + 1) for v in value]
     if isinstance(value, (dict, str)) or value is None:
         raise ValueError(f"{where} must be a number or a list of numbers, got {value!r}")
-    return real(value, where)
+    checked = real(value, where)
+    # an integer stays one: integer gains (C4's n_nodes) refuse floats
+    return value if isinstance(value, numbers.Integral) else checked
 
 
 def _gain_names(controller) -> list[str]:
@@ -90,6 +96,20 @@ def validate_gain_overrides(data) -> dict[str, dict]:
         resolve_gains(controller, checked)  # the controller's own checks (signs, shapes)
         out[controller.name] = checked
     return out
+
+
+def check_gains_run(gains: dict | None, controllers, where: str = "--gains") -> None:
+    """Refuse overrides of a controller that the run does not run (they would be dropped).
+
+    Args:
+        gains: canonical overrides (:func:`validate_gain_overrides`), or None.
+        controllers: the canonical names of the controllers the run runs.
+        where: how the message names the source of the gains.
+    """
+    unused = sorted(set(gains or {}) - set(controllers))
+    if unused:
+        raise ValueError(f"{where} set gains of {unused}, which this run does not run "
+                         f"(it runs {list(controllers)})")  # fmt: skip
 
 
 def resolve_gains(controller, overrides: dict | None = None):

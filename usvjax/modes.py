@@ -89,7 +89,8 @@ class Sampled:
     With ``delay = d`` the controller at t_k sees the pose and velocity measured at
     ``t_{k-d}`` (before t = 0: the initial state), expressed against the reference at
     t_k: ``e_seen = e(t_{k-d}) + eta_d(t_{k-d}) - eta_d(t_k)``, likewise e_dot. The loop
-    carries the d last measurements (:attr:`LoopState.meas`).
+    carries the d last measurements as one ring of d slots (:attr:`LoopState.meas`); d
+    is bounded by the run's number of samples (:func:`check_grid`).
 
     Args:
         ts: the sample time [s], a whole multiple of the RK4 step.
@@ -110,13 +111,22 @@ class Sampled:
         zero = jnp.zeros_like(y0.e.x)
         ref0 = loop.trajectory(zero)
         _, _, e_dot0 = loop.kinematics(zero, ref0, y0.e, y0.V, loop.context(zero))
-        return y0._replace(meas=((y0.e, e_dot0),) * self.delay)
+        fill = lambda x: jnp.broadcast_to(x, (self.delay, *jnp.shape(x)))  # noqa: E731
+        return y0._replace(meas=jax.tree_util.tree_map(fill, (y0.e, e_dot0)))
 
-    def _seen(self, loop: ClosedLoop, t_k, y: LoopState):
-        """The delayed ``(e, e_dot)`` the controller sees at t_k, or None without delay."""
+    def _slot(self, k):
+        """The buffer's slot of sample k: it holds the measurement of sample k - d (a
+        ring of d slots, read and then overwritten at each sample: one array, whatever
+        d, instead of d carried leaves)."""
+        return jnp.asarray(k) % self.delay
+
+    def _seen(self, loop: ClosedLoop, t_k, y: LoopState, k):
+        """The delayed ``(e, e_dot)`` the controller sees at t_k (sample ``k``), or None
+        without delay."""
         if not self.delay:
             return None
-        e_old, e_dot_old = y.meas[-1]
+        slot = self._slot(k)
+        e_old, e_dot_old = jax.tree_util.tree_map(lambda b: b[slot], y.meas)
         then = loop.trajectory(jnp.maximum(t_k - self.delay * self.ts, 0.0))
         now = loop.trajectory(t_k)
         return (e_old + (then.eta_d - now.eta_d),
@@ -130,16 +140,20 @@ class Sampled:
 
     def start(self, loop: ClosedLoop, y0: LoopState, dtype):
         zero = jnp.zeros((), dtype)
-        out, _, ref, eta_dot = loop.sample(zero, y0, self._seen(loop, zero, y0))
+        out, _, ref, eta_dot = loop.sample(zero, y0, self._seen(loop, zero, y0, 0))
         return loop.sample_record(zero, y0, out, ref, eta_dot)
 
     def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
         ts = self.ts
         substeps = int(round(ts / dt))
         t_k = k.astype(opts.dtype) * ts
-        out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y, self._seen(loop, t_k, y))
-        # the measurement now joins the buffer, the oldest leaves it
-        meas_n = ((y.e, eta_dot - ref.eta_d_dot),) + y.meas[:-1] if self.delay else ()
+        out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y, self._seen(loop, t_k, y, k))
+        # the measurement now takes the slot of the oldest, just read
+        meas_n = ()
+        if self.delay:
+            slot = self._slot(k)
+            meas_n = jax.tree_util.tree_map(lambda b, x: b.at[slot].set(x), y.meas,
+                                            (y.e, eta_dot - ref.eta_d_dot))  # fmt: skip
         saturated = loop.saturated(out.tau)  # the command is held over the period
 
         def substep(inner, j):
@@ -159,7 +173,8 @@ class Sampled:
         return LoopState(e_n, V_n, ctrl_n, act_n, meas_n), acc, y.e, t_k, t_k + ts, rec
 
     def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
-        out, _, ref, eta_dot = loop.sample(t_n, y_n, self._seen(loop, t_n, y_n))
+        k_n = jnp.round(t_n / self.ts).astype(jnp.int32) if self.delay else 0
+        out, _, ref, eta_dot = loop.sample(t_n, y_n, self._seen(loop, t_n, y_n, k_n))
         return loop.sample_record(t_n, y_n, out, ref, eta_dot)
 
 
@@ -216,7 +231,15 @@ def check_grid(
     if dt > t_final:
         raise ValueError(f"dt = {dt} is longer than the horizon t_final = {t_final}")
     period = mode.period_length(dt)
+    if period > t_final:
+        # round(t_final / ts) would be 0 or 1 sample: no run or one past the horizon
+        raise ValueError(f"ts = {period} is longer than the horizon t_final = {t_final}")
     n = t_final / period
+    if isinstance(mode, Sampled) and mode.delay >= round(n):
+        raise ValueError(
+            f"a measurement delay of {mode.delay} samples ({mode.delay * period:g} s) is not "
+            f"shorter than the run's {round(n)} samples (t_final = {t_final:g} s)"
+        )
     if n * round(period / dt) > MAX_STEPS:
         raise ValueError(
             f"dt = {dt:g} over t_final = {t_final:g} s is {n * (period / dt):.3g} steps, more "

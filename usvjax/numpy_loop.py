@@ -3,7 +3,7 @@
 Written from DESIGN.md sections 2-7 without importing anything else of usvjax, with
 Python loops and explicit matrices, so that a shared mistake is unlikely. Used by
 ``tests/test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative, and by
-:mod:`usvjax.benchmark` as the hand-written-loop baseline (it ships in the package so
+:mod:`usvjax.cli.bench` as the hand-written-loop baseline (it ships in the package so
 that ``usvjax bench`` runs from an installed copy).
 
 ``Sim(..., coordinates="error")`` integrates the same equations with the pose replaced by

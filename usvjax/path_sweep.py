@@ -106,6 +106,9 @@ def check_path_variation(variation: VariationSpec, sc) -> None:
                          "current; give one")  # fmt: skip
     if variation.nonlinear_damping:
         raise ValueError("--nonlinear-damping does not apply with [guidance]")
+    if variation.dm_scale != 1.0:
+        raise ValueError("--dm-scale does not apply with [guidance]: d_m (44)-(46) is a "
+                         "function of tracking errors, which path following has not")  # fmt: skip
     if any(variation.eta_dot0_offset):
         raise ValueError("eta_dot0_offset does not apply with [guidance] (a run starts "
                          "at the guidance speed)")  # fmt: skip

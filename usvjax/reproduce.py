@@ -15,10 +15,12 @@ import warnings
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+import jax
 import numpy as np
 
+from usvjax.clock import since_process_start
 from usvjax.controllers import get_controller, paper_controllers
-from usvjax.gainfile import resolve_gains, validate_gain_overrides
+from usvjax.gainfile import check_gains_run, resolve_gains, validate_gain_overrides
 from usvjax.metrics import AXES, format_value, status_line
 from usvjax.modes import check_grid
 from usvjax.runfiles import atomic_write, prepare_output_folder, write_json
@@ -71,6 +73,7 @@ class ReproduceConfig:
         if len(set(controllers)) != len(controllers):
             raise ValueError(f"controllers name one twice: {list(self.controllers)}")
         gains = validate_gain_overrides(self.gains or {})
+        check_gains_run(gains, controllers, "gains")
         model = make_vessel(self.preset)
         for tr in map(get_trajectory, PAPER_TRAJECTORIES):
             t_final = tr.t_final if self.t_final is None else self.t_final
@@ -113,9 +116,11 @@ def run_all(cfg: ReproduceConfig, quiet: bool = False):
                 ts=cfg.ts,
                 history=True,
             )
+            # the run's time is to its result, not to the dispatch of its program
+            res = jax.block_until_ready(res)
+        elapsed = time.perf_counter() - t0
         for w in caught:
             _progress(f"      warning ({tr_name} {c_name}): {w.message}", quiet)
-        elapsed = time.perf_counter() - t0
         m = res.metrics
         status = status_line(bool(m.diverged), float(m.t_diverged), np.asarray(m.miac))
         _progress(f"[{i}/{len(runs)}] {tr_name} {c_name}: {status}  ({elapsed:.1f} s)", quiet)
@@ -263,5 +268,6 @@ def reproduce(cfg: ReproduceConfig, quiet: bool = False, print_tables: bool = Tr
     write_json(out / "config.json", meta)
     if print_tables:
         print(tables)
-    _progress(f"done in {wall:.1f} s; results in {out}/", quiet)
+    _progress(f"done in {since_process_start():.1f} s since start ({wall:.1f} s running); "
+              f"results in {out}/", quiet)  # fmt: skip
     return miac

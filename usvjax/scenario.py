@@ -11,6 +11,7 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
     [trajectory]  kind = "SET1" | "SET2" | "waypoints" | "function" (or a registered
                   trajectory's name); waypoints: points, speed, turn_radius, closed;
                   function: function = "module:function" returning a Trajectory
+                  (imported only when the caller allows it: ``allow_import``)
     [disturbance] dm, ds (true/false, a scale or three), ds_phase ((3, 2) radians)
     [controllers] list = ["C2", "C4", ...]
     [gains.<C>]   gain overrides of controller <C>
@@ -29,8 +30,6 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
 
 from __future__ import annotations
 
-import importlib
-import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import NamedTuple
@@ -40,14 +39,14 @@ import tomllib
 from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.gainfile import validate_gain_overrides
-from usvjax.modes import MODES, check_grid
+from usvjax.modes import MODES, Sampled, check_grid
 from usvjax.scenario_actuators import limits_of, smoothing_of, thrusters_of
 from usvjax.scenario_guidance import parse_current_variation, parse_guidance, parse_wind
 from usvjax.scenario_sensors import delay_of, sensor_noise_of
+from usvjax.scenario_trajectory import number, trajectory_of
 from usvjax.trajectories import Trajectory, get_trajectory
 from usvjax.vessel import VesselParams, make_vessel
 from usvjax.waves import wave_components
-from usvjax.waypoints import waypoint_trajectory
 
 __all__ = [
     "Scenario", "Setting", "load_scenario", "parse_scenario", "scenario_dtype", "setting_of",
@@ -107,16 +106,18 @@ class Scenario:
     source: dict = field(default_factory=dict, compare=False)
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, allow_import: bool = False) -> Scenario:
     """Read and validate a scenario file.
 
     Args:
         path: the TOML file.
+        allow_import: let ``[trajectory] kind = "function"`` import its module (the
+            file alone never runs code; the CLI's ``--allow-import``).
 
     Raises:
         ValueError: the file cannot be read or parsed, or the first bad key, named.
     """
-    return parse_scenario(_read(path), where=str(path))
+    return parse_scenario(_read(path), where=str(path), allow_import=allow_import)
 
 
 def _read(path: str | Path) -> dict:
@@ -144,20 +145,10 @@ def scenario_dtype(path: str | Path) -> str:
     return dtype
 
 
-def _number(value, key: str, *, positive=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{key} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{key} must be finite, got {value!r}")
-    if positive and value <= 0:
-        raise ValueError(f"{key} must be > 0, got {value!r}")
-    return float(value)
-
-
 def _triple(value, key: str) -> tuple[float, float, float]:
     if not isinstance(value, list) or len(value) != 3:
         raise ValueError(f"{key} must be a list of three numbers, got {value!r}")
-    return tuple(_number(v, f"{key}[{i}]") for i, v in enumerate(value))
+    return tuple(number(v, f"{key}[{i}]") for i, v in enumerate(value))
 
 
 def _table(data: dict, name: str) -> dict:
@@ -176,63 +167,8 @@ def _vessel(table: dict, name: str, default: VesselParams | None = None) -> Vess
     preset = table.get("preset", "cybership2")
     if not isinstance(preset, str):
         raise ValueError(f"[{name}] preset must be a string, got {preset!r}")
-    overrides = {k: _number(v, f"[{name}] {k}") for k, v in table.items() if k != "preset"}
+    overrides = {k: number(v, f"[{name}] {k}") for k, v in table.items() if k != "preset"}
     return make_vessel(preset, **overrides)
-
-
-def _function_trajectory(spec) -> Trajectory:
-    if not isinstance(spec, str) or spec.count(":") != 1:
-        raise ValueError(f"[trajectory] function must be 'module:function', got {spec!r}")
-    module, attr = spec.split(":")
-    try:
-        fn = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as err:
-        raise ValueError(f"[trajectory] function {spec!r} does not import: {err}") from None
-    trajectory = fn() if callable(fn) and not isinstance(fn, Trajectory) else fn
-    if not isinstance(trajectory, Trajectory):
-        raise ValueError(
-            f"[trajectory] function {spec!r} must return a usvjax.Trajectory, "
-            f"got {type(trajectory).__name__}"
-        )
-    return trajectory
-
-
-def _trajectory(table: dict) -> Trajectory:
-    kind = table.get("kind", "SET1")
-    if not isinstance(kind, str):
-        raise ValueError(f"[trajectory] kind must be a string, got {kind!r}")
-    waypoint_keys = {"points", "speed", "turn_radius", "closed", "name"}
-    if kind.lower() != "waypoints" and waypoint_keys & set(table):
-        extra = sorted(waypoint_keys & set(table))
-        raise ValueError(f"[trajectory] {extra} only apply to kind = 'waypoints'")
-    if kind.lower() != "function" and "function" in table:
-        raise ValueError("[trajectory] function only applies to kind = 'function'")
-    if kind.lower() == "waypoints":
-        for key in ("points", "speed", "turn_radius"):
-            if key not in table:
-                raise ValueError(f"[trajectory] kind = 'waypoints' needs {key}")
-        closed = table.get("closed", False)
-        if not isinstance(closed, bool):
-            raise ValueError(f"[trajectory] closed must be true or false, got {closed!r}")
-        points = table["points"]
-        if not isinstance(points, list) or not all(
-            isinstance(p, list) and len(p) == 2 for p in points
-        ):
-            raise ValueError(f"[trajectory] points must be [[x, y], ...], got {points!r}")
-        points = [[_number(c, f"[trajectory] points[{i}]") for c in p] for i, p in
-                  enumerate(points)]  # fmt: skip
-        return waypoint_trajectory(
-            points,
-            _number(table["speed"], "[trajectory] speed", positive=True),
-            _number(table["turn_radius"], "[trajectory] turn_radius", positive=True),
-            closed=closed,
-            name=table.get("name", "waypoints"),
-        )
-    if kind.lower() == "function":
-        if "function" not in table:
-            raise ValueError("[trajectory] kind = 'function' needs function = 'module:function'")
-        return _function_trajectory(table["function"])
-    return get_trajectory(kind)
 
 
 def _scale(value, key: str):
@@ -240,15 +176,16 @@ def _scale(value, key: str):
         return value
     if isinstance(value, list):
         return list(_triple(value, key))
-    return _number(value, key)
+    return number(value, key)
 
 
-def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
+def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = False) -> Scenario:
     """Validate a parsed scenario (a dict as ``tomllib`` gives it).
 
     Args:
         data: the scenario's tables.
         where: how the errors name the source.
+        allow_import: as in :func:`load_scenario`.
     """
     unknown = sorted(set(data) - _TABLES)
     if unknown:
@@ -260,18 +197,20 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
     dtype = sim.get("dtype", "float64")
     if dtype not in ("float64", "float32"):
         raise ValueError(f"[simulation] dtype must be 'float64' or 'float32', got {dtype!r}")
-    dt = _number(sim.get("dt", 1e-3), "[simulation] dt", positive=True)
+    dt = number(sim.get("dt", 1e-3), "[simulation] dt", positive=True)
     t_final = sim.get("t_final")
-    t_final = None if t_final is None else _number(t_final, "[simulation] t_final", positive=True)
+    t_final = None if t_final is None else number(t_final, "[simulation] t_final", positive=True)
     ts = sim.get("ts", 0.01 if mode == "sampled" else None)
     if ts is not None:
         if mode != "sampled":
             raise ValueError("[simulation] ts needs mode = 'sampled'")
-        ts = _number(ts, "[simulation] ts", positive=True)
+        ts = number(ts, "[simulation] ts", positive=True)
     plant = _vessel(_table(data, "vessel"), "vessel")
     model = _vessel(_table(data, "model"), "model", default=plant)
-    trajectory = _trajectory(_table(data, "trajectory"))
-    check_grid(dt, trajectory.t_final if t_final is None else t_final, mode, ts,
+    trajectory = trajectory_of(_table(data, "trajectory"), allow_import)
+    delay = delay_of(_table(data, "sensors"), mode, ts)
+    check_grid(dt, trajectory.t_final if t_final is None else t_final,
+               Sampled(ts, delay) if mode == "sampled" else mode,
                explicit_horizon=t_final is not None)  # fmt: skip
     dist_table = _table(data, "disturbance")
     act = _table(data, "actuators")
@@ -314,7 +253,7 @@ def parse_scenario(data: dict, where: str = "scenario") -> Scenario:
     return Scenario(
         trajectory=trajectory, controllers=controllers, gains=gains, plant=plant, model=model,
         dist=dist, dt=dt, t_final=t_final, mode=mode, ts=ts,
-        delay=delay_of(_table(data, "sensors"), mode, ts), dtype=dtype, eta0=eta0,
+        delay=delay, dtype=dtype, eta0=eta0,
         eta_dot0=eta_dot0, guidance=guidance, current=current, source=data,
     )  # fmt: skip
 
@@ -359,7 +298,8 @@ def setting_of(trajectory: str, preset: str, file: dict | None) -> Setting:
     if any(v is not True for v in file.get("disturbance", {}).values()):
         raise ValueError("a scenario's [disturbance] other than dm = ds = true: the variation "
                          "model sets the disturbances (--no-dm, --dm-scale)")  # fmt: skip
-    traj = sc.trajectory
+    # a file without a trajectory kind takes the caller's (the flag's), as apply_file does
+    traj = sc.trajectory if "kind" in file.get("trajectory", {}) else get_trajectory(trajectory)
     actuators = sc.dist if "actuators" in file else None
     return Setting(traj, sc.plant, sc.eta0 or traj.eta0, sc.eta_dot0 or traj.eta_dot0, actuators)
 
@@ -375,7 +315,9 @@ def apply_file(config, file_fields: tuple[str, ...]):
     """``config`` (a dataclass with a ``file`` field) with its grid, trajectory name,
     gains and controllers taken from its scenario file; a field the file sets, set to
     something else than its default and the file's value, is a ``ValueError`` naming
-    it; a field the file leaves out keeps the config's value.
+    it; a field the file leaves out keeps the config's value. (The command line also
+    refuses a flag given explicitly at its default against a file that sets it
+    otherwise: :mod:`usvjax.cli.flags`.)
 
     Args:
         config: a :class:`~usvjax.sweep.SweepConfig` or a ``tuning.loss.Scenario``.
@@ -395,11 +337,11 @@ def apply_file(config, file_fields: tuple[str, ...]):
     defaults = {f.name: f.default for f in fields(config)}
     taken = {}
     for name in file_fields:
-        # a field the file leaves out (its default then) is the flag's to set
+        # a field the file leaves out is the config's (the flag's, given or default)
         where, key = _FILE_KEYS[name]
         given = where in config.file and (key is None or key in config.file[where])
         value = getattr(config, name)
-        if not given and value != defaults[name]:
+        if not given:
             continue
         if value != defaults[name] and value != from_file[name]:
             raise ValueError(

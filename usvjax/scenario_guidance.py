@@ -31,6 +31,7 @@ import numpy as np
 from usvjax.current import check_current
 from usvjax.path_following import GUIDANCE_KINDS, GuidanceSpec, follow_path, path_of
 from usvjax.validation import integer, real
+from usvjax.waves import check_sea
 
 __all__ = ["parse_guidance", "parse_wind", "run_path_following", "path_entry"]
 
@@ -62,17 +63,17 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
             if key not in sea:
                 raise ValueError(f"[environment.waves] needs {key}")
         waves = {
-            "hs": real(sea["hs"], "[environment.waves] hs", nonnegative=True),
-            "tp": real(sea["tp"], "[environment.waves] tp", positive=True),
+            "hs": real(sea["hs"], "[environment.waves] hs"),
+            "tp": real(sea["tp"], "[environment.waves] tp"),
             "direction": math.radians(real(sea.get("direction_deg", 0.0),
                                            "[environment.waves] direction_deg")),
             "seed": integer(sea.get("seed", 0), "[environment.waves] seed", minimum=0,
                             maximum=2**31 - 1),
-            "gamma": real(sea.get("gamma", 3.3), "[environment.waves] gamma", positive=True),
-            "n": integer(sea.get("n", 100), "[environment.waves] n", minimum=1, maximum=10_000),
+            "gamma": real(sea.get("gamma", 3.3), "[environment.waves] gamma"),
+            "n": sea.get("n", 100),
         }  # fmt: skip
-        if waves["gamma"] < 1:
-            raise ValueError(f"[environment.waves] gamma must be >= 1, got {sea['gamma']!r}")
+        waves["n"] = check_sea(waves["hs"], waves["tp"], waves["gamma"], waves["n"],
+                               "[environment.waves] ")  # fmt: skip
     table = data.get("guidance")
     if table is None:
         return None, current, waves
@@ -94,6 +95,9 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
         if name in data:
             raise ValueError(f"[{name}] does not apply with [guidance]: path following runs "
                              "the LOS autopilot, not C1-C4")  # fmt: skip
+    if "sensors" in data:
+        raise ValueError("[sensors] does not apply with [guidance]: path following's "
+                         "autopilot reads the exact state")  # fmt: skip
     if mode != "continuous":
         raise ValueError("[guidance] runs in mode = 'continuous' only")
     if data.get("disturbance", {}).get("dm", True) is not False:
@@ -232,7 +236,7 @@ def run_path_following(scenario, quiet: bool = False):
         metrics, history = follow_path(
             scenario.plant, path, spec, dt=scenario.dt, n_steps=n_steps,
             current=scenario.current, ds_scale=scenario.dist.ds_scale, eta0=scenario.eta0,
-            history=True,
+            history=True, model=scenario.model,
         )  # fmt: skip
         entries[spec.kind], histories[spec.kind] = path_entry(metrics), history
         if not quiet:

@@ -33,7 +33,7 @@ import jax.numpy as jnp
 from usvjax.current import current_velocity
 from usvjax.sensors import SensorNoise
 from usvjax.validation import integer, real
-from usvjax.waves import components, frequency_grid
+from usvjax.waves import check_sea, components, frequency_grid
 
 __all__ = ["SeaVariation", "sea_sample", "sea_state_of"]
 
@@ -104,18 +104,16 @@ class SeaVariation:
         for pair in states:
             if not isinstance(pair, (tuple, list)) or len(pair) != 2:
                 raise ValueError(f"a sea state must be (hs, tp), got {pair!r}")
-            pairs.append(
-                (real(pair[0], "sea state hs", nonnegative=True),
-                 real(pair[1], "sea state tp", positive=True))
-            )  # fmt: skip
+            hs, tp = real(pair[0], "sea state hs"), real(pair[1], "sea state tp")
+            check_sea(hs, tp, 3.3, 1, "sea state ")
+            pairs.append((hs, tp))
         # canonical forms, so that equal seas compare (and record) equal
         object.__setattr__(self, "sea_states", tuple(pairs))
         object.__setattr__(
             self, "wave_direction_deg", _direction(self.wave_direction_deg, "wave_direction_deg")
         )
         integer(self.wave_components, "wave_components", minimum=1, maximum=10_000)
-        if real(self.gamma, "gamma (peak enhancement)", positive=True) < 1:
-            raise ValueError(f"gamma (peak enhancement) must be >= 1, got {self.gamma!r}")
+        check_sea(0.0, 1.0, real(self.gamma, "gamma (peak enhancement)"), 1)
         object.__setattr__(self, "current_speed", _range(self.current_speed, "current_speed"))
         object.__setattr__(
             self,

@@ -41,7 +41,12 @@ from usvjax._version import __version__
 from usvjax.backend import jit
 from usvjax.batching import batch_rollouts, default_block_size, shared_wave_frequencies
 from usvjax.controllers import get_controller
-from usvjax.gainfile import gains_to_json, resolve_gains, validate_gain_overrides
+from usvjax.gainfile import (
+    check_gains_run,
+    gains_to_json,
+    resolve_gains,
+    validate_gain_overrides,
+)
 from usvjax.modes import check_grid
 from usvjax.rollout import make_rollout
 from usvjax.runfiles import atomic_write, check_manifest, dumps, prepare_output_folder, write_json
@@ -131,6 +136,7 @@ class SweepConfig:
         if not isinstance(self.variation, VariationSpec):
             raise ValueError("variation must be a VariationSpec")
         gains = validate_gain_overrides(self.gains or {})
+        check_gains_run(gains, controllers, "gains")
         t_final = traj.t_final if self.t_final is None else self.t_final
         check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
         for name in controllers:

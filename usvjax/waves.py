@@ -18,16 +18,24 @@ Realisation: ``n`` frequencies, one drawn uniformly inside each of ``n`` equal b
     zeta(t) = sum_i a_i cos(w_i t + phi_i),        variance sum_i a_i^2 / 2 ~ H_s^2 / 16
 
 Loads: for a hull small against the wavelength (CyberShip II is 1.255 m long, model-scale
-waves are metres long), the first-order force is the Froude-Krylov force, the incident
-pressure gradient times the displaced volume ``nabla = m / rho``; in deep water
-(``k = w^2 / g``) it points along the wave direction ``beta_w`` (the direction the waves
-travel towards) with amplitude ``m g k_i a_i`` per component, and its yaw moment
-vanishes in that limit::
+waves are metres long), the first-order force is the Froude-Krylov force, minus the
+incident pressure gradient times the displaced volume ``nabla = m / rho`` (Faltinsen
+1990, ch. 3). A component ``zeta = a cos(w t - k x + phi)`` travelling along x has the
+pressure ``rho g a e^{kz} cos(w t - k x + phi)``, whose gradient at the origin is
+``rho g k a sin(w t + phi)``; so in deep water (``k = w^2 / g``) the force points along
+the wave direction ``beta_w`` (the direction the waves travel towards) with amplitude
+``m g k_i a_i`` per component, a quarter period ahead of the elevation, and its yaw
+moment vanishes in that limit::
 
-    tau_wave(t) = sum_i m g k_i a_i sin(w_i t + phi_i) (cos beta_w, sin beta_w, 0)   (earth)
+    tau_wave(t) = -sum_i m g k_i a_i sin(w_i t + phi_i) (cos beta_w, sin beta_w, 0)  (earth)
 
 evaluated at the vessel's origin (the wave's spatial phase over a path of a few metres is
-neglected). Second-order mean drift is not modelled.
+neglected): ``tau_wave = (m g k / w) d zeta / dt`` for one component. Second-order mean
+drift is not modelled.
+
+Ranges (:func:`check_sea`, the one rule of the Python API and the scenario file):
+``0 <= H_s <= 30 m``, ``0.1 <= T_p <= 40 s``, ``1 <= gamma <= 10``, ``1 <= n <= 10^4``:
+past them the spectrum means nothing (and ``H_s = 1e300`` overflows).
 """
 
 from __future__ import annotations
@@ -37,12 +45,14 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from usvjax.validation import check_nonnegative, integer, real
+from usvjax.validation import _concrete, check_finite, integer, real
 from usvjax.vec3 import Vec3
 
 __all__ = [
     "WaveParams",
+    "check_sea",
     "jonswap",
     "frequency_grid",
     "components",
@@ -108,15 +118,41 @@ def wave_components(
         n: the number of components.
         band: the frequency band ``[w_lo, w_hi]`` as multiples of w_p.
     """
-    # hs may be traced (a gradient or a batch over sea states); the rest shapes the grid
-    check_nonnegative(hs, "hs (significant wave height)")
-    real(tp, "tp (peak period)", positive=True)
-    real(gamma, "gamma (peak enhancement)", positive=True)
-    if gamma < 1:
-        raise ValueError(f"gamma (peak enhancement) must be >= 1, got {gamma!r}")
-    n = integer(n, "n (wave components)", minimum=1, maximum=10_000)
+    n = check_sea(hs, tp, gamma, n)
     along = jnp.asarray([math.cos(direction), math.sin(direction)])
     return realise(jax.random.PRNGKey(seed), hs, tp, along, mass, gamma, n, band)
+
+
+#: The physical ranges of the module docstring: ``(low, high)`` per setting.
+SEA_RANGES = {"hs": (0.0, 30.0), "tp": (0.1, 40.0), "gamma": (1.0, 10.0)}
+
+
+def _in_range(value, key: str, where: str):
+    lo, hi = SEA_RANGES[key]
+    arr = _concrete(value)  # a traced hs (a gradient, a batch) is checked where it is made
+    if arr is None:
+        return value
+    check_finite(arr, f"{where}{key}")
+    if not (np.all(arr >= lo) and np.all(arr <= hi)):
+        raise ValueError(f"{where}{key} must be in [{lo:g}, {hi:g}], got {value!r}")
+    return value
+
+
+def check_sea(hs, tp, gamma=3.3, n: int = 100, where: str = "") -> int:
+    """Check a sea's settings against :data:`SEA_RANGES`; return ``n`` as an int.
+
+    Args:
+        hs: H_s [m] (may be traced: then unchecked here).
+        tp: T_p [s].
+        gamma: peak enhancement.
+        n: the number of components.
+        where: how the message names the settings' table, e.g. ``"[environment.waves] "``.
+    """
+    for key, value in (("hs", hs), ("tp", tp), ("gamma", gamma)):
+        if key != "hs" and (isinstance(value, bool) or _concrete(value) is None):
+            real(value, f"{where}{key}")  # refuses a bool or a non-number, naming it
+        _in_range(value, key, where)
+    return integer(n, f"{where}n", minimum=1, maximum=10_000)
 
 
 def frequency_grid(key, tp, n: int, band=(0.5, 4.0)):
@@ -199,5 +235,5 @@ def wave_force(waves: WaveParams, t) -> Vec3:
     # an elementwise product and a sum, not a dot: under vmap a (batch, n) x (batch, n)
     # dot becomes a batched product of tiny matrices, far slower on XLA:CPU
     # (benchmarks/README.md, "At sea")
-    f = jnp.sum(sin_wt * waves.force)
+    f = -jnp.sum(sin_wt * waves.force)  # the pressure gradient's sign (module docstring)
     return Vec3(f * waves.direction[0], f * waves.direction[1], jnp.zeros_like(f))

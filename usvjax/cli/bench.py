@@ -1,6 +1,6 @@
 """usvjax benchmark: throughput, the NumPy baseline, XLA cost analysis, gradients, reproduce.
 
-    usvjax bench [--json] [--quick] [--devices N]     (or: python -m usvjax.benchmark)
+    usvjax bench [--json] [--quick] [--devices N]     (or: python -m usvjax.cli.bench)
 
 Reports, on the current machine, in one run:
 - rollout-steps/s of the metrics-only rollout for C2 and C4 on SET1 at several batch

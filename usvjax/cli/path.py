@@ -17,7 +17,8 @@ _FILE_SET = {"trajectory": "SET2", "controllers": "C2,C3,C4", "dt": 1e-3, "mode"
 def _refuse_given(args: argparse.Namespace, defaults: dict, what: str) -> None:
     """A ValueError naming the first flag of ``defaults`` given another value."""
     for name, default in defaults.items():
-        if getattr(args, name) != default:
+        # given at its default is given all the same
+        if name in getattr(args, "explicit", ()) or getattr(args, name) != default:
             flag = "--" + name.replace("_", "-")
             raise ValueError(f"{flag} does not apply to {what} (the file's [simulation], "
                              "[trajectory] and [guidance] set the mission)")  # fmt: skip

@@ -1,0 +1,76 @@
+"""What the flags mean beside a scenario file: given or left at a default, the file's or
+the flag's, or a conflict refused in one line."""
+
+from __future__ import annotations
+
+import argparse
+
+from usvjax.cli.parser import build_parser
+
+__all__ = ["sample_time", "scenario_file", "labels", "explicit_flags", "refuse_file_conflicts"]
+
+
+def sample_time(args, parser) -> float | None:
+    """--ts, defaulting to the paper's 0.01 s in sampled mode; refused in continuous mode."""
+    if args.mode == "continuous" and args.ts is not None:
+        parser.error("--ts needs --mode sampled")
+    if args.mode == "sampled" and args.ts is None:
+        return 0.01
+    return args.ts
+
+
+def scenario_file(args) -> dict | None:
+    """The tables of ``--scenario FILE`` (validated), or None."""
+    if args.scenario is None:
+        return None
+    from usvjax.scenario import load_scenario
+
+    return load_scenario(args.scenario, allow_import=args.allow_import).source
+
+
+def labels(text: str | None) -> tuple[str, ...] | None:
+    if text is None:
+        return None
+    return tuple(c.strip().upper() for c in text.split(",") if c.strip())
+
+
+def explicit_flags(argv: list[str] | None) -> set[str]:
+    """The destinations of the flags given on the command line (not left at a default):
+    a flag given at its default value is still given, and is honoured or refused."""
+    quiet = build_parser()
+    for p in (quiet, *quiet._subparsers._group_actions[0].choices.values()):
+        for action in p._actions:
+            if action.dest not in ("command", "help", "version", "action"):
+                action.default = argparse.SUPPRESS
+    return set(vars(quiet.parse_args(argv)))
+
+
+#: Where a scenario file sets what a flag of ``sweep`` or ``tune`` sets.
+_FILE_FLAGS = {"trajectory": ("trajectory", "kind"), "dt": ("simulation", "dt"),
+               "mode": ("simulation", "mode"), "ts": ("simulation", "ts"),
+               "t_final": ("simulation", "t_final"), "controllers": ("controllers", "list"),
+               "controller": ("controllers", "list")}  # fmt: skip
+
+
+def refuse_file_conflicts(args, file: dict) -> None:
+    """A flag given explicitly against a scenario file that sets the same thing
+    otherwise is refused, naming both values (the file's value would win silently)."""
+    from usvjax.scenario import parse_scenario
+
+    sc = parse_scenario(file)
+    ours = {"trajectory": sc.trajectory.name, "dt": sc.dt, "mode": sc.mode, "ts": sc.ts,
+            "t_final": sc.t_final, "controllers": ",".join(sc.controllers)}  # fmt: skip
+    for name, (table, key) in _FILE_FLAGS.items():
+        if name not in args.explicit or name == "controller":
+            continue
+        if table not in file or key not in file[table]:
+            continue  # the file leaves it out: the flag's
+        given = getattr(args, name)
+        given = given.upper() if name in ("trajectory", "controllers") else given
+        given = ",".join(labels(given)) if name == "controllers" else given
+        if given != ours[name]:
+            flag = "--" + name.replace("_", "-")
+            raise ValueError(
+                f"{flag} = {getattr(args, name)!r} conflicts with the scenario "
+                f"file's [{table}] {key} = {ours[name]!r} (leave one out)"
+            )

@@ -13,7 +13,7 @@ PI = math.pi
 
 
 def _ds_printed(t, phase):
-    """(47) typed from DESIGN.md section 4, with phase offsets added to each harmonic."""
+    """(47) typed from docs/design.md section 4, with phase offsets added to each harmonic."""
     p, w = phase, PI * t
     x = 15 + 0.2 * np.sin(0.1 * w - PI / 3 + p[0, 0]) + 0.3 * np.cos(0.3 * w + PI / 4 + p[0, 1])
     y = 17 + 0.3 * np.sin(0.2 * w + PI / 4 + p[1, 0]) + 0.4 * np.cos(0.1 * w - PI / 6 + p[1, 1])

@@ -3,11 +3,11 @@ the path-following rollout against central differences, a falling loss, the tune
 written as a [guidance] table, and the command line's refusals."""
 
 import json
+import tomllib
 
 import jax
 import numpy as np
 import pytest
-import tomllib
 from missions import otter_mission
 
 from tuning.path_tune import draw_vessels, path_loss, tune_guidance

@@ -46,7 +46,7 @@ def test_set2_continuous_at_joints(joint):
     eps = 1e-9
     left, right = usvjax.SET2(joint - eps), usvjax.SET2(joint + eps)
     np.testing.assert_allclose(left.eta_d, right.eta_d, atol=1e-7)
-    # x, y velocity is continuous; psi_d jumps its rate, not its value (DESIGN.md section 5)
+    # x, y velocity is continuous; psi_d jumps its rate, not its value (docs/design.md section 5)
     np.testing.assert_allclose(left.eta_d_dot[:2], right.eta_d_dot[:2], atol=1e-7)
     assert np.max(np.abs(np.asarray(left.eta_d_ddot) - np.asarray(right.eta_d_ddot))) > 0.1
     rate_jump = abs(float(left.eta_d_dot[2]) - float(right.eta_d_dot[2]))

@@ -2,7 +2,7 @@
 
 The system is the CyberShip II model ship with the controllers, disturbances and
 trajectories of "Adaptive Sliding Mode Control Design for Nonlinear Unmanned Surface
-Vessel Using RBFNN and Disturbance-Observer"; DESIGN.md resolves the paper's garbled
+Vessel Using RBFNN and Disturbance-Observer"; docs/design.md resolves the paper's garbled
 parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (the CLI does).
 """
 

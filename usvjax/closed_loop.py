@@ -1,4 +1,4 @@
-"""The closed loop of DESIGN.md section 7: plant (7), controller law, disturbances (44)-(47).
+"""The closed loop of docs/design.md section 7: plant (7), controller law, disturbances (44)-(47).
 
 The loop's state is in error coordinates: the pose enters as the tracking error
 ``e = eta - eta_d`` (20), the velocity as the body velocity V, and the reference is

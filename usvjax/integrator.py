@@ -2,7 +2,7 @@
 
 Why fixed-step: every rollout of a batch then takes the same steps, so ``vmap`` and
 ``lax.scan`` stay dense and a gradient through the loop is the gradient of one fixed
-program (DESIGN.md section 7). The joints of a piecewise reference (SET2's T1..T5) are
+program (docs/design.md section 7). The joints of a piecewise reference (SET2's T1..T5) are
 handled by splitting the step there, which keeps RK4's fourth order.
 """
 

@@ -1,7 +1,7 @@
 """Tracking metrics: MIAC (48) per axis by the trapezoid rule, mean |tau|, max |e|.
 
 MIAC_j = (1 / (N dt)) * trapezoid integral of |e_j| over the grid t_k = k dt, k = 0..N
-(DESIGN.md section 7). Inside a rollout the sums run in the scan carry, so a
+(docs/design.md section 7). Inside a rollout the sums run in the scan carry, so a
 metrics-only rollout needs O(1) memory whatever the horizon.
 """
 

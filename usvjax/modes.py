@@ -1,6 +1,6 @@
 """How the controller meets the plant in time: :class:`Continuous` and :class:`Sampled`.
 
-DESIGN.md section 7:
+docs/design.md section 7:
 
 - :class:`Continuous` (default): the controller is evaluated inside the right-hand side;
   plant and controller states advance together by RK4 on ``t_k = k dt``, ``k = 0..N``,
@@ -202,11 +202,11 @@ def check_grid(
     ts: float | None = None,
     explicit_horizon: bool = True,
 ) -> Continuous | Sampled:
-    """Check the grid of DESIGN.md section 7 before anything is built; return the mode.
+    """Check the grid of docs/design.md section 7 before anything is built; return the mode.
 
     An explicit ``t_final`` must be a whole number of periods (``dt``, or ``ts`` when
     sampled): the run would otherwise end elsewhere than asked. A trajectory's own
-    horizon is rounded to the grid as DESIGN.md section 7 says (SET2's T6 = 40 + 10 pi
+    horizon is rounded to the grid as docs/design.md section 7 says (SET2's T6 = 40 + 10 pi
     is no multiple of any dt).
 
     Args:

@@ -1,6 +1,6 @@
 """An independent plain-NumPy float64 implementation of the paper's closed loop.
 
-Written from DESIGN.md sections 2-7 without importing anything else of usvjax, with
+Written from docs/design.md sections 2-7 without importing anything else of usvjax, with
 Python loops and explicit matrices, so that a shared mistake is unlikely. Used by
 ``tests/test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative, and by
 :mod:`usvjax.cli.bench` as the hand-written-loop baseline (it ships in the package so
@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-# CyberShip II, Skjetne et al. 2004 (DESIGN.md section 2)
+# CyberShip II, Skjetne et al. 2004 (docs/design.md section 2)
 P = dict(
     m=23.8,
     Iz=1.76,

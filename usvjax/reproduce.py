@@ -1,6 +1,6 @@
 """Reproduce the paper's section V: SET1/SET2 for every controller, Tables 2 and 3, Figs 4-11.
 
-The paper's printed values (DESIGN.md section 8) always stand beside ours. Table 3 has
+The paper's printed values (docs/design.md section 8) always stand beside ours. Table 3 has
 no numbers in the paper's text, only C4 as a percentage of the other controllers, so
 that is what Table 3 compares.
 """
@@ -15,10 +15,10 @@ import warnings
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import jax
 import numpy as np
 
 from usvjax.clock import since_process_start
+from usvjax.concurrent_runs import run_concurrently
 from usvjax.controllers import get_controller, paper_controllers
 from usvjax.gainfile import check_gains_run, resolve_gains, validate_gain_overrides
 from usvjax.metrics import AXES, format_value, status_line
@@ -94,36 +94,41 @@ def _progress(msg: str, quiet: bool = False) -> None:
 
 
 def run_all(cfg: ReproduceConfig, quiet: bool = False):
-    """Simulate every (trajectory, controller); return results with histories."""
+    """Simulate every (trajectory, controller); return results with histories.
+
+    The runs are independent programs, run concurrently (:mod:`usvjax.concurrent_runs`),
+    each line printed when its result is ready. The step-size check and its warnings
+    come first, in order, on this thread (``warnings`` is global state, not a thing
+    for threads to share).
+    """
     plant = make_vessel(cfg.preset)
     runs = [(tr, c) for tr in PAPER_TRAJECTORIES for c in cfg.controllers]
-    results: dict[str, dict[str, object]] = {tr: {} for tr in PAPER_TRAJECTORIES}
-    for i, (tr_name, c_name) in enumerate(runs, 1):
-        controller = get_controller(c_name)
-        gains = resolve_gains(controller, (cfg.gains or {}).get(c_name))
-        t0 = time.perf_counter()
+    gains = {c: resolve_gains(c, (cfg.gains or {}).get(c)) for c in cfg.controllers}
+    for tr_name, c_name in runs:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            res = simulate(
-                controller,
-                tr_name,
-                gains=gains,
-                plant=plant,
-                model=plant,
-                dt=cfg.dt,
-                t_final=cfg.t_final,
-                mode=cfg.mode,
-                ts=cfg.ts,
-                history=True,
-            )
-            # the run's time is to its result, not to the dispatch of its program
-            res = jax.block_until_ready(res)
-        elapsed = time.perf_counter() - t0
+            check_step_size(c_name, get_trajectory(tr_name), gains[c_name], plant, cfg.dt,
+                            cfg.mode, cfg.ts)  # fmt: skip
         for w in caught:
             _progress(f"      warning ({tr_name} {c_name}): {w.message}", quiet)
+
+    def call(tr_name, c_name):
+        return lambda: simulate(
+            c_name, tr_name, gains=gains[c_name], plant=plant, model=plant, dt=cfg.dt,
+            t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts, history=True,
+            check_dt=False,  # checked above
+        )  # fmt: skip
+
+    def done(i, res, seconds):
         m = res.metrics
         status = status_line(bool(m.diverged), float(m.t_diverged), np.asarray(m.miac))
-        _progress(f"[{i}/{len(runs)}] {tr_name} {c_name}: {status}  ({elapsed:.1f} s)", quiet)
+        tr_name, c_name = runs[i]
+        _progress(f"[{i + 1}/{len(runs)}] {tr_name} {c_name}: {status}  ({seconds:.1f} s)",
+                  quiet)  # fmt: skip
+
+    out = run_concurrently([call(*run) for run in runs], done)
+    results: dict[str, dict[str, object]] = {tr: {} for tr in PAPER_TRAJECTORIES}
+    for (tr_name, c_name), res in zip(runs, out, strict=True):
         results[tr_name][c_name] = res
     return results
 

@@ -1,6 +1,6 @@
 """A rollout as a pure function of arrays: :func:`make_rollout` and the :class:`Rollout`.
 
-The closed loop of DESIGN.md section 7 ((7), the controller's law, d_m (44)-(46) and
+The closed loop of docs/design.md section 7 ((7), the controller's law, d_m (44)-(46) and
 d_s (47)) integrated by RK4 inside ``lax.scan``. A :class:`Rollout` holds only static
 configuration (controller, trajectory, grid, what to record) and is called with array
 pytrees (gains, plant, model, disturbance, initial state), so ``jax.jit`` and

@@ -30,11 +30,10 @@ it into one line and exit code 2). The keys (README, "Scenario files")::
 
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import NamedTuple
-
-import tomllib
 
 from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturbance

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 from usvjax._version import __version__
+from usvjax.concurrent_runs import run_concurrently
 from usvjax.gainfile import resolve_gains
 from usvjax.metrics import AXES, status_line
 from usvjax.modes import Sampled
@@ -84,40 +84,38 @@ def run_scenario(
         return _follow(scenario, out, figures, quiet)
     # every controller's RK4 step size is checked before anything is written or compiled
     gains = {name: resolve_gains(name, scenario.gains.get(name)) for name in scenario.controllers}
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the runs below report the chatter warnings
-        for name in scenario.controllers:
+    caught = {}
+    for name in scenario.controllers:
+        with warnings.catch_warnings(record=True) as caught[name]:
+            warnings.simplefilter("always")  # reported with the runs' lines below
             check_step_size(name, scenario.trajectory, gains[name], scenario.model, scenario.dt,
                             scenario.mode, scenario.ts)  # fmt: skip
     folder = None if out is None else prepare_output_folder(out)
-    results, entries = {}, {}
-    for i, name in enumerate(scenario.controllers, 1):
-        t0 = time.perf_counter()
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            res = simulate(
-                name,
-                scenario.trajectory,
-                gains=gains[name],
-                plant=scenario.plant,
-                model=scenario.model,
-                dist=scenario.dist,
-                eta0=scenario.eta0,
-                eta_dot0=scenario.eta_dot0,
-                dt=scenario.dt,
-                t_final=scenario.t_final,
-                mode=Sampled(scenario.ts, scenario.delay) if scenario.delay else scenario.mode,
-                ts=None if scenario.delay else scenario.ts,
-                history=True,  # the same program as `usvjax reproduce`: equal numbers
-            )
-        results[name], entries[name] = res, metrics_entry(res.metrics, res.history)
-        if not quiet:
-            for w in caught:
-                print(f"      warning ({name}): {w.message}", file=sys.stderr)
-            e = entries[name]
-            status = status_line(e["diverged"], e["t_diverged"], e["miac"])
-            print(f"[{i}/{len(scenario.controllers)}] {name}: {status}  "
-                  f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)  # fmt: skip
+    names = scenario.controllers
+
+    def call(name):
+        return lambda: simulate(
+            name, scenario.trajectory, gains=gains[name], plant=scenario.plant,
+            model=scenario.model, dist=scenario.dist, eta0=scenario.eta0,
+            eta_dot0=scenario.eta_dot0, dt=scenario.dt, t_final=scenario.t_final,
+            mode=Sampled(scenario.ts, scenario.delay) if scenario.delay else scenario.mode,
+            ts=None if scenario.delay else scenario.ts,
+            history=True,  # the same program as `usvjax reproduce`: equal numbers
+            check_dt=False,  # checked above
+        )  # fmt: skip
+
+    def done(i, res, seconds):
+        if quiet:
+            return
+        for w in caught[names[i]]:
+            print(f"      warning ({names[i]}): {w.message}", file=sys.stderr)
+        e = metrics_entry(res.metrics, res.history)
+        status = status_line(e["diverged"], e["t_diverged"], e["miac"])
+        print(f"[{i + 1}/{len(names)}] {names[i]}: {status}  ({seconds:.1f} s)", file=sys.stderr)
+
+    ran = run_concurrently([call(name) for name in names], done)
+    results = dict(zip(names, ran, strict=True))
+    entries = {name: metrics_entry(res.metrics, res.history) for name, res in results.items()}
     if folder is not None:
         _write(scenario, folder, entries, _csv(entries))
         if figures:

@@ -23,7 +23,12 @@ from usvjax.modes import Continuous, Sampled, check_grid
 from usvjax.rollout import DIVERGENCE_THRESHOLD, make_rollout
 from usvjax.stability import check_step_size
 from usvjax.trajectories import Trajectory, get_trajectory
-from usvjax.validation import as_float_array, check_fields_finite, float32_allowed
+from usvjax.validation import (
+    as_float_array,
+    check_fields_finite,
+    float32_allowed,
+    strongly_typed,
+)
 from usvjax.vessel import VesselParams, cybership2, validate_vessel
 
 __all__ = ["SimulationResult", "simulate", "initial_state"]
@@ -155,5 +160,7 @@ def simulate(
         DIVERGENCE_THRESHOLD,
         allow_float32,
     )
-    out = fn(gains, plant, model, dist, eta0, eta_dot0)
+    # a weakly typed value (25.0 where the preset holds a float64 array) would compile
+    # the same structure again
+    out = fn(*strongly_typed((gains, plant, model, dist, eta0, eta_dot0)))
     return SimulationResult(*out) if history else SimulationResult(out, None)

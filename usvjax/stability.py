@@ -23,6 +23,7 @@ from usvjax.controllers import Controller, get_controller
 from usvjax.disturbances import disturbance
 from usvjax.modes import Continuous, Sampled, as_mode
 from usvjax.trajectories import Trajectory, get_trajectory
+from usvjax.validation import strongly_typed
 from usvjax.vessel import VesselParams
 
 __all__ = ["StepSizeError", "check_step_size", "closed_loop_eigenvalues"]
@@ -69,17 +70,26 @@ def closed_loop_eigenvalues(
     """
     controller = get_controller(controller)
     trajectory = get_trajectory(trajectory)
-    jac = _closed_loop_jacobian(controller, trajectory)(gains, model)
+    gains, model = strongly_typed((gains, model))  # one program for 25.0 and float64(25)
+    jac = _closed_loop_jacobian(controller)(gains, model, _reference_at_zero(trajectory)())
     return np.linalg.eigvals(np.asarray(jac, dtype=float))
 
 
+@functools.lru_cache(maxsize=64)
+def _reference_at_zero(trajectory: Trajectory):
+    # one small program per trajectory instead of an eager operation per primitive
+    return jax.jit(lambda: trajectory(jnp.zeros(())))
+
+
 @functools.lru_cache(maxsize=32)
-def _closed_loop_jacobian(controller: Controller, trajectory: Trajectory):
+def _closed_loop_jacobian(controller: Controller):
+    # One program per controller: the trajectory enters only through its reference at
+    # t = 0, a value, so every trajectory (and every waypoint mission) shares it.
     @jax.jit
-    def jacobian(gains, model):
-        ref0 = trajectory(jnp.zeros(()))
+    def jacobian(gains, model, ref0):
+        frozen = Trajectory("reference at t = 0", lambda t: ref0, 1.0, (0.0,) * 3, (0.0,) * 3)
         y0 = initial_loop_state(controller, gains, model, ref0, ref0.eta_d, ref0.eta_d_dot)
-        f = closed_loop_rhs(controller, trajectory, gains, model, model, disturbance(False, False))
+        f = closed_loop_rhs(controller, frozen, gains, model, model, disturbance(False, False))
         flat, unravel = jax.flatten_util.ravel_pytree(y0)
         return jax.jacfwd(lambda z: jax.flatten_util.ravel_pytree(f(0.0, unravel(z))[0])[0])(flat)
 

@@ -90,7 +90,7 @@ _PI = math.pi
 SET2_JOINTS = (0.0, 10.0, 10.0 + 5 * _PI, 20.0 + 5 * _PI, 30.0 + 5 * _PI, 30.0 + 10 * _PI)
 _SET2_T6 = 40.0 + 10 * _PI
 
-# Each piece, in local time k = t - T_i (DESIGN.md section 5):
+# Each piece, in local time k = t - T_i (docs/design.md section 5):
 #   x_d   = x0 + A cos(w k)
 #   y_d   = y0 + v0 k + q k^2 + A sin(w k)
 #   psi_d = psi0 + w k
@@ -106,7 +106,7 @@ _SET2_TABLE = (
 
 
 def set2_reference(t) -> Reference:
-    """SET2 (53)-(55) as reconstructed in DESIGN.md section 5 (C1 in position and velocity).
+    """SET2 (53)-(55) as reconstructed in docs/design.md section 5 (C1 in position and velocity).
 
     Pieces are closed on the right: (T_i, T_{i+1}], the first is [0, T1].
     """

@@ -11,6 +11,7 @@ import math
 import numbers
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 #: Largest seed accepted anywhere (``jax.random.PRNGKey`` takes 32-bit seeds portably).
@@ -90,6 +91,27 @@ def as_float_array(value, name: str) -> np.ndarray | jax.Array:
         ) from None
     check_finite(arr, name)
     return arr
+
+
+def strongly_typed(tree):
+    """``tree`` with every weakly typed leaf (a Python number, ``jnp.asarray(25.0)``)
+    made a strongly typed array of the same dtype; tracers and other leaves unchanged.
+
+    A program's cache key holds each argument's weak-type bit: a vessel coefficient
+    given as ``jnp.asarray(25.0)`` where the preset has a float64 array would compile
+    the rollout again for the same structure.
+    """
+
+    def strong(x):
+        if isinstance(x, jax.core.Tracer):
+            return x
+        if isinstance(x, float):
+            return jnp.asarray(x, dtype=jnp.result_type(float))
+        if isinstance(x, jax.Array) and jax.typeof(x).weak_type and x.dtype.kind == "f":
+            return jnp.asarray(x, dtype=x.dtype)
+        return x
+
+    return jax.tree_util.tree_map(strong, tree)
 
 
 def broadcast3(value, name: str):

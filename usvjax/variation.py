@@ -4,7 +4,7 @@ Sample ``i`` of a sweep with seed ``s`` draws from ``jax.random.fold_in(PRNGKey(
 so every sample is reproducible from (seed, index) alone, whatever the chunking,
 sharding or number of processes.
 
-Per sample (DESIGN.md section 3, "unknown parts" Delta M', Delta C', Delta D'):
+Per sample (docs/design.md section 3, "unknown parts" Delta M', Delta C', Delta D'):
 
 - every coefficient of :data:`PERTURBED_FIELDS` (m, Iz, xg, the added masses, the linear
   damping and, with ``nonlinear_damping``, the nonlinear damping) is multiplied by

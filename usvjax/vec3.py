@@ -106,7 +106,7 @@ class Vec3(NamedTuple):
         return self.map(jnp.abs)
 
     # Frame-named accessors: eta = [x, y, psi] in the earth frame, V = [u, v, r] in the
-    # body frame (DESIGN.md section 1). The fields stay x, y, z so one type serves both.
+    # body frame (docs/design.md section 1). The fields stay x, y, z so one type serves both.
     @property
     def psi(self):
         """The heading, third component of an earth-frame pose."""

@@ -4,7 +4,7 @@ Everything here is a pure function of a :class:`VesselParams` pytree whose leave
 arrays, so a batch of perturbed vessels is just a batched ``VesselParams`` under
 ``jax.vmap``.
 
-Conventions (DESIGN.md sections 1-3): earth-frame pose ``eta = [x, y, psi]``, body
+Conventions (docs/design.md sections 1-3): earth-frame pose ``eta = [x, y, psi]``, body
 velocity ``V = [u, v, r]``, ``eta_dot = R(psi) V`` (5)-(6); ``psi`` is never wrapped.
 """
 
@@ -50,7 +50,7 @@ class VesselParams(NamedTuple):
     """Rigid-body, added-mass and damping coefficients of a 3-DOF surface vessel.
 
     Names follow the paper's Table 1 (SNAME notation): ``X_udot`` is X_u-dot, etc.
-    The nonlinear-damping coefficients (DESIGN.md section 2, Skjetne et al. 2004) are
+    The nonlinear-damping coefficients (docs/design.md section 2, Skjetne et al. 2004) are
     named with the absolute value dropped: ``X_uu`` is X_|u|u, ``Y_rv`` is Y_|r|v, and so
     on. They are zero in both presets (the paper uses linear damping only); use
     :func:`with_nonlinear_damping` for the richer "true plant".
@@ -86,7 +86,7 @@ _ZERO_NONLINEAR = dict(
     N_vv=0.0, N_rv=0.0, N_vr=0.0, N_rr=0.0,
 )  # fmt: skip
 
-#: Skjetne, Smogeli & Fossen (2004), the paper's refs [39], [40] (DESIGN.md section 2).
+#: Skjetne, Smogeli & Fossen (2004), the paper's refs [39], [40] (docs/design.md section 2).
 _CYBERSHIP2 = dict(
     m=23.8, Iz=1.76, xg=0.046,
     X_udot=-2.0, Y_vdot=-10.0, Y_rdot=0.0, N_vdot=0.0, N_rdot=-1.0,
@@ -97,7 +97,7 @@ _CYBERSHIP2 = dict(
 #: Table 1 exactly as printed; its blank N_vdot is set equal to Y_rdot so M' is symmetric.
 _PAPER_TABLE1 = dict(_CYBERSHIP2, Y_rdot=-0.1, N_vdot=-0.1, N_rdot=-0.1)
 
-#: Nonlinear damping of the same 2004 source (DESIGN.md section 2).
+#: Nonlinear damping of the same 2004 source (docs/design.md section 2).
 NONLINEAR_DAMPING = dict(
     X_uu=-1.32742, X_uuu=-5.86643, Y_vv=-36.47287, Y_rv=-0.805, Y_vr=-0.845, Y_rr=-3.45,
     N_vv=3.95645, N_rv=0.130, N_vr=0.080, N_rr=-0.75,
@@ -184,7 +184,7 @@ def make_vessel(preset: str = "cybership2", **overrides: float) -> VesselParams:
 
 
 def cybership2(**overrides: float) -> VesselParams:
-    """The default CyberShip II preset (DESIGN.md section 2).
+    """The default CyberShip II preset (docs/design.md section 2).
 
     Args:
         **overrides: any :class:`VesselParams` field, e.g. ``m=25.0``.
@@ -193,7 +193,7 @@ def cybership2(**overrides: float) -> VesselParams:
 
 
 def paper_table1(**overrides: float) -> VesselParams:
-    """Table 1 of the paper as printed (N_vdot := Y_rdot), DESIGN.md section 2.
+    """Table 1 of the paper as printed (N_vdot := Y_rdot), docs/design.md section 2.
 
     Args:
         **overrides: any :class:`VesselParams` field.
@@ -220,7 +220,7 @@ def rotation(psi: jnp.ndarray) -> jnp.ndarray:
 
 
 def skew_times(r: ArrayLike, w: Vec3Like) -> Vec3:
-    """S(r) w with S(r) = R^T R_dot = [[0,-r,0],[r,0,0],[0,0,0]] (DESIGN.md section 3)."""
+    """S(r) w with S(r) = R^T R_dot = [[0,-r,0],[r,0,0],[0,0,0]] (docs/design.md section 3)."""
     w = as_vec3(w)
     return Vec3(-r * w.y, r * w.x, 0.0 * r)
 
@@ -299,7 +299,7 @@ def coriolis_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
 
 
 def _damping_entries(p: VesselParams, u, v, r):
-    """The nonzero entries of D'(V) (10), with DESIGN.md section 2's nonlinear terms."""
+    """The nonzero entries of D'(V) (10), with docs/design.md section 2's nonlinear terms."""
     au, av, ar = jnp.abs(u), jnp.abs(v), jnp.abs(r)
     d11 = -p.X_u - p.X_uu * au - p.X_uuu * u**2
     d22 = -p.Y_v - p.Y_vv * av - p.Y_rv * ar
@@ -310,7 +310,7 @@ def _damping_entries(p: VesselParams, u, v, r):
 
 
 def damping_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
-    """D'(V) (10), plus the optional nonlinear terms of DESIGN.md section 2.
+    """D'(V) (10), plus the optional nonlinear terms of docs/design.md section 2.
 
     With the nonlinear coefficients zero (both presets) this is the paper's constant
     ``D' = -[[X_u,0,0],[0,Y_v,Y_r],[0,N_v,N_r]]``.
@@ -348,7 +348,7 @@ def coriolis_times(p: VesselParams, V: Vec3Like, w: Vec3Like) -> Vec3:
 
 
 def damping_times(p: VesselParams, V: Vec3Like, w: Vec3Like) -> Vec3:
-    """D'(V) w (10), with the optional nonlinear terms of DESIGN.md section 2."""
+    """D'(V) w (10), with the optional nonlinear terms of docs/design.md section 2."""
     V, w = as_vec3(V), as_vec3(w)
     d11, d22, d23, d32, d33 = _damping_entries(p, V.u, V.v, V.r)
     return Vec3(d11 * w.x, d22 * w.y + d23 * w.z, d32 * w.y + d33 * w.z)

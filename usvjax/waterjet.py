@@ -2,7 +2,7 @@
 
 ``tau = [T cos(delta_r), -T sin(delta_r), x_delta_r T sin(delta_r)]``: one thrust T and one
 nozzle angle delta_r. The nozzle lever arm x_delta_r is not printed in the paper;
--0.499 m (CyberShip II's main propellers) is the default (DESIGN.md section 6).
+-0.499 m (CyberShip II's main propellers) is the default (docs/design.md section 6).
 """
 
 from __future__ import annotations

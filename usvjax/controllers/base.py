@@ -6,7 +6,7 @@ are tuned, their ranges, its table row and colour), registered by name
 (:func:`usvjax.register_controller` or the ``usvjax.controllers`` entry-point group).
 The closed loop integrates the controller's own state from the derivative that ``law``
 returns: inside RK4 ("continuous" mode) or by one forward-Euler step per sample
-("sampled" mode), DESIGN.md section 7.
+("sampled" mode), docs/design.md section 7.
 """
 
 from __future__ import annotations

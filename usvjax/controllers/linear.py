@@ -2,7 +2,7 @@
 
 The paper gives only C1's gains (k_v = 100, k_c1 = k_c2 = 1, d_w = 0.1, filter time
 constant 0.1, gamma_u = gamma_beta = gamma_r = 0.01) and its model (13)-(19); Shin et
-al.'s law itself is not public here. This module is **our reconstruction** (DESIGN.md
+al.'s law itself is not public here. This module is **our reconstruction** (docs/design.md
 section 6): an adaptive dynamic-surface controller every model term of which is the
 linearisation at the equilibrium (13)/(49), ``u0 = 3, v = r = 0, T0 = 10``, at
 ``psi0 = psi_d(0)``, the rotation included. That frozen frame is what makes it a linear

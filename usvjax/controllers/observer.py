@@ -5,7 +5,7 @@
 
 Since ``P_dot = H^-1 eta_ddot = L M0 eta_ddot`` holds exactly even though M0 turns with
 psi, the estimation error obeys (35): ``d_tilde_dot = -L d_tilde + mu`` with ``mu``
-containing d_m, so the observer estimates the lumped ``d_s + d_m`` (DESIGN.md section 6).
+containing d_m, so the observer estimates the lumped ``d_s + d_m`` (docs/design.md section 6).
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def observer_estimate(Z, H, eta_dot) -> Vec3:
 
 
 def observer_initial_state(H, eta_dot0) -> Vec3:
-    """Z(0) = -H^-1 eta_dot(0), so that d_s_hat(0) = 0 (DESIGN.md section 6)."""
+    """Z(0) = -H^-1 eta_dot(0), so that d_s_hat(0) = 0 (docs/design.md section 6)."""
     return -as_vec3(eta_dot0) / H
 
 

@@ -3,7 +3,7 @@
 ``d_m_hat = W_hat h(p)``, ``h_j(p) = exp(-||s * p - c_j||^2 / b^2)``,
 ``p = [eta_d_dot, e_dot, eta_d, e]`` (25), adaptive law ``W_hat_dot = s h(p)^T / delta`` (30).
 The paper gives no node count, centres or width: they are configuration
-(DESIGN.md section 6); the defaults are n = 5, c_j = (-1 + 0.5 (j - 1)) * ones(12), b = 10.
+(docs/design.md section 6); the defaults are n = 5, c_j = (-1 + 0.5 (j - 1)) * ones(12), b = 10.
 
 The per-component scale ``s`` (the *input map*) is ours; the paper's (26) is ``s = 1``.
 The centres live in the mapped space ``s * p``, so the tuner moves them in the map's

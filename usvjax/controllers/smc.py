@@ -1,6 +1,6 @@
 """C3 (DOB sliding-mode control, ref. [16]) and C4 (adaptive SMC with RBFNN and DOB).
 
-Sliding surface (20): ``s = K e + e_dot``. Control law (22), as resolved in DESIGN.md
+Sliding surface (20): ``s = K e + e_dot``. Control law (22), as resolved in docs/design.md
 section 6::
 
     R tau = -(rho + Kv s + d_m_hat + xi sat(s) + d_s_hat)

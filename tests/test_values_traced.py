@@ -1,0 +1,96 @@
+"""Structure static, values traced: editing a value a user edits compiles nothing.
+
+Counted through JAX's compilation events (``/jax/core/compile/backend_compile_duration``,
+one per XLA compilation, cache hits included), so a value that slipped into the program
+as a constant fails here whatever the timing.
+"""
+
+import jax
+import jax.numpy as jnp
+import pytest
+
+import usvjax
+from usvjax.sensors import sensor_noise
+from usvjax.stability import closed_loop_eigenvalues
+from usvjax.waves import wave_components
+
+_EVENTS: list[str] = []
+
+
+def _listener(event, duration, **kw):
+    if event == "/jax/core/compile/backend_compile_duration":
+        _EVENTS.append(kw.get("fun_name", "?"))
+
+
+jax.monitoring.register_event_duration_secs_listener(_listener)
+
+
+def _compiles(fn, name=None):
+    """How many XLA compilations ``fn()`` (its result awaited) triggers (of programs
+    whose name contains ``name``, if given)."""
+    before = len(_EVENTS)
+    jax.block_until_ready(fn())
+    new = [e for e in _EVENTS[before:] if name is None or name in e]
+    return len(new)
+
+
+def _dist(hs=0.05, seed=1, eta_std=0.001):
+    return usvjax.disturbance(
+        waves=wave_components(hs, 1.2, 0.3, 23.8, seed, n=8),
+        noise=sensor_noise(eta_std, 0.0, seed), current=(0.1, 0.5),
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def base():
+    """One sampled C4 rollout at sea (waves, current, noise) on SET2, compiled once."""
+    kw = {"dt": 2e-3, "t_final": 0.1, "mode": "sampled", "ts": 0.01}
+    run = lambda **over: usvjax.simulate("C4", "SET2", **(kw | over), history=False)  # noqa: E731
+    run(dist=_dist())
+    return run
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        pytest.param(lambda: {"gains": usvjax.smc_gains(Kv=90.0, xi=80.0)}, id="gains"),
+        pytest.param(
+            lambda: {"plant": usvjax.make_vessel("cybership2", m=25.0)},
+            id="vessel coefficient",
+        ),  # fmt: skip
+        pytest.param(
+            lambda: {"model": usvjax.make_vessel("cybership2", X_u=-0.9)},
+            id="model coefficient",
+        ),  # fmt: skip
+        pytest.param(lambda: {"dist": _dist(hs=0.08)}, id="wave height"),
+        pytest.param(lambda: {"dist": _dist(seed=7)}, id="seeds"),
+        pytest.param(lambda: {"dist": _dist(eta_std=0.003)}, id="sensor noise"),
+        pytest.param(
+            lambda: {"eta0": [15.2, 0.1, 1.6], "eta_dot0": [0.0, 4.9, 0.01]}, id="initial state"
+        ),  # fmt: skip
+    ],
+)
+def test_editing_a_value_compiles_nothing(base, edit):
+    assert _compiles(lambda: base(dist=_dist(), **edit()) if "dist" not in edit()
+                     else base(**edit())) == 0  # fmt: skip
+
+
+def test_a_weakly_typed_value_compiles_no_program_again(base):
+    # jnp.asarray(25.0) is weakly typed where the preset holds a float64 array: the
+    # edge makes it strong, so neither the rollout nor the step-size check compiles
+    # again (an eager conversion of the value may compile, once per process)
+    plant = usvjax.cybership2()._replace(m=jnp.asarray(25.0), X_u=-0.7)
+    assert _compiles(lambda: base(dist=_dist(), plant=plant), "unnamed") == 0
+    assert _compiles(lambda: base(dist=_dist(), plant=plant, model=plant), "jacobian") == 0
+
+
+def test_the_step_size_check_compiles_once_per_controller():
+    gains, v = usvjax.pid_gains(), usvjax.cybership2()
+    closed_loop_eigenvalues("C2", "SET1", gains, v)  # may compile
+    mission = usvjax.waypoint_trajectory([[0.0, 0.0], [10.0, 0.0], [10.0, 8.0]], 1.0, 2.0)
+    for trajectory in ("SET2", mission):
+        check = lambda t=trajectory: closed_loop_eigenvalues("C2", t, gains, v)  # noqa: E731
+        # the Jacobian is the controller's; a new trajectory compiles its reference at 0
+        before = len(_EVENTS)
+        assert _compiles(check, "jacobian") == 0
+        assert len(_EVENTS) - before <= 1

@@ -1,0 +1,54 @@
+"""Independent rollouts of one command, run concurrently on a thread pool.
+
+XLA releases the GIL while a program compiles and while it runs, so the eight rollouts
+of ``usvjax reproduce`` (or the controllers of ``usvjax run``) keep every core busy when
+each runs on its own thread; Python's share (tracing) still takes turns. Each result is
+awaited on its thread, so a reported time is the run's time to its result. The numbers
+do not depend on the threads: each run is the same program on the same inputs.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
+
+import jax
+
+__all__ = ["workers", "run_concurrently"]
+
+
+def workers(n_runs: int) -> int:
+    """Threads for ``n_runs`` runs: one per core, at most one per run
+    (``USVJAX_THREADS`` overrides the core count; 1 runs them in turn)."""
+    wanted = os.environ.get("USVJAX_THREADS", "")
+    n = int(wanted) if wanted.isdigit() and int(wanted) > 0 else os.cpu_count() or 1
+    return max(1, min(n, n_runs))
+
+
+def run_concurrently(
+    calls: Sequence[Callable[[], object]], on_done: Callable[[int, object, float], None]
+) -> list:
+    """Run every ``calls[i]()`` on a pool of :func:`workers` threads; return the results
+    in the calls' order.
+
+    Args:
+        calls: functions of no arguments, each returning a pytree of arrays.
+        on_done: called on this thread as ``on_done(i, result, seconds)`` when run ``i``
+            (0-based) is ready, in the order they finish.
+    """
+
+    def timed(call):
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(call())
+        return out, time.perf_counter() - t0
+
+    results: list = [None] * len(calls)
+    with ThreadPoolExecutor(max_workers=workers(len(calls))) as pool:
+        futures = {pool.submit(timed, call): i for i, call in enumerate(calls)}
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i], seconds = future.result()
+            on_done(i, results[i], seconds)
+    return results

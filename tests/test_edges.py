@@ -322,3 +322,32 @@ def test_the_wave_force_leads_the_elevation_as_linear_theory_says():
         zeta_rate = jax.grad(lambda s: wave_elevation(waves, s))(jnp.asarray(t))
         assert float(f.x) == pytest.approx(mass * G * k / w * float(zeta_rate) * math.cos(beta),
                                            rel=1e-10, abs=1e-12)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "table, match",
+    [
+        ("[environment.wind]\nspeed = 1e300", r"wind speed must be <= 100"),
+        ("[environment.current]\nspeed = 1e9", r"\[environment.current\] speed must be <= 10"),
+        ("[environment.current]\nspeed = 0.1\nsigma = 50.0", r"sigma must be <= 5"),
+        ("[sensors]\neta_std = 1e9", r"\[sensors\] eta_std must be <= 1000"),
+        ("[actuators]\nmax_tau = 1e300", r"\[actuators\] max_tau must be <= 1e\+09"),
+        ("[actuators]\ntime_constant = [0.1, 0.1, 1e9]", r"time_constant\[2\] must be <= 1"),
+        ("[vessel]\nm = 1e300", r"\[vessel\] m must be finite and within"),
+        ("[vessel]\nm = 100000000000000000000000000000000000000000000000000000000000000",
+         r"\[vessel\] m must be finite and within"),
+        ("[initial]\neta = [1e300, 0.0, 0.0]", r"\[initial\] eta\[0\] must be finite and within"),
+        ("[disturbance]\nds = 1e300", r"\[disturbance\] ds must be finite and within"),
+    ],
+)  # fmt: skip
+def test_every_number_is_bounded(tmp_path, capsys, table, match):
+    text = SHORT + table + "\n"
+    _refused(capsys, ["run", str(_write(tmp_path, text)), "--out", str(tmp_path / "o")], match)
+    assert not (tmp_path / "o").exists()
+
+
+def test_waypoints_are_bounded(tmp_path, capsys):
+    with pytest.raises(ValueError, match="speed must be <= 100"):
+        usvjax.waypoint_trajectory([[0.0, 0.0], [5.0, 0.0]], 1e300, 1.0)
+    with pytest.raises(ValueError, match="within 1e7 m"):
+        usvjax.waypoint_trajectory([[0.0, 0.0], [1e300, 0.0]], 1.0, 1.0)

@@ -25,11 +25,10 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, PartitionSpec
 
 from tuning.space import GainSpace
 from usvjax import jit
-from usvjax.batching import shared_wave_frequencies
+from usvjax.batching import batch_mesh, shard_batch, shared_wave_frequencies
 from usvjax.modes import check_grid
 from usvjax.rollout import Rollout, make_rollout
 from usvjax.scenario import Setting, apply_file, setting_of
@@ -123,7 +122,6 @@ def _batched(rollout: Rollout):
     scan (the operation counts are in benchmarks/README.md).
     """
     devices = jax.local_devices()
-    P = PartitionSpec
 
     def run(gains, plants, model, dists, eta0s, eta_dot0s):
         n = eta0s.shape[0]
@@ -135,15 +133,7 @@ def _batched(rollout: Rollout):
             # every device takes an equal share of the batch (all cores on a CPU, where
             # usvjax.devices gives one device per core); shard_map's transpose sums
             # nothing across devices, since the gains are per-member copies
-            dist_spec = jax.tree_util.tree_map(lambda a: P() if a is None else P("batch"),
-                                               dist_axes, is_leaf=lambda a: a is None)  # fmt: skip
-            batched = jax.shard_map(
-                batched,
-                mesh=Mesh(np.array(devices), ("batch",)),
-                in_specs=(P("batch"), P("batch"), P(), dist_spec, P("batch"), P("batch")),
-                out_specs=P("batch"),
-                check_vma=False,
-            )
+            batched = shard_batch(batched, (0, 0, None, dist_axes, 0, 0), batch_mesh(devices))
         return batched(copies, plants, model, dists, eta0s, eta_dot0s)
 
     return run

@@ -9,6 +9,7 @@ parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (th
 from usvjax import otter as otter  # registers the "otter" vessel preset
 from usvjax._version import __version__ as __version__
 from usvjax.backend import PLAIN, StepContext, jit
+from usvjax.backend.cache import enable_compilation_cache
 from usvjax.batching import batch_rollouts
 from usvjax.closed_loop import History, LoopState, StepOutput
 from usvjax.controllers import (
@@ -83,5 +84,5 @@ __all__ = [
     "Vec3", "batch_rollouts", "jit", "PLAIN", "StepContext", "StepOutput", "Continuous",
     "Sampled", "Rollout", "check_grid", "register_controller", "register_trajectory",
     "register_vessel", "waypoint_trajectory", "GuidanceSpec", "follow_path", "path_of",
-    "load_scenario", "run_scenario",
+    "load_scenario", "run_scenario", "enable_compilation_cache",
 ]  # fmt: skip

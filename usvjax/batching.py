@@ -1,8 +1,13 @@
-"""Many rollouts at once: ``vmap`` evaluated block by block.
+"""Many rollouts at once: ``vmap`` evaluated block by block, and the batch split over
+devices. Every batched program of usvjax (sweeps, path sweeps, tuning losses) is built
+from these two wrappers, in that order: :func:`batch_rollouts` inside,
+:func:`shard_batch` outside.
 
 Why blocks: a block's working set (a few hundred ``(block,)`` float64 arrays per step)
 then stays in a core's L2 cache, where one ``vmap`` over a large batch streams through
 memory at every step (the block-size measurements are in ``benchmarks/README.md``).
+Why ``shard_map``: each device compiles the very program one device would run on its
+share, so the results are bitwise independent of the device count.
 """
 
 from __future__ import annotations
@@ -12,10 +17,15 @@ from collections.abc import Callable, Sequence
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh, NamedSharding
+from jax.sharding import PartitionSpec as P
 
 from usvjax.backend.context import devices_for
 
-__all__ = ["batch_rollouts", "default_block_size", "shared_wave_frequencies", "BLOCK_SIZE"]
+__all__ = [
+    "batch_rollouts", "default_block_size", "shared_wave_frequencies", "BLOCK_SIZE",
+    "shard_batch", "batch_mesh", "batch_shardings",
+]  # fmt: skip
 
 #: Rollouts advanced together by :func:`batch_rollouts`.
 BLOCK_SIZE = 256
@@ -107,6 +117,49 @@ def batch_rollouts(
         )
 
     return run
+
+
+def batch_mesh(devices=None) -> Mesh:
+    """A one-axis mesh named ``"batch"`` over ``devices`` (default: the local devices)."""
+    return Mesh(np.array(jax.local_devices() if devices is None else list(devices)), ("batch",))
+
+
+def _specs(in_axes):
+    # per argument: PartitionSpec("batch") where batched (0), P() where shared (None)
+    return tuple(
+        jax.tree_util.tree_map(
+            lambda a: P() if a is None else P("batch"), ax, is_leaf=lambda a: a is None
+        )  # fmt: skip
+        for ax in in_axes
+    )
+
+
+def shard_batch(fn: Callable, in_axes: Sequence, mesh: Mesh) -> Callable:
+    """``fn`` (batched on axis 0 of its ``in_axes``-0 arguments) with the batch split
+    evenly over the devices of ``mesh`` (``shard_map``); outputs batched on axis 0.
+
+    The batch must be a whole multiple of the device count (pad it, as the sweeps do).
+
+    Args:
+        fn: a batched function (:func:`batch_rollouts`, or a ``vmap``).
+        in_axes: per argument, 0, None or a pytree prefix of them, as ``fn`` takes them.
+        mesh: :func:`batch_mesh`.
+    """
+    return jax.shard_map(fn, mesh=mesh, in_specs=_specs(in_axes), out_specs=P("batch"),
+                         check_vma=False)  # fmt: skip
+
+
+def batch_shardings(in_axes: Sequence, mesh: Mesh):
+    """``(in_shardings, out_sharding)`` for ``jax.jit`` of a :func:`shard_batch` program.
+
+    Args:
+        in_axes: as for :func:`shard_batch`.
+        mesh: the same mesh.
+    """
+    named = lambda spec: NamedSharding(mesh, spec)  # noqa: E731
+    ins = tuple(jax.tree_util.tree_map(named, spec, is_leaf=lambda x: isinstance(x, P))
+                for spec in _specs(in_axes))  # fmt: skip
+    return ins, named(P("batch"))
 
 
 def shared_wave_frequencies(dists):

@@ -80,8 +80,8 @@ def gauss_markov_current(sigma, time_constant, direction, seed: int, n: int = 50
         seed: the realisation's seed.
         n: the number of components.
     """
-    sigma = real(sigma, "current sigma", nonnegative=True)
-    mu = 1.0 / real(time_constant, "current time_constant", positive=True)
+    sigma = real(sigma, "current sigma", nonnegative=True, maximum=5.0)
+    mu = 1.0 / real(time_constant, "current time_constant", positive=True, maximum=1e7)
     n = integer(n, "current n (components)", minimum=1, maximum=10_000)
     k_freq, k_phase = jax.random.split(jax.random.PRNGKey(seed))
     d_theta = THETA_MAX / n
@@ -127,9 +127,9 @@ def check_current(speed: float, direction_deg: float, where: str = "current") ->
     """Validate a current given as a speed and a direction in degrees; ``(V_c, beta_c)``.
 
     Args:
-        speed: V_c [m/s], finite, >= 0.
+        speed: V_c [m/s], in [0, 10] (the strongest tidal streams run at about 5 m/s).
         direction_deg: the direction the water flows towards [deg], finite.
         where: how the error names the values.
     """
-    speed = real(speed, f"{where} speed", nonnegative=True)
+    speed = real(speed, f"{where} speed", nonnegative=True, maximum=10.0)
     return speed, math.radians(real(direction_deg, f"{where} direction_deg"))

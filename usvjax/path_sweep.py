@@ -27,10 +27,11 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, NamedSharding, PartitionSpec
+from jax.sharding import NamedSharding, PartitionSpec
 
 from usvjax import sweep_store
 from usvjax._version import __version__
+from usvjax.batching import batch_mesh, batch_shardings, shard_batch
 from usvjax.current import current_velocity
 from usvjax.path_following import follow_path, path_of
 from usvjax.runfiles import atomic_write, check_manifest, dumps, prepare_output_folder, write_json
@@ -146,7 +147,11 @@ def _program(cfg: PathSweepConfig):
         return follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=current,
                            ds_scale=ds_scale * ds, eta0=e0, model=sc.plant)  # fmt: skip
 
-    runs = {spec.kind: jax.jit(jax.vmap(lambda *a, spec=spec: one(spec, *a)))
+    # the batch split over the devices as every batched program is (usvjax.batching)
+    mesh, axes = batch_mesh(), (0, 0, 0, 0)
+    ins, out = batch_shardings(axes, mesh)
+    runs = {spec.kind: jax.jit(shard_batch(jax.vmap(lambda *a, spec=spec: one(spec, *a)), axes,
+                                           mesh), in_shardings=ins, out_shardings=out)
             for spec in sc.guidance}  # fmt: skip
     return runs, draw, n_steps
 
@@ -184,7 +189,7 @@ def run_path_sweep(
     manifest_json = dumps(manifest, indent=None)
     t0, rollouts = time.perf_counter(), 0
     devices = jax.local_devices()
-    batch = NamedSharding(Mesh(np.array(devices), ("batch",)), PartitionSpec("batch"))
+    batch = NamedSharding(batch_mesh(devices), PartitionSpec("batch"))
     for done, c in enumerate(todo, 1):
         rows = rows_of(c)
         # padded to a whole number of rows per device (the last index repeated), so that

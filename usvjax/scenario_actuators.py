@@ -16,6 +16,10 @@ from usvjax.validation import real
 
 __all__ = ["limits_of", "smoothing_of", "thrusters_of"]
 
+#: Upper bounds of each key: a force or moment [N, N m], a time constant [s], a rate
+#: [N/s]: beyond them the number is a typo, and past float range it would overflow.
+_MAX = {"max_tau": 1e9, "time_constant": 1e4, "rate_limit": 1e12}
+
 
 def limits_of(act: dict, key: str):
     """A positive number or three of ``[actuators] key``, or None if absent.
@@ -30,8 +34,9 @@ def limits_of(act: dict, key: str):
     if isinstance(value, list):
         if len(value) != 3:
             raise ValueError(f"{where} must be a list of three numbers, got {value!r}")
-        return [real(v, f"{where}[{i}]", positive=True) for i, v in enumerate(value)]
-    return real(value, where, positive=True)
+        return [real(v, f"{where}[{i}]", positive=True, maximum=_MAX[key])
+                for i, v in enumerate(value)]  # fmt: skip
+    return real(value, where, positive=True, maximum=_MAX[key])
 
 
 def smoothing_of(act: dict):

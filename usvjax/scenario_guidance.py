@@ -141,8 +141,8 @@ def parse_current_variation(data: dict, direction: float):
 
     where = "[environment.current]"
     return gauss_markov_current(
-        real(cur["sigma"], f"{where} sigma", nonnegative=True),
-        real(cur.get("time_constant", 60.0), f"{where} time_constant", positive=True),
+        real(cur["sigma"], f"{where} sigma"),
+        real(cur.get("time_constant", 60.0), f"{where} time_constant"),
         direction,
         integer(cur.get("seed", 0), f"{where} seed", minimum=0, maximum=2**31 - 1),
         integer(cur.get("n", 50), f"{where} n", minimum=1, maximum=10_000),
@@ -174,12 +174,13 @@ def parse_wind(data: dict):
     gusts = table.get("gusts", True)
     if not isinstance(gusts, bool):
         raise ValueError(f"{where} gusts must be true or false, got {gusts!r}")
-    areas = {k: real(table[k], f"{where} {k}", positive=True)
+    areas = {k: real(table[k], f"{where} {k}", positive=True, maximum=1e5)
              for k in ("area_front", "area_lateral") if k in table}  # fmt: skip
     return wind_components(
-        real(table["speed"], f"{where} speed", nonnegative=True),
+        real(table["speed"], f"{where} speed"),
         math.radians(real(table.get("direction_deg", 0.0), f"{where} direction_deg")),
-        real(table.get("length", HULL_LENGTHS.get(preset, 1.0)), f"{where} length", positive=True),
+        real(table.get("length", HULL_LENGTHS.get(preset, 1.0)), f"{where} length", positive=True,
+             maximum=500.0),
         seed=integer(table.get("seed", 0), f"{where} seed", minimum=0, maximum=2**31 - 1),
         gusts=gusts, n=integer(table.get("n", 50), f"{where} n", minimum=1, maximum=10_000),
         **areas,

@@ -16,13 +16,19 @@ from usvjax.validation import real
 __all__ = ["sensor_noise_of", "delay_of"]
 
 
+#: A noise's standard deviation past which the measurement is not a measurement [m, rad,
+#: m/s, rad/s].
+_MAX_STD = 1e3
+
+
 def _std(value, key: str):
     where = f"[sensors] {key}"
     if isinstance(value, list):
         if len(value) != 3:
             raise ValueError(f"{where} must be a list of three numbers, got {value!r}")
-        return [real(v, f"{where}[{i}]", nonnegative=True) for i, v in enumerate(value)]
-    return real(value, where, nonnegative=True)
+        return [real(v, f"{where}[{i}]", nonnegative=True, maximum=_MAX_STD)
+                for i, v in enumerate(value)]  # fmt: skip
+    return real(value, where, nonnegative=True, maximum=_MAX_STD)
 
 
 def sensor_noise_of(table: dict) -> SensorNoise | None:

@@ -23,12 +23,18 @@ from usvjax.waypoints import waypoint_trajectory
 __all__ = ["trajectory_of", "number"]
 
 
+#: No number of a scenario file is larger than this in magnitude: past it a value is a
+#: typo, and its squares and products (a mass times an acceleration) would overflow.
+MAX_MAGNITUDE = 1e12
+
+
 def number(value, key: str, *, positive=False) -> float:
-    """``value`` as a finite float (a bool or non-number refused), naming ``key``."""
+    """``value`` as a finite float of magnitude at most :data:`MAX_MAGNITUDE` (a bool
+    or non-number refused), naming ``key``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{key} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{key} must be finite, got {value!r}")
+    if abs(value) > MAX_MAGNITUDE or not math.isfinite(value):  # a huge int: no float
+        raise ValueError(f"{key} must be finite and within +-{MAX_MAGNITUDE:g}, got {value!r}")
     if positive and value <= 0:
         raise ValueError(f"{key} must be > 0, got {value!r}")
     return float(value)

@@ -39,7 +39,14 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from usvjax import sweep_store
 from usvjax._version import __version__
 from usvjax.backend import jit
-from usvjax.batching import batch_rollouts, default_block_size, shared_wave_frequencies
+from usvjax.batching import (
+    batch_mesh,
+    batch_rollouts,
+    batch_shardings,
+    default_block_size,
+    shard_batch,
+    shared_wave_frequencies,
+)
 from usvjax.controllers import get_controller
 from usvjax.gainfile import (
     check_gains_run,
@@ -224,23 +231,10 @@ def _runner(rollout, mesh: Mesh, block_size: int | None, dist_axes=0):
     batched = batch_rollouts(
         rollout, in_axes=(None, 0, None, dist_axes, 0, 0), block_size=block_size
     )
-    # shard_map: each device compiles the very program a single device would run on
-    # one chunk, so results are bitwise independent of the device count.
-    P = PartitionSpec
-    dist_spec = jax.tree_util.tree_map(lambda a: P() if a is None else P("batch"), dist_axes,
-                                       is_leaf=lambda a: a is None)  # fmt: skip
-    per_device = jax.shard_map(
-        batched,
-        mesh=mesh,
-        in_specs=(P(), P("batch"), P(), dist_spec, P("batch"), P("batch")),
-        out_specs=P("batch"),
-        check_vma=False,
-    )
-    batch, repl = NamedSharding(mesh, P("batch")), NamedSharding(mesh, P())
-    dist_sharding = jax.tree_util.tree_map(lambda a: repl if a is None else batch, dist_axes,
-                                           is_leaf=lambda a: a is None)  # fmt: skip
-    return jit(per_device, in_shardings=(repl, batch, repl, dist_sharding, batch, batch),
-               out_shardings=batch)  # fmt: skip
+    # each device runs the program one device would run on one chunk
+    axes = (None, 0, None, dist_axes, 0, 0)
+    ins, out = batch_shardings(axes, mesh)
+    return jit(shard_batch(batched, axes, mesh), in_shardings=ins, out_shardings=out)
 
 
 def _build(cfg: SweepConfig, mesh: Mesh):
@@ -305,7 +299,7 @@ def run_sweep(
     manifest_json = dumps(manifest, indent=None)
     fields = record_fields(cfg)
     devices = jax.local_devices()
-    mesh = Mesh(np.array(devices), ("batch",))
+    mesh = batch_mesh(devices)
     n_dev = len(devices)
     t_start = time.perf_counter()
     rollouts = 0

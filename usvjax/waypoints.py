@@ -123,8 +123,10 @@ def waypoint_trajectory(
     if pts.shape[0] < need:
         raise ValueError(f"a {'closed ' if closed else ''}path needs at least {need} "
                          f"waypoints, got {pts.shape[0]}")  # fmt: skip
-    U = real(speed, "speed", positive=True)
-    R = real(turn_radius, "turn_radius", positive=True)
+    if np.any(np.abs(pts) > 1e7):
+        raise ValueError("waypoints must lie within 1e7 m of the origin")
+    U = real(speed, "speed", positive=True, maximum=100.0)
+    R = real(turn_radius, "turn_radius", positive=True, maximum=1e5)
     if not isinstance(name, str) or not name:
         raise ValueError(f"name must be a non-empty string, got {name!r}")
     nodes = np.vstack([pts, pts[:1]]) if closed else pts

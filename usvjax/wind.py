@@ -97,17 +97,18 @@ def wind_components(
         area_front, area_lateral: windage areas A_F, A_L [m^2]; None for 0.02 L^2 and
             0.08 L^2.
     """
-    speed = real(speed, "wind speed", nonnegative=True)
+    speed = real(speed, "wind speed", nonnegative=True, maximum=100.0)  # > any hurricane
     direction = real(direction, "wind direction")
-    length = real(length, "vessel length", positive=True)
+    length = real(length, "vessel length", positive=True, maximum=500.0)
     n = integer(n, "n (gust components)", minimum=1, maximum=10_000)
     lo, hi = (real(b, "gust band", positive=True) for b in band)
     if not lo < hi:
         raise ValueError(f"gust band must have f_lo < f_hi, got {band!r}")
     cx, cy, cn = (real(v, "wind coefficient", nonnegative=True) for v in c)
-    a_f = 0.02 * length**2 if area_front is None else real(area_front, "area_front", positive=True)
+    a_f = (0.02 * length**2 if area_front is None
+           else real(area_front, "area_front", positive=True, maximum=1e5))  # fmt: skip
     a_l = (0.08 * length**2 if area_lateral is None
-           else real(area_lateral, "area_lateral", positive=True))  # fmt: skip
+           else real(area_lateral, "area_lateral", positive=True, maximum=1e5))  # fmt: skip
     coeff = jnp.asarray(
         [RHO_AIR * cx * a_f / 2, RHO_AIR * cy * a_l / 2, RHO_AIR * cn * a_l * length]
     )

@@ -33,58 +33,6 @@ import time
 
 from usvjax.runfiles import dumps
 
-_CHILD = r"""
-import json, sys, time, warnings
-warnings.simplefilter("ignore")
-import jax, jax.numpy as jnp
-cfg = json.loads(sys.argv[1])
-jax.config.update("jax_enable_x64", cfg["x64"])
-from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
-import numpy as np
-import usvjax
-from usvjax.backend import jit
-rows = []
-devices = jax.devices()
-mesh = Mesh(np.array(devices), ("batch",))
-shard = NamedSharding(mesh, P("batch"))
-from usvjax.sensors import sensor_noise
-from usvjax.waves import wave_components
-# "C4@sea": C4 with waves (JONSWAP, 100 components), a current and sensor noise
-sea = usvjax.disturbance(current=(0.1, 2.36), waves=wave_components(0.1, 1.5, 1.05, 23.8, 0),
-                         noise=sensor_noise(0.01, 0.01, 0))
-for ctrl in cfg["controllers"]:
-    name, _, variant = ctrl.partition("@")
-    c = usvjax.get_controller(name)
-    # float32 rows are timed for speed; their accuracy is the tests' business
-    roll = usvjax.make_rollout(c, "SET1", dt=cfg["dt"], t_final=cfg["t_final"],
-                               allow_float32=True)
-    v = usvjax.cybership2()
-    e0, ed0 = usvjax.initial_state("SET1")
-    for B in cfg["batches"]:
-        if B % len(devices):
-            continue
-        plants = jax.tree_util.tree_map(lambda x: x * jnp.linspace(0.9, 1.1, B), v)
-        plants = jax.device_put(plants, shard)
-        # as usvjax.sweep runs them: one shard per device, L2-sized blocks within it
-        per_device = usvjax.batch_rollouts(roll, in_axes=(None, 0, None, None, None, None))
-        fn = jit(jax.shard_map(per_device, mesh=mesh,
-                                   in_specs=(P(), P("batch"), P(), P(), P(), P()),
-                                   out_specs=P("batch"), check_vma=False))
-        dist = sea if variant == "sea" else usvjax.disturbance()
-        args = (c.default_gains(), plants, v, dist, e0, ed0)
-        t = time.perf_counter(); comp = fn.lower(*args).compile(); tc = time.perf_counter() - t
-        jax.block_until_ready(comp(*args))
-        reps = []
-        for _ in range(cfg["repeats"]):
-            t = time.perf_counter(); jax.block_until_ready(comp(*args))
-            reps.append(time.perf_counter() - t)
-        best = min(reps)
-        rows.append({"controller": ctrl, "batch": B, "devices": len(devices),
-                     "dtype": "float64" if cfg["x64"] else "float32", "compile_s": tc,
-                     "run_s": best, "rollout_steps_per_s": B * roll.n_steps / best})
-print(json.dumps(rows))
-"""
-
 
 def throughput(x64: bool, devices: int, controllers, batches, dt, t_final, repeats):
     env = dict(os.environ, XLA_FLAGS=f"--xla_force_host_platform_device_count={devices}")
@@ -98,7 +46,10 @@ def throughput(x64: bool, devices: int, controllers, batches, dt, t_final, repea
         "repeats": repeats,
     }
     proc = subprocess.run(
-        [sys.executable, "-c", _CHILD, json.dumps(cfg)], env=env, capture_output=True, text=True
+        [sys.executable, "-m", "usvjax.cli.bench_child", json.dumps(cfg)],
+        env=env,
+        capture_output=True,
+        text=True,
     )
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr[-2000:])

@@ -19,7 +19,10 @@ import sys
 from pathlib import Path
 
 _CODE = (
-    "import json; from usvjax.cli.bench import throughput; "
+    "import json\n"
+    "try:\n    from usvjax.cli.bench import throughput\n"
+    "except ImportError:  # a checkout from before usvjax/cli/\n"
+    "    from usvjax.benchmark import throughput\n"
     "print(json.dumps(throughput({x64}, {devices}, ['C2', 'C4'], [1024], 1e-3, 2.0, 3)))"
 )
 

@@ -76,7 +76,7 @@ FIGURE = re.compile(
 def test_no_benchmark_figures_in_code():
     hits = []
     for path in sorted((ROOT / "usvjax").rglob("*.py")) + sorted((ROOT / "tuning").rglob("*.py")):
-        if path.name == "benchmark.py":  # it prints them
+        if path.name == "bench.py":  # it prints them
             continue
         for i, line in enumerate(path.read_text().splitlines(), 1):
             if FIGURE.search(line):

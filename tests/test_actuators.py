@@ -90,7 +90,7 @@ def test_actuator_limits_and_current_in_a_scenario_file(tmp_path, capsys):
         ("[actuators]\nmax_tau = nan\n", "must be finite"),
         ("[actuators]\nlag = 0.1\n", r"unknown key\(s\) \['lag'\]"),
         ("[environment.current]\nspeed = -0.1\n", "speed must be >= 0"),
-        ("[environment.gusts]\nspeed = 5.0\n", r"\[environment\] holds only"),
+        ("[environment.gusts]\nspeed = 5.0\n", r"has no table \[environment.gusts\]"),
         ("[environment.waves]\nhs = 0.1\n", "needs tp"),
         ("[environment.waves]\nhs = 0.1\ntp = 1.5\ngamma = 0.5\n", r"gamma must be in \[1, 10\]"),
         ("[environment.waves]\nhs = 0.1\ntp = -1.5\n", r"tp must be in \[0.1, 40\]"),

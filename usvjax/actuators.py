@@ -16,11 +16,68 @@ The rate limit is a hard clip: its gradient is zero where it is active.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import jax
 import jax.numpy as jnp
 
 from usvjax.vec3 import Vec3, as_vec3
 
-__all__ = ["actuator_rate"]
+__all__ = ["actuator_rate", "smooth_clip", "ForceLimit", "ThrusterLag"]
+
+
+def smooth_clip(tau, limit, width):
+    """A clip of ``tau`` to ``[-limit, limit]`` smoothed over ``width``:
+    ``tau - w softplus((tau - m) / w) + w softplus((-m - tau) / w)``, the identity within a
+    few w of the limits, never more than ``w ln 2`` from the clip.
+
+    Args:
+        tau: the commanded value.
+        limit: the bound, > 0.
+        width: the smoothing width, > 0.
+    """
+    return (tau - width * jax.nn.softplus((tau - limit) / width)
+            + width * jax.nn.softplus((-limit - tau) / width))  # fmt: skip
+
+
+class ForceLimit(NamedTuple):
+    """A command element: the per-axis limit of the delivered force and moment.
+
+    Attributes:
+        max_tau: (3,) limits [N, N, N m].
+        smoothing: None (a hard clip), or (3,) widths of a smooth one (:func:`smooth_clip`).
+    """
+
+    max_tau: jnp.ndarray
+    smoothing: jnp.ndarray | None = None
+
+    def deliver(self, tau) -> Vec3:
+        """The command ``tau`` clipped to the limits."""
+        limit = Vec3.of(self.max_tau)
+        if self.smoothing is not None:
+            return as_vec3(tau).map(smooth_clip, limit, Vec3.of(self.smoothing))
+        return as_vec3(tau).map(lambda a, m: jnp.clip(a, -m, m), limit)
+
+    def shortfall(self, tau) -> Vec3:
+        """Per axis 1 where ``|tau|`` exceeds the limit, else 0."""
+        return as_vec3(tau).map(lambda a, m: (jnp.abs(a) > m).astype(a.dtype),
+                                Vec3.of(self.max_tau))  # fmt: skip
+
+
+class ThrusterLag(NamedTuple):
+    """A state element: first-order thrusters (module docstring); its state is tau_a.
+
+    Attributes:
+        time_constant: (3,) T [s].
+        rate_limit: None, or (3,) bounds of |tau_a_dot|.
+    """
+
+    time_constant: jnp.ndarray
+    rate_limit: jnp.ndarray | None = None
+
+    def rate(self, command, delivered) -> Vec3:
+        """tau_a_dot for the saturated ``command`` and the delivered ``tau_a``."""
+        return actuator_rate(command, delivered, self.time_constant, self.rate_limit)
 
 
 def actuator_rate(command, delivered, time_constant, rate_limit=None) -> Vec3:

@@ -23,7 +23,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax.disturbances import smooth_clip
+from usvjax.actuators import smooth_clip
 from usvjax.validation import real
 from usvjax.vec3 import Vec3, as_vec3
 
@@ -44,6 +44,18 @@ class Thrusters(NamedTuple):
     B_pinv: jnp.ndarray
     u_max: jnp.ndarray
     smoothing: jnp.ndarray | None = None
+
+    def deliver(self, tau) -> Vec3:
+        """A command element: the force the clipped allocation of ``tau`` gives."""
+        return allocated_force(self, tau)[1]
+
+    def shortfall(self, tau) -> Vec3:
+        """Per axis 1 where the clipped allocation gives less than ``tau``, else 0 (to
+        rounding: B B^+ tau differs from tau in the last bits)."""
+        tau = as_vec3(tau)
+        given = as_vec3(allocated_force(self, tau)[1])
+        return tau.map(lambda a, b: (jnp.abs(b - a) > 1e-6 * (1.0 + jnp.abs(a))).astype(a.dtype),
+                       given)  # fmt: skip
 
 
 def thrusters(layout, smoothing=None) -> Thrusters:

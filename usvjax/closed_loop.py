@@ -34,23 +34,24 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from usvjax.actuators import actuator_rate
-from usvjax.allocation import allocated_force
 from usvjax.backend.context import GENERIC, PLAIN, StepContext, loops_stages
 from usvjax.controllers.base import Controller
-from usvjax.current import current_at
 from usvjax.disturbances import (
     DisturbanceParams,
     environmental_force_from_phase_trig,
     modelling_uncertainty_of_errors,
-    smooth_clip,
 )
-from usvjax.sensors import noise_sample
+from usvjax.elements import PlantInputs
+from usvjax.elements.of_disturbance import (
+    command_elements,
+    measurement_elements,
+    plant_force_elements,
+    state_element,
+    velocity_elements,
+)
 from usvjax.trajectories import Trajectory
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessel import VesselParams, body_acceleration
-from usvjax.waves import wave_force
-from usvjax.wind import wind_force
 
 __all__ = [
     "LoopState", "StepOutput", "History", "ClosedLoop", "closed_loop_rhs",
@@ -156,7 +157,7 @@ class ClosedLoop(NamedTuple):
     boundaries: bool = True
     ds_phase_trig: Any = None
     devices: str = "cpu"
-    noise_now: Any = None  # this period's sensor noise (n_eta, n_eta_dot), or None
+    noise_now: Any = None  # this period's noise, one (n_eta, n_eta_dot) per element
 
     @classmethod
     def build(
@@ -167,17 +168,18 @@ class ClosedLoop(NamedTuple):
         return cls(controller, trajectory, gains, plant, model, dist, boundaries, trig, devices)
 
     def at_period(self, k) -> ClosedLoop:
-        """The loop of period ``k``: with that period's sensor noise, if any
-        (:mod:`usvjax.sensors`)."""
-        if self.dist.noise is None:
+        """The loop of period ``k``: with that period's measurement noise, one
+        ``(n_eta, n_eta_dot)`` per measurement element (:mod:`usvjax.elements`)."""
+        elements = measurement_elements(self.dist)
+        if not elements:
             return self
-        return self._replace(noise_now=noise_sample(self.dist.noise, k))
+        return self._replace(noise_now=tuple(el.sample(k) for el in elements))
 
     def measured(self, e, e_dot):
-        """What the controller sees of ``(e, e_dot)``: with this period's sensor noise."""
-        if self.noise_now is None:
-            return e, e_dot
-        return e + self.noise_now[0], e_dot + self.noise_now[1]
+        """What the controller sees of ``(e, e_dot)``: with this period's noise."""
+        for n_eta, n_eta_dot in self.noise_now or ():
+            e, e_dot = e + n_eta, e_dot + n_eta_dot
+        return e, e_dot
 
     @property
     def loops_stages(self) -> bool:
@@ -191,63 +193,46 @@ class ClosedLoop(NamedTuple):
         return StepContext(t) if self.boundaries else PLAIN
 
     def plant_forces(self, t, e, e_dot, ref, ctx: StepContext):
-        """d_m (44)-(46) and d_s (47) on the plant, earth frame (d_s with the waves'
-        first-order force and the wind's load when there are any, :mod:`usvjax.waves`,
-        :mod:`usvjax.wind`)."""
+        """d_m (44)-(46) and d_s (47) on the plant, earth frame; every force element's
+        force (the sea's, the wind's, :mod:`usvjax.elements`) joins d_s."""
         d_m = ctx.share(modelling_uncertainty_of_errors(e, e_dot, ref, self.dist.dm_scale, ctx))
         d_s = environmental_force_from_phase_trig(t, self.dist.ds_scale, *self.ds_phase_trig)
-        if self.dist.waves is not None:
-            d_s = d_s + wave_force(self.dist.waves, t)
-        if self.dist.wind is not None:
-            heading = ctx.heading(ref.eta_d.psi + e.psi)
-            d_s = d_s + wind_force(self.dist.wind, t, heading, ref.eta_d_dot + e_dot)
+        x = PlantInputs(t, e, e_dot, ref, ctx, self.dist)
+        for element in plant_force_elements(self.dist):
+            d_s = d_s + element.earth_force(x)
         return d_m, d_s
 
     def kinematics(self, t, ref, e, V, ctx: StepContext):
         """The heading R(psi_d + e_psi), ``eta_dot = R V`` (5) and ``e_dot`` (module docstring).
 
-        With a current, V is the velocity relative to the water and the ground velocity
-        is ``R V + v_c`` (:mod:`usvjax.current`)."""
+        With velocity elements (a current), V is the velocity relative to the water and
+        the ground velocity is ``R V`` plus theirs (:mod:`usvjax.current`)."""
         heading = ctx.heading(ref.eta_d.psi + e.psi)
         eta_dot = heading.to_earth(V)
-        if self.dist.current is not None:
-            eta_dot = eta_dot + current_at(self.dist.current, self.dist.current_variation, t)
+        for element in velocity_elements(self.dist):
+            eta_dot = eta_dot + element.earth_velocity(t)
         return heading, eta_dot, eta_dot - ref.eta_d_dot
 
     def delivered(self, tau):
         """The force and moment the actuators deliver of the commanded ``tau``: through
-        the thruster allocation, if any (:mod:`usvjax.allocation`), then the per-axis
-        limit, if any."""
-        if self.dist.thrusters is not None:
-            tau = allocated_force(self.dist.thrusters, tau)[1]
-        if self.dist.max_tau is None:
-            return tau
-        limit = Vec3.of(self.dist.max_tau)
-        if self.dist.tau_smoothing is not None:
-            return as_vec3(tau).map(smooth_clip, limit, Vec3.of(self.dist.tau_smoothing))
-        return as_vec3(tau).map(lambda a, m: jnp.clip(a, -m, m), limit)
+        each command element in turn (the thruster allocation, the per-axis limit)."""
+        for element in command_elements(self.dist):
+            tau = element.deliver(tau)
+        return tau
 
     def saturated(self, tau):
         """Per axis 1 where the actuators cannot deliver the command ``tau``, else 0, or
-        None without limits: ``|tau| > max_tau`` when there is a per-axis limit, else
-        where the thrusters' clipped allocation gives less than ``tau`` (to rounding:
-        B B^+ tau differs from tau in the last bits). The command, not the delivered
-        force, is compared: with thruster lag the delivered force is short while it
-        builds up, which is not saturation."""
-        tau = as_vec3(tau)
-        if self.dist.max_tau is not None:
-            return tau.map(lambda a, m: (jnp.abs(a) > m).astype(a.dtype),
-                           Vec3.of(self.dist.max_tau))  # fmt: skip
-        if self.dist.thrusters is None:
-            return None
-        given = as_vec3(allocated_force(self.dist.thrusters, tau)[1])
-        return tau.map(lambda a, b: (jnp.abs(b - a) > 1e-6 * (1.0 + jnp.abs(a))).astype(a.dtype),
-                       given)  # fmt: skip
+        None without command elements: the last element's shortfall (the per-axis limit
+        when there is one, else the allocation's). The command, not the delivered force,
+        is compared: with thruster lag the delivered force is short while it builds up,
+        which is not saturation."""
+        chain = command_elements(self.dist)
+        return chain[-1].shortfall(as_vec3(tau)) if chain else None
 
     @property
     def lagged(self) -> bool:
-        """Whether the thrusters have dynamics (a state tau_a, :mod:`usvjax.actuators`)."""
-        return self.dist.tau_time_constant is not None
+        """Whether the actuators have a state (tau_a, :mod:`usvjax.actuators`)."""
+        return state_element(self.dist) is not None
 
     def with_actuator_state(self, y: LoopState) -> LoopState:
         """``y`` with tau_a started at the saturated command at ``y``'s time 0."""
@@ -257,11 +242,9 @@ class ClosedLoop(NamedTuple):
         return y._replace(act=as_vec3(self.delivered(out.tau)))
 
     def actuator_rate(self, tau, act):
-        """tau_a_dot for the command ``tau`` (``()`` without thruster dynamics)."""
-        if not self.lagged:
-            return ()
-        return actuator_rate(self.delivered(tau), act, self.dist.tau_time_constant,
-                             self.dist.tau_rate_limit)  # fmt: skip
+        """tau_a_dot for the command ``tau`` (``()`` without an actuator state)."""
+        lag = state_element(self.dist)
+        return () if lag is None else lag.rate(self.delivered(tau), act)
 
     def record(self, t, y: LoopState, eta_dot, ref, out, d_m, d_s, tau_delivered) -> StepOutput:
         return StepOutput(t, ref.eta_d + y.e, eta_dot, ref.eta_d, y.e, out.tau, d_s, d_m,

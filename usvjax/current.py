@@ -93,6 +93,23 @@ def gauss_markov_current(sigma, time_constant, direction, seed: int, n: int = 50
                             along)  # fmt: skip
 
 
+class Current(NamedTuple):
+    """A velocity element: the water moves; the hull's ground velocity is its velocity
+    through the water plus :meth:`earth_velocity`.
+
+    Attributes:
+        velocity: the mean v_c (3,) [m/s].
+        variation: None, or its fluctuation (:class:`CurrentVariation`).
+    """
+
+    velocity: jnp.ndarray
+    variation: CurrentVariation | None = None
+
+    def earth_velocity(self, t) -> Vec3:
+        """The current at time ``t`` (:func:`current_at`)."""
+        return current_at(self.velocity, self.variation, t)
+
+
 def current_at(current, variation: CurrentVariation | None, t) -> Vec3:
     """The earth-frame current at time ``t``: the mean ``current`` (3,) plus the
     fluctuation, if any.

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
+from usvjax.actuators import smooth_clip
 from usvjax.backend.context import PLAIN, StepContext
 from usvjax.current import current_velocity
 from usvjax.trajectories import Reference
@@ -68,6 +68,8 @@ class DisturbanceParams(NamedTuple):
             controller sees a noisy pose and velocity.
         current_variation: None (a constant current), or the Gauss-Markov fluctuation
             of its speed (:class:`~usvjax.current.CurrentVariation`; needs ``current``).
+        elements: further force elements (:mod:`usvjax.elements`), each a pytree with
+            ``earth_force(x)``; their forces join d_s (47) after the sea's and the wind's.
     """
 
     dm_scale: jnp.ndarray
@@ -83,6 +85,7 @@ class DisturbanceParams(NamedTuple):
     wind: Any = None
     thrusters: Any = None
     current_variation: Any = None
+    elements: tuple = ()
 
 
 def disturbance(
@@ -99,6 +102,7 @@ def disturbance(
     wind=None,
     thrusters=None,
     current_variation=None,
+    elements=(),
 ) -> DisturbanceParams:
     """Build disturbance settings: ``dm``/``ds`` are on/off flags or scale factors.
 
@@ -127,6 +131,8 @@ def disturbance(
         current_variation: None, or a :class:`~usvjax.current.CurrentVariation`
             (:func:`~usvjax.current.gauss_markov_current`): the current's speed varies
             about its mean (needs ``current``).
+        elements: further force elements (:mod:`usvjax.elements`), e.g. a
+            :class:`~usvjax.elements.wave_drift.WaveDrift` (which needs ``waves``).
 
     >>> from usvjax import disturbance
     >>> disturbance(dm=False).dm_scale.tolist()
@@ -194,6 +200,17 @@ def disturbance(
         if not isinstance(noise, SensorNoise):
             raise ValueError(f"noise must be a SensorNoise, got {type(noise).__name__}")
         params = params._replace(noise=noise)
+    if elements:
+        from usvjax.elements import check_elements
+
+        elements = check_elements(elements)
+        for el in elements:
+            check_fields_finite(el, f"{type(el).__name__}.")
+            needs = getattr(el, "needs", ())
+            for field in needs:
+                if getattr(params, field) is None:
+                    raise ValueError(f"{type(el).__name__} needs {field}")
+        params = params._replace(elements=elements)
     return params
 
 
@@ -217,18 +234,6 @@ def _positive3(value, name: str) -> jnp.ndarray:
     for v in values:
         real(float(v), name, positive=True)
     return jnp.asarray(values)
-
-
-def smooth_clip(tau, limit, width):
-    """A clip of ``tau`` to ``[-limit, limit]`` smoothed over ``width`` (DisturbanceParams).
-
-    Args:
-        tau: the commanded value.
-        limit: the bound, > 0.
-        width: the smoothing width, > 0.
-    """
-    return (tau - width * jax.nn.softplus((tau - limit) / width)
-            + width * jax.nn.softplus((-limit - tau) / width))  # fmt: skip
 
 
 def modelling_uncertainty(

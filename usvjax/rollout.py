@@ -21,7 +21,7 @@ import jax.numpy as jnp
 from usvjax.backend.context import devices_for
 from usvjax.closed_loop import ClosedLoop, initial_loop_state, split_per_axis_gains
 from usvjax.controllers import Controller, get_controller
-from usvjax.current import current_at
+from usvjax.elements.of_disturbance import velocity_elements
 from usvjax.metrics import Metrics, finish_metrics
 from usvjax.modes import Continuous, Options, Sampled, check_grid, run_periods
 from usvjax.trajectories import Trajectory, get_trajectory
@@ -86,8 +86,8 @@ class Rollout:
         dtype = eta0.x.dtype
         ref0 = self.trajectory(jnp.zeros((), dtype))
         t0 = jnp.zeros((), dtype)
-        current0 = (None if dist.current is None else
-                    current_at(dist.current, dist.current_variation, t0))  # fmt: skip
+        water = [el.earth_velocity(t0) for el in velocity_elements(dist)]
+        current0 = None if not water else sum(water[1:], water[0])
         y0 = initial_loop_state(self.controller, gains, model, ref0, eta0, eta_dot0, current0)
         loop = ClosedLoop.build(
             self.controller, self.trajectory, gains, plant, model, dist,

@@ -37,6 +37,7 @@ from typing import NamedTuple
 
 from usvjax.controllers import get_controller
 from usvjax.disturbances import DisturbanceParams, check_actuator_step, disturbance
+from usvjax.elements import ElementContext, elements_from_environment
 from usvjax.gainfile import validate_gain_overrides
 from usvjax.modes import MODES, Sampled, check_grid
 from usvjax.scenario_actuators import limits_of, smoothing_of, thrusters_of
@@ -216,6 +217,7 @@ def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = Fal
     guidance, current, sea = parse_guidance(data, data.get("trajectory", {}), mode)
     varying = parse_current_variation(data, current[1])
     smoothing = smoothing_of(act)  # of max_tau's clips and of the thrusters'
+    waves = None if sea is None else wave_components(mass=float(plant.m), **sea)
     dist = disturbance(
         dm=_scale(dist_table.get("dm", True), "[disturbance] dm"),
         ds=_scale(dist_table.get("ds", True), "[disturbance] ds"),
@@ -227,9 +229,15 @@ def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = Fal
         rate_limit=limits_of(act, "rate_limit"),
         tau_smoothing=smoothing if "max_tau" in act else None,
         thrusters=thrusters_of(act),
-        waves=None if sea is None else wave_components(mass=float(plant.m), **sea),
+        waves=waves,
         noise=sensor_noise_of(_table(data, "sensors")),
         wind=parse_wind(data),
+        elements=elements_from_environment(
+            data.get("environment", {}),
+            ElementContext(
+                str(_table(data, "vessel").get("preset", "cybership2")).lower(), plant, waves
+            ),
+        ),
     )
     check_actuator_step(dist, dt)
     ctrl_table = _table(data, "controllers")

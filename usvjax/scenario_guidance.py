@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from usvjax.current import check_current
+from usvjax.elements import element_tables
 from usvjax.path_following import GUIDANCE_KINDS, GuidanceSpec, follow_path, path_of
 from usvjax.validation import integer, real
 from usvjax.waves import check_sea
@@ -49,10 +50,9 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
         mode: its ``[simulation] mode``.
     """
     env = data.get("environment", {})
-    if not isinstance(env, dict) or set(env) - {"current", "waves", "wind"}:
-        got = sorted(env) if isinstance(env, dict) else env
-        raise ValueError(f"[environment] holds only [environment.current], "
-                         f"[environment.waves] and [environment.wind], got {got!r}")  # fmt: skip
+    if not isinstance(env, dict):
+        raise ValueError(f"[environment] must hold tables [environment.<name>], got {env!r}")
+    elements = element_tables(env)  # refuses a table that is neither built in nor registered
     cur = _subtable(env, "current", {"speed", "direction_deg"} | _VARYING)
     current = check_current(cur.get("speed", 0.0), cur.get("direction_deg", 0.0),
                             "[environment.current]") if cur else (0.0, 0.0)  # fmt: skip
@@ -80,7 +80,7 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
     if set(cur) & _VARYING:
         raise ValueError("[environment.current] sigma does not apply with [guidance] (path "
                          "following takes a constant current)")  # fmt: skip
-    for name in ("waves", "wind"):
+    for name in ("waves", "wind", *elements):
         if name in env:
             raise ValueError(f"[environment.{name}] does not apply with [guidance] (path "
                              "following models the current only)")  # fmt: skip

@@ -44,6 +44,10 @@ class SensorNoise(NamedTuple):
     eta_std: jnp.ndarray
     eta_dot_std: jnp.ndarray
 
+    def sample(self, k) -> tuple[Vec3, Vec3]:
+        """A measurement element: the noise ``(n_eta, n_eta_dot)`` of period ``k``."""
+        return noise_sample(self, k)
+
 
 def sensor_noise(eta_std=0.0, eta_dot_std=0.0, seed: int = 0) -> SensorNoise:
     """Validated sensor noise (module docstring).

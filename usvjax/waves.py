@@ -85,6 +85,10 @@ class WaveParams(NamedTuple):
     force: jnp.ndarray
     direction: jnp.ndarray
 
+    def earth_force(self, x) -> Vec3:
+        """The first-order force at ``x.t`` (a plant element, :mod:`usvjax.elements`)."""
+        return wave_force(self, x.t)
+
 
 def jonswap(omega, hs, tp, gamma=3.3):
     """S(w) of the module docstring [m^2 s / rad].

@@ -65,6 +65,12 @@ class WindParams(NamedTuple):
     sin_phase: jnp.ndarray
     coeff: jnp.ndarray
 
+    def earth_force(self, x) -> Vec3:
+        """The load at ``x`` (a plant element, :mod:`usvjax.elements`): the hull's
+        heading and ground velocity from the tracking errors."""
+        heading = x.ctx.heading(x.ref.eta_d.psi + x.e.psi)
+        return wind_force(self, x.t, heading, x.ref.eta_d_dot + x.e_dot)
+
 
 def norsok(f, u10):
     """The NORSOK N-003 spectrum S(f) of the module docstring [(m/s)^2 / Hz].

@@ -1,0 +1,23 @@
+"""Plant elements (:mod:`usvjax.elements.base`): forces of the sea and the ship beside
+d_m (44)-(46) and d_s (47), one module per kind, registered in :data:`ELEMENTS`."""
+
+from usvjax.elements.base import (
+    BUILT_IN_TABLES,
+    ELEMENTS,
+    ElementContext,
+    ElementKind,
+    ForceElement,
+    PlantInputs,
+    check_elements,
+    element_tables,
+    elements_from_environment,
+    get_element,
+    plant_force_elements,
+    register_element,
+)
+
+__all__ = [
+    "ELEMENTS", "ElementContext", "ElementKind", "ForceElement", "PlantInputs",
+    "check_elements", "get_element", "plant_force_elements", "register_element",
+    "BUILT_IN_TABLES", "element_tables", "elements_from_environment",
+]  # fmt: skip

@@ -1,0 +1,179 @@
+"""Plant elements: what an element is, what it is given, and the registry of kinds.
+
+An element is one thing of the sea or of the ship that acts on the plant beside the
+paper's d_m (44)-(46) and d_s (47). Its parameters are a pytree (a ``NamedTuple``) whose
+numbers are leaves, so a sweep batches them and editing one compiles nothing; its method
+``earth_force(x)`` gives the earth-frame force and moment it puts on the hull at one
+evaluation of the right-hand side, from the :class:`PlantInputs` ``x``. The closed loop
+folds every element's force into d_s (:func:`plant_force_elements`); it has no branch of
+its own for any of them.
+
+A kind of element is an :class:`ElementKind` in :data:`ELEMENTS`: its name is its
+scenario table ``[environment.<name>]``, its ``keys`` the keys that table may hold, and
+``build(table, context)`` turns the table into the parameters, checking every key (the
+one place its settings are validated). A package adds a kind without code run by the
+user through the entry-point group ``usvjax.elements``::
+
+    [project.entry-points."usvjax.elements"]
+    my_force = "my_package:MY_FORCE_KIND"
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+from usvjax.registry import Registry
+from usvjax.vec3 import Vec3
+
+__all__ = [
+    "PlantInputs", "ForceElement", "ElementContext", "ElementKind", "ELEMENTS",
+    "register_element", "get_element", "check_elements", "plant_force_elements",
+    "BUILT_IN_TABLES", "element_tables", "elements_from_environment",
+]  # fmt: skip
+
+
+class PlantInputs(NamedTuple):
+    """What an element sees at one evaluation of the plant's right-hand side.
+
+    Attributes:
+        t: the time [s].
+        e, e_dot: the tracking error ``eta - eta_d`` and its rate (20), Vec3s; the pose
+            is ``ref.eta_d + e``, the ground velocity ``ref.eta_d_dot + e_dot``.
+        ref: the reference at ``t`` (:class:`~usvjax.trajectories.Reference`).
+        ctx: the evaluation's :class:`~usvjax.backend.StepContext` (its ``heading``
+            gives R(psi)'s cos and sin, shared with the rest of the step).
+        dist: the rollout's :class:`~usvjax.disturbances.DisturbanceParams` (an element
+            that works on another one's output, as wave drift on the sea, reads it here,
+            so a sweep that varies the sea varies both).
+    """
+
+    t: Any
+    e: Vec3
+    e_dot: Vec3
+    ref: Any
+    ctx: Any
+    dist: Any
+
+
+@runtime_checkable
+class ForceElement(Protocol):
+    """An element that puts a force on the plant: ``earth_force(x) -> Vec3``, earth
+    frame [N, N, N m], added to d_s (47) on the right of (7)."""
+
+    def earth_force(self, x: PlantInputs) -> Vec3: ...
+
+
+class ElementContext(NamedTuple):
+    """What an element's ``build`` may read beside its own table.
+
+    Attributes:
+        preset: the vessel preset's name (defaults such as the hull's size).
+        plant: the true vessel's :class:`~usvjax.vessel.VesselParams`.
+        waves: the scenario's realised sea (:class:`~usvjax.waves.WaveParams`) or None.
+    """
+
+    preset: str
+    plant: Any
+    waves: Any = None
+
+
+@dataclass(frozen=True)
+class ElementKind:
+    """A registered kind of element.
+
+    Attributes:
+        name: its name and scenario table, ``[environment.<name>]``.
+        keys: the keys its table may hold.
+        build: ``(table, context) -> element``: checks every key of ``table`` (a dict
+            holding only ``keys``) and returns the element's parameters; a bad value is
+            a ``ValueError`` naming the key.
+        summary: one line for listings.
+    """
+
+    name: str
+    keys: frozenset
+    build: Callable[[dict, ElementContext], Any]
+    summary: str = ""
+
+    def from_table(self, table, context: ElementContext):
+        """The element of the scenario table ``table``, every key checked."""
+        where = f"[environment.{self.name}]"
+        if not isinstance(table, dict):
+            raise ValueError(f"{where} must be a table, got {table!r}")
+        unknown = sorted(set(table) - set(self.keys))
+        if unknown:
+            raise ValueError(f"unknown key(s) {unknown} in {where}; known: {sorted(self.keys)}")
+        element = self.build(table, context)
+        check_elements((element,))
+        return element
+
+
+ELEMENTS: Registry[ElementKind] = Registry("element", "usvjax.elements", ElementKind)
+
+
+def register_element(kind: ElementKind, *, replace: bool = False) -> ElementKind:
+    """Add a kind of element under its name (:class:`ElementKind`)."""
+    return ELEMENTS.register(kind.name, kind, replace=replace)
+
+
+def get_element(name: str) -> ElementKind:
+    """The registered kind ``name`` (``ValueError`` naming the known ones otherwise)."""
+    return ELEMENTS.lookup(name)
+
+
+def check_elements(elements) -> tuple:
+    """``elements`` as a tuple, each checked to give a force (:class:`ForceElement`).
+
+    Args:
+        elements: an iterable of element parameters.
+    """
+    elements = tuple(elements)
+    for el in elements:
+        if not isinstance(el, ForceElement) or not isinstance(el, tuple):
+            raise ValueError("an element must be a NamedTuple with earth_force(x), got "
+                             f"{type(el).__name__}")  # fmt: skip
+    return elements
+
+
+def plant_force_elements(dist) -> tuple:
+    """The force elements of a rollout, in the order their forces are summed: the sea's
+    first-order force, the wind's load, then ``dist.elements``.
+
+    Args:
+        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+    """
+    built_in = tuple(p for p in (dist.waves, dist.wind) if p is not None)
+    return built_in + tuple(dist.elements)
+
+
+#: The ``[environment.*]`` tables that are not registered elements (their own parsers:
+#: :mod:`usvjax.scenario_guidance`).
+BUILT_IN_TABLES = ("current", "waves", "wind")
+
+
+def element_tables(env: dict) -> list[str]:
+    """The names of ``env``'s tables that are registered elements, in the file's order;
+    a table that is neither built in nor registered is refused, naming the known ones.
+
+    Args:
+        env: a scenario's ``[environment]`` table.
+    """
+    names = [name for name in env if name not in BUILT_IN_TABLES]
+    known = sorted(BUILT_IN_TABLES) + sorted(ELEMENTS)
+    for name in names:
+        if name.casefold() not in {k.casefold() for k in ELEMENTS}:
+            raise ValueError(f"[environment] has no table [environment.{name}]; known: "
+                             f"{[f'[environment.{k}]' for k in known]}")  # fmt: skip
+    return names
+
+
+def elements_from_environment(env: dict, context: ElementContext) -> tuple:
+    """The elements of ``env``'s registered tables, each built and checked once.
+
+    Args:
+        env: a scenario's ``[environment]`` table.
+        context: what their ``build`` may read (:class:`ElementContext`).
+    """
+    return tuple(get_element(name).from_table(env[name], context) for name in element_tables(env))

@@ -1,0 +1,70 @@
+"""The elements a :class:`~usvjax.disturbances.DisturbanceParams` holds, by what each
+contributes to the closed loop (:mod:`usvjax.closed_loop` folds over these tuples):
+
+- force elements (``earth_force(x)``, joining d_s (47)): the sea's first-order force,
+  the wind's load, then ``dist.elements`` (:func:`~usvjax.elements.plant_force_elements`);
+- velocity elements (``earth_velocity(t)``, added to the hull's ground velocity): the
+  current;
+- command elements (``deliver(tau)``, ``shortfall(tau)``), in the order the command meets
+  them: the thruster allocation, then the per-axis force limit;
+- state elements (``rate(command, state)``): the thrusters' lag;
+- measurement elements (``sample(k)`` -> ``(n_eta, n_eta_dot)`` added to what the
+  controller sees): the sensors' noise.
+
+Each tuple is built at trace time from the parameters' structure (which fields are
+set), so it is static; the numbers inside stay leaves.
+"""
+
+from __future__ import annotations
+
+from usvjax.actuators import ForceLimit, ThrusterLag
+from usvjax.current import Current
+from usvjax.elements.base import plant_force_elements
+
+__all__ = [
+    "plant_force_elements", "velocity_elements", "command_elements", "state_element",
+    "measurement_elements",
+]  # fmt: skip
+
+
+def velocity_elements(dist) -> tuple:
+    """The current, if any.
+
+    Args:
+        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+    """
+    if dist.current is None:
+        return ()
+    return (Current(dist.current, dist.current_variation),)
+
+
+def command_elements(dist) -> tuple:
+    """The allocation, then the force limit, those that are set.
+
+    Args:
+        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+    """
+    chain = () if dist.thrusters is None else (dist.thrusters,)
+    if dist.max_tau is not None:
+        chain = chain + (ForceLimit(dist.max_tau, dist.tau_smoothing),)
+    return chain
+
+
+def state_element(dist) -> ThrusterLag | None:
+    """The thrusters' lag, or None.
+
+    Args:
+        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+    """
+    if dist.tau_time_constant is None:
+        return None
+    return ThrusterLag(dist.tau_time_constant, dist.tau_rate_limit)
+
+
+def measurement_elements(dist) -> tuple:
+    """The sensors' noise, if any.
+
+    Args:
+        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+    """
+    return () if dist.noise is None else (dist.noise,)

@@ -19,6 +19,7 @@ from jax.typing import ArrayLike
 from usvjax.registry import Registry
 from usvjax.validation import as_float_array, check_fields_finite, check_positive
 from usvjax.vec3 import Vec3, Vec3Like, as_vec3
+from usvjax.vessels.base import Vessel
 
 __all__ = [
     "VesselParams",
@@ -80,6 +81,27 @@ class VesselParams(NamedTuple):
     N_vr: jnp.ndarray
     N_rr: jnp.ndarray
 
+    # the Vessel protocol (usvjax.vessels.base), by the module's functions below
+    def mass_times(self, w) -> Vec3:
+        """M' w (8)."""
+        return mass_times(self, w)
+
+    def mass_solve(self, w) -> Vec3:
+        """M'^-1 w."""
+        return mass_solve(self, w)
+
+    def coriolis_times(self, V, w) -> Vec3:
+        """C'(V) w (9)."""
+        return coriolis_times(self, V, w)
+
+    def damping_times(self, V, w) -> Vec3:
+        """D'(V) w (10)."""
+        return damping_times(self, V, w)
+
+    def validate(self, name: str = "vessel") -> VesselParams:
+        """:func:`validate_vessel`."""
+        return validate_vessel(self, name)
+
 
 _ZERO_NONLINEAR = dict(
     X_uu=0.0, X_uuu=0.0, Y_vv=0.0, Y_rv=0.0, Y_vr=0.0, Y_rr=0.0,
@@ -136,7 +158,11 @@ def validate_vessel(params: VesselParams, name: str = "vessel") -> VesselParams:
     Traced values are skipped: validation happens at the edge, on concrete numbers.
     """
     if not isinstance(params, VesselParams):
-        raise ValueError(f"{name} must be VesselParams, got {type(params).__name__}")
+        if isinstance(params, Vessel) and isinstance(params, tuple):
+            return params.validate(name)
+        raise ValueError(
+            f"{name} must be VesselParams or a Vessel (usvjax.vessels), got {type(params).__name__}"
+        )
     check_fields_finite(params, f"{name}.")
     check_positive(params.m, f"{name}.m (mass)")
     check_positive(params.Iz, f"{name}.Iz (yaw inertia)")
@@ -327,6 +353,8 @@ def damping_matrix(p: VesselParams, V: jnp.ndarray) -> jnp.ndarray:
 
 def mass_times(p: VesselParams, w: Vec3Like) -> Vec3:
     """M' w (8)."""
+    if not isinstance(p, VesselParams):  # another vessel type (usvjax.vessels)
+        return p.mass_times(w)
     m11, m22, m23, m32, m33 = _mass_entries(p)
     w = as_vec3(w)
     return Vec3(m11 * w.x, m22 * w.y + m23 * w.z, m32 * w.y + m33 * w.z)
@@ -334,6 +362,8 @@ def mass_times(p: VesselParams, w: Vec3Like) -> Vec3:
 
 def mass_solve(p: VesselParams, w: Vec3Like) -> Vec3:
     """M'^-1 w in closed form (surge decoupled, a 2x2 block in sway-yaw)."""
+    if not isinstance(p, VesselParams):  # another vessel type (usvjax.vessels)
+        return p.mass_solve(w)
     m11, m22, m23, m32, m33 = _mass_entries(p)
     w = as_vec3(w)
     det = m22 * m33 - m23 * m32
@@ -342,6 +372,8 @@ def mass_solve(p: VesselParams, w: Vec3Like) -> Vec3:
 
 def coriolis_times(p: VesselParams, V: Vec3Like, w: Vec3Like) -> Vec3:
     """C'(V) w (9)."""
+    if not isinstance(p, VesselParams):  # another vessel type (usvjax.vessels)
+        return p.coriolis_times(V, w)
     V, w = as_vec3(V), as_vec3(w)
     c13, c23 = _coriolis_entries(p, V.u, V.v, V.r)
     return Vec3(c13 * w.z, c23 * w.z, -c13 * w.x - c23 * w.y)
@@ -349,6 +381,8 @@ def coriolis_times(p: VesselParams, V: Vec3Like, w: Vec3Like) -> Vec3:
 
 def damping_times(p: VesselParams, V: Vec3Like, w: Vec3Like) -> Vec3:
     """D'(V) w (10), with the optional nonlinear terms of docs/design.md section 2."""
+    if not isinstance(p, VesselParams):  # another vessel type (usvjax.vessels)
+        return p.damping_times(V, w)
     V, w = as_vec3(V), as_vec3(w)
     d11, d22, d23, d32, d33 = _damping_entries(p, V.u, V.v, V.r)
     return Vec3(d11 * w.x, d22 * w.y + d23 * w.z, d32 * w.y + d33 * w.z)

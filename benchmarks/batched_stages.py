@@ -29,7 +29,7 @@ import jax, jax.numpy as jnp
 jax.config.update("jax_enable_x64", x64)
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
-import usvjax, usvjax.closed_loop as cl
+import usvjax, usvjax.simulation.closed_loop as cl
 from usvjax.backend import jit
 cl.ClosedLoop.loops_stages = property(lambda self: loop)
 devices = jax.devices()

@@ -15,7 +15,7 @@ Measures, on JAX's default backend (the real devices: no host-device forcing):
   through :func:`usvjax.run_sweep`.
 
 The rollouts run as one ``vmap`` over the batch on a GPU/TPU and in cache-sized blocks
-on a CPU (:func:`usvjax.batching.default_block_size`), with the backend's performance
+on a CPU (:func:`usvjax.simulation.batching.default_block_size`), with the backend's performance
 devices (:func:`usvjax.backend.devices_for`). Writes JSON (strict, ``null`` for NaN).
 """
 
@@ -37,7 +37,7 @@ cfg = json.loads(sys.argv[1])
 jax.config.update("jax_enable_x64", cfg["x64"])
 import jax.numpy as jnp
 import usvjax
-from usvjax.batching import batch_rollouts, default_block_size
+from usvjax.simulation.batching import batch_rollouts, default_block_size
 from tuning.space import GainSpace
 
 dtype = "float64" if cfg["x64"] else "float32"
@@ -147,7 +147,7 @@ def main(argv=None) -> dict:
     import jax
 
     import usvjax
-    from usvjax.runfiles import atomic_write, dumps
+    from usvjax.experiments.runfiles import atomic_write, dumps
 
     report["device"] = str(jax.devices()[0])
     report["platform"] = jax.default_backend()

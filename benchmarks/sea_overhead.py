@@ -37,8 +37,8 @@ def main(argv=None) -> int:
 
     jax.config.update("jax_enable_x64", not args.float32)
     import usvjax
-    from usvjax.sensors import sensor_noise
-    from usvjax.waves import wave_components
+    from usvjax.elements.sensors import sensor_noise
+    from usvjax.elements.waves import wave_components
 
     sea = usvjax.disturbance(current=(0.1, 2.36), waves=wave_components(0.1, 1.5, 1.05, 23.8, 0),
                              noise=sensor_noise(0.01, 0.01, 0))  # fmt: skip
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
         d_axis = d_axis._replace(waves=d_axis.waves._replace(omega=None))
         d_spec = jax.tree_util.tree_map(lambda a: P() if a is None else P("batch"), d_axis,
                                         is_leaf=lambda a: a is None)  # fmt: skip
-    # as usvjax.sweep runs them: L2-sized blocks of rollouts within each device's share
+    # as usvjax.experiments.sweep runs them: L2-sized blocks of rollouts within each device's share
     per_device = usvjax.batch_rollouts(roll, in_axes=(None, 0, None, d_axis, None, None))
     specs = (P(), P("batch"), P(), d_spec, P(), P())
     fn = usvjax.jit(

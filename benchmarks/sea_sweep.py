@@ -3,7 +3,7 @@
     python benchmarks/sea_sweep.py [--n 512] [--rounds 3] [--components 100]
 
 C4 on SET1 (dt = 1e-3, 2 s), variation 0.1, over every CPU core. "At sea" is the
-variation model's sea (:mod:`usvjax.sea_variation`): three JONSWAP sea states, each
+variation model's sea (:mod:`usvjax.elements.sea_variation`): three JONSWAP sea states, each
 sample with its own realisation (frequencies, phases, direction), a current of
 U(0, 0.1) m/s in a uniform direction and sensor noise, as ``usvjax sweep --sea-states
 0.05:1.2,0.1:1.5,0.15:1.8 --current 0:0.1 --eta-std 0.005 --eta-dot-std 0.005`` runs it.
@@ -32,9 +32,9 @@ def main(argv=None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    from usvjax.sea_variation import SeaVariation
-    from usvjax.sweep import SweepConfig, run_sweep
-    from usvjax.variation import VariationSpec
+    from usvjax.elements.sea_variation import SeaVariation
+    from usvjax.experiments.sweep import SweepConfig, run_sweep
+    from usvjax.experiments.variation import VariationSpec
 
     sea = SeaVariation(sea_states=[(0.05, 1.2), (0.1, 1.5), (0.15, 1.8)],
                        wave_components=args.components, current_speed=(0.0, 0.1),

@@ -22,7 +22,7 @@ _CHILD = r"""
 import json, sys, time
 import jax
 jax.config.update("jax_enable_x64", True)
-import usvjax, usvjax.closed_loop as cl
+import usvjax, usvjax.simulation.closed_loop as cl
 ctrl, traj, loop, t_final = sys.argv[1], sys.argv[2], sys.argv[3] == "1", float(sys.argv[4])
 cl.ClosedLoop.loops_stages = property(lambda self: loop)
 g = usvjax.get_controller(ctrl).default_gains()

@@ -111,7 +111,7 @@ def test_smooth_clip_is_near_the_clip_and_passes_gradients_through_saturation():
     import jax
     import jax.numpy as jnp
 
-    from usvjax.disturbances import smooth_clip
+    from usvjax.elements.disturbances import smooth_clip
 
     tau = jnp.linspace(-30.0, 30.0, 6001)
     width = 0.2

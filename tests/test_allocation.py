@@ -1,4 +1,4 @@
-"""Thrust allocation (usvjax.allocation): B against its definition, exact below the
+"""Thrust allocation (usvjax.elements.allocation): B against its definition, exact below the
 limits, every thrust inside its limit, gradients through the smooth clip, scenario keys."""
 
 import math
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.allocation import allocated_force, thrusters
-from usvjax.scenario import load_scenario, parse_scenario
+from usvjax.config.scenario import load_scenario, parse_scenario
+from usvjax.elements.allocation import allocated_force, thrusters
 from usvjax.vec3 import Vec3
 
 LAYOUT = [(-0.5, 0.08, 0.0, 15.0), (-0.5, -0.08, 0.0, 15.0),

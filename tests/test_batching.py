@@ -122,7 +122,9 @@ def test_metrics_only_equals_history_trapezoid():
     np.testing.assert_allclose(res.metrics.miac, metrics_only.miac, rtol=1e-14)
     np.testing.assert_allclose(np.max(np.abs(hist.e), axis=0), metrics_only.max_abs_e, rtol=1e-14)
     np.testing.assert_allclose(
-        usvjax.metrics.trapezoid_mean(np.abs(hist.tau), DT), metrics_only.mean_abs_tau, rtol=1e-12
+        usvjax.simulation.metrics.trapezoid_mean(np.abs(hist.tau), DT),
+        metrics_only.mean_abs_tau,
+        rtol=1e-12,
     )
 
 
@@ -147,7 +149,7 @@ def test_batch_rollouts_in_blocks_equals_vmap(ctrl, n):
 def test_blocks_take_pytree_in_axes_shared_wave_frequencies():
     """A batch of seas, phases per rollout and frequencies shared (in_axes None for
     waves.omega): blocks of 2 equal the plain vmap, and a bad axis is refused."""
-    from usvjax.waves import wave_components
+    from usvjax.elements.waves import wave_components
 
     rollout = usvjax.make_rollout("C2", "SET1", dt=2e-3, t_final=0.5)
     v = usvjax.cybership2()
@@ -304,7 +306,7 @@ def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
     formed once, give the same gradient with fewer pads and range reductions."""
     import usvjax.backend.context as context
     import usvjax.backend.trig as trig
-    import usvjax.rollout as rollout
+    import usvjax.simulation.rollout as rollout
     from usvjax.backend.fusion import materialize
 
     text, value, _, grad = _batched_value_and_grad("C2")
@@ -334,7 +336,7 @@ def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
 def test_checkpoint_saves_the_guard_flag_and_keeps_the_gradient(monkeypatch):
     """Reverse mode through the divergence guard: checkpointed (flag saved, flag
     recomputed) and not checkpointed give one gradient, also with members diverging."""
-    import usvjax.modes as modes
+    import usvjax.simulation.modes as modes
 
     text, _, diverged, grad = _batched_value_and_grad("C2", threshold=0.3)
     assert 0 < int(np.sum(diverged)) < diverged.size  # some members freeze, some do not

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import usvjax
-import usvjax.vessel as vm
-from usvjax.closed_loop import LoopState, closed_loop_rhs
+import usvjax.vessels.matrices as vmat
 from usvjax.controllers.smc import SMCState, saturation
+from usvjax.simulation.closed_loop import LoopState, closed_loop_rhs
 from usvjax.vec3 import Vec3
 
 
@@ -45,14 +45,14 @@ def test_sliding_dynamics_eq39(ctrl):
         dy, rec = f(t, y)
         rec, ref = _as_arrays(rec), _as_arrays(usvjax.SET2(t))
         eta, V, V_dot = jnp.asarray(eta), jnp.asarray(y.V), jnp.asarray(dy.V)
-        R = vm.rotation(eta[2])
+        R = vmat.rotation(eta[2])
         eta_dot = R @ V
-        eta_ddot = R @ (V_dot + vm.rotation_rate_skew(V[2]) @ V)
+        eta_ddot = R @ (V_dot + vmat.rotation_rate_skew(V[2]) @ V)
         e, e_dot = eta - ref.eta_d, eta_dot - ref.eta_d_dot
         np.testing.assert_allclose(jnp.asarray(dy.e), e_dot, rtol=1e-12, atol=1e-12)
         s = g.K * e + e_dot
         s_dot = g.K * e_dot + eta_ddot - ref.eta_d_ddot
-        M0, C0, _ = vm.earth_frame_matrices(v, eta[2], V)
+        M0, C0, _ = vmat.earth_frame_matrices(v, eta[2], V)
         d_m_hat = rec.estimates.get("d_m_hat", np.zeros(3))  # C3 has no network
         rhs = (
             rec.d_m
@@ -83,10 +83,10 @@ def test_observer_error_dynamics_eq35():
         dy, rec = f(t, y)
         rec = _as_arrays(rec)
         eta, V, V_dot = jnp.asarray(eta), jnp.asarray(y.V), jnp.asarray(dy.V)
-        R = vm.rotation(eta[2])
-        eta_ddot = R @ (V_dot + vm.rotation_rate_skew(V[2]) @ V)
+        R = vmat.rotation(eta[2])
+        eta_ddot = R @ (V_dot + vmat.rotation_rate_skew(V[2]) @ V)
         d_hat_dot = jnp.asarray(dy.ctrl.Z) + eta_ddot / g.H
-        M0 = vm.earth_frame_matrices(v, eta[2], V)[0]
+        M0 = vmat.earth_frame_matrices(v, eta[2], V)[0]
         L = np.diag(1 / np.asarray(g.H)) @ np.linalg.inv(np.asarray(M0))
         np.testing.assert_allclose(
             d_hat_dot, L @ (rec.d_s + rec.d_m - rec.estimates["d_s_hat"]), rtol=1e-9, atol=1e-9

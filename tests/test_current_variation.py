@@ -1,4 +1,4 @@
-"""The slowly varying (Gauss-Markov) current (usvjax/current.py): its realisation holds
+"""The slowly varying (Gauss-Markov) current (usvjax/elements/current.py): its realisation holds
 the spectrum's variance and correlation time, a ship at rest in the water drifts with it
 exactly, the loop's gradient through it matches differences, and scenario files carry
 it (or refuse it, in one line)."""
@@ -14,7 +14,7 @@ import pytest
 
 import usvjax
 from usvjax.cli import main
-from usvjax.current import THETA_MAX, current_at, gauss_markov_current
+from usvjax.elements.current import THETA_MAX, current_at, gauss_markov_current
 
 SIGMA, TAU = 0.05, 20.0
 

@@ -1,4 +1,4 @@
-"""Measurement delay in sampled mode (usvjax.modes.Sampled(ts, delay)): the controller at
+"""Measurement delay in sampled mode (usvjax.simulation.modes.Sampled(ts, delay)): the controller at
 t_k sees the state of t_{k-d}, against the reference at t_k; scenario keys."""
 
 from typing import NamedTuple
@@ -10,8 +10,8 @@ import pytest
 
 import usvjax
 from usvjax import Controller, ControllerOutput
-from usvjax.modes import Sampled
-from usvjax.scenario import parse_scenario
+from usvjax.config.scenario import parse_scenario
+from usvjax.simulation.modes import Sampled
 from usvjax.vec3 import as_vec3
 
 

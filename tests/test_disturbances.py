@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import usvjax
-from usvjax.disturbances import environmental_force, modelling_uncertainty
+from usvjax.elements.disturbances import environmental_force, modelling_uncertainty
 
 PI = math.pi
 

@@ -85,10 +85,11 @@ def test_no_benchmark_figures_in_code():
 
 
 def test_equations_do_not_mention_the_performance_devices():
-    """Controllers, disturbances, trajectories and the vessel speak only of the physics;
-    sharing and fast trig come through the StepContext (usvjax.backend)."""
-    files = [*(ROOT / "usvjax" / "controllers").glob("*.py")]
-    files += [ROOT / "usvjax" / f for f in ("disturbances.py", "trajectories.py", "vessel.py")]
+    """Controllers, elements, trajectories and vessels speak only of the physics; sharing
+    and fast trig come through the StepContext (usvjax.backend)."""
+    files = [p for wing in ("controllers", "elements", "vessels") for p in
+             (ROOT / "usvjax" / wing).glob("*.py")]  # fmt: skip
+    files += [ROOT / "usvjax" / "guidance" / "trajectories.py"]
     pattern = re.compile(
         r"token|fusion|materiali[sz]e|\bxla\b|backend\.(trig|fusion|compile)", re.IGNORECASE
     )

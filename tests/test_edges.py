@@ -16,12 +16,12 @@ import pytest
 import usvjax
 from tests.missions import otter_mission
 from usvjax.cli import main
-from usvjax.gainfile import load_gain_overrides, validate_gain_overrides
-from usvjax.modes import Sampled, check_grid
-from usvjax.scenario import apply_file, load_scenario, setting_of
-from usvjax.scenario_trajectory import _ALLOWED_IMPORTS
-from usvjax.sea_variation import SeaVariation
-from usvjax.waves import G, wave_components, wave_elevation, wave_force
+from usvjax.config.gains import load_gain_overrides, validate_gain_overrides
+from usvjax.config.scenario import apply_file, load_scenario, setting_of
+from usvjax.config.trajectory import _ALLOWED_IMPORTS
+from usvjax.elements.sea_variation import SeaVariation
+from usvjax.elements.waves import G, wave_components, wave_elevation, wave_force
+from usvjax.simulation.modes import Sampled, check_grid
 
 SHORT = "[simulation]\ndt = 0.002\nt_final = 0.2\n[controllers]\nlist = ['C2']\n"
 
@@ -186,14 +186,22 @@ def test_path_sweep_refuses_flags_given_at_their_defaults(tmp_path, capsys):
         assert not out.exists()
 
 
-def test_path_following_refuses_sensors(tmp_path, capsys):
-    text = otter_mission([[0.0, 0.0], [20.0, 0.0]], 10.0) + "\n[sensors]\neta_std = 5.0\n"
-    _refused(capsys, ["run", str(_write(tmp_path, text)), "--out", str(tmp_path / "o")],
-             r"\[sensors\] does not apply with \[guidance\]")  # fmt: skip
+def test_path_following_honours_the_sensors(tmp_path):
+    # path following once ran a noisy [sensors] bit-identical to the clean run; the
+    # autopilot now measures through the same noise element as the tracking laws
+    from usvjax.config.guidance import run_path_following
+
+    text = otter_mission([[0.0, 0.0], [20.0, 0.0]], 10.0)
+    clean, _ = run_path_following(load_scenario(_write(tmp_path, text)), quiet=True)
+    noisy_file = _write(tmp_path, text + "\n[sensors]\neta_std = 0.05\nseed = 3\n")
+    noisy, _ = run_path_following(load_scenario(noisy_file), quiet=True)
+    for kind in ("los", "ilos"):
+        assert noisy[kind]["mean_abs_cross_track"] != clean[kind]["mean_abs_cross_track"]
+        assert not noisy[kind]["diverged"]
 
 
 def test_path_following_honours_the_model(tmp_path):
-    from usvjax.scenario_guidance import run_path_following
+    from usvjax.config.guidance import run_path_following
 
     text = otter_mission([[0.0, 0.0], [20.0, 0.0], [20.0, 15.0]], 20.0, current_deg=90.0)
     plain = load_scenario(_write(tmp_path, text))

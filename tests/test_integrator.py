@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.integrator import rk4_step, rk4_step_with_breaks
+from usvjax.simulation.integrator import rk4_step, rk4_step_with_breaks
 
 
 def _ode(t, y):

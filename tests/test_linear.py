@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import usvjax
-import usvjax.vessel as vm
-from usvjax.linear_model import hydrodynamic_force, linearise
+import usvjax.vessels.hull as vm
+import usvjax.vessels.matrices as vmat
+from usvjax.vessels.linear_model import hydrodynamic_force, linearise
 
 
 @pytest.fixture(params=["cybership2", "paper_table1"])
@@ -33,7 +34,7 @@ def test_full_linear_model_matches_finite_differences(params):
         eta, V = x[:3], x[3:]
         return np.concatenate(
             [
-                np.asarray(vm.rotation(eta[2]) @ V),
+                np.asarray(vmat.rotation(eta[2]) @ V),
                 np.asarray(vm.body_acceleration(params, eta[2], V, tau, jnp.zeros(3))),
             ]
         )
@@ -60,14 +61,14 @@ def test_full_linear_model_matches_finite_differences(params):
     )
     np.testing.assert_allclose(lin.A, A_fd, atol=1e-8)
     np.testing.assert_allclose(lin.B, B_fd, atol=1e-8)
-    np.testing.assert_allclose(lin.B[3:], vm.mass_matrix_inverse(params), rtol=1e-14)
+    np.testing.assert_allclose(lin.B[3:], vmat.mass_matrix_inverse(params), rtol=1e-14)
 
 
 def test_nomoto_matches_second_order_transfer_function(params):
     """tau_r = T1 + T2 - T3 and b_r = G(0) of the sway-yaw transfer function r/delta_r."""
     lin = linearise(params, u0=3.0, T0=10.0)
     A2 = np.asarray(lin.A[4:, 4:])
-    b = np.asarray(vm.mass_matrix_inverse(params) @ lin.B_jet)[1:, 1]
+    b = np.asarray(vmat.mass_matrix_inverse(params) @ lin.B_jet)[1:, 1]
     tr, det = np.trace(A2), np.linalg.det(A2)
     n0 = A2[1, 0] * b[0] - A2[0, 0] * b[1]  # G(s) = (b2 s + n0) / (s^2 - tr s + det)
     np.testing.assert_allclose(lin.b_r, n0 / det, rtol=1e-10)

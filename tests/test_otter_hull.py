@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.gainfile import resolve_gains
-from usvjax.otter import OTTER_GAINS
+from usvjax.config.gains import resolve_gains
 from usvjax.vec3 import Vec3
-from usvjax.vessel import body_acceleration, coriolis_times, damping_times, mass_matrix
 from usvjax.vessels import Vessel
+from usvjax.vessels.hull import body_acceleration, coriolis_times, damping_times
+from usvjax.vessels.matrices import mass_matrix
+from usvjax.vessels.otter import OTTER_GAINS
 from usvjax.vessels.otter_hull import (
     PONTOON_DRAFT,
     OtterHull,

@@ -14,9 +14,9 @@ import pytest
 
 import usvjax
 from usvjax.cli import main
-from usvjax.current import current_velocity
-from usvjax.path_following import GuidanceSpec, follow_path, path_of
-from usvjax.vessel import Heading, body_acceleration
+from usvjax.elements.current import current_velocity
+from usvjax.guidance.path_following import GuidanceSpec, follow_path, path_of
+from usvjax.vessels.hull import Heading, body_acceleration
 
 OTTER = usvjax.make_vessel("otter")
 STRAIGHT = path_of([[0.0, 0.0], [300.0, 0.0]])
@@ -125,8 +125,8 @@ def test_path_following_scenario_runs_and_prints_json(tmp_path, capsys):
         ("[guidance]\nlookahead = -5.0\n", "lookahead must be > 0"),
         ("[guidance]\nkind = 'ilos'\nkappa = 0.0\n", "kappa must be > 0"),
         ("[guidance]\n[controllers]\nlist = ['C2']\n", r"\[controllers\] does not apply"),
-        ("[guidance]\n[environment.waves]\nhs = 0.1\ntp = 1.5\n", "does not apply with"),
-        ("[guidance]\n[actuators]\nmax_tau = 10.0\n", r"\[actuators\] does not apply"),
+        ("[guidance]\n[environment.wave_drift]\n", r"needs \[environment.waves\]"),
+        ("[guidance]\n[sensors]\ndelay = 0.1\n", "delay needs mode = 'sampled'"),
         ("[guidance]\n[environment.current]\nspeed = -0.2\n", "speed must be >= 0"),
         ("[guidance]\n[environment.current]\nspeed = nan\n", "must be finite"),
     ],

@@ -1,5 +1,5 @@
-"""A sweep of a path-following scenario (usvjax/path_sweep.py): every law on every sampled
-vessel; with no variation it is `usvjax run`'s mission; ILOS removes the offset plain
+"""A sweep of a path-following scenario (usvjax/experiments/path_sweep.py): every law on
+every sampled vessel; with no variation it is `usvjax run`'s mission; ILOS removes the offset plain
 LOS keeps in a current on every vessel; resumable, and refusing what does not apply."""
 
 import json
@@ -9,11 +9,11 @@ import pytest
 from missions import otter_mission
 
 from usvjax.cli import main
-from usvjax.path_sweep import PathSweepConfig, run_path_sweep
-from usvjax.scenario import parse_scenario
-from usvjax.scenario_guidance import run_path_following
-from usvjax.sea_variation import SeaVariation
-from usvjax.variation import VariationSpec
+from usvjax.config.guidance import run_path_following
+from usvjax.config.scenario import parse_scenario
+from usvjax.elements.sea_variation import SeaVariation
+from usvjax.experiments.path_sweep import PathSweepConfig, run_path_sweep
+from usvjax.experiments.variation import VariationSpec
 
 MISSION = otter_mission([[0.0, 0.0], [20.0, 0.0], [20.0, 40.0]], 60.0)
 CURRENT = "\n[environment.current]\nspeed = 0.2\ndirection_deg = 90.0\n"

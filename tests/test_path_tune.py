@@ -12,7 +12,7 @@ from missions import otter_mission
 
 from tuning.path_tune import draw_vessels, path_loss, tune_guidance
 from usvjax.cli import main
-from usvjax.variation import VariationSpec
+from usvjax.experiments.variation import VariationSpec
 
 MISSION = otter_mission([[0.0, 0.0], [20.0, 0.0], [20.0, 25.0]], 40.0, current_deg=0.0)
 FILE = tomllib.loads(MISSION)

@@ -10,6 +10,7 @@ import pytest
 import usvjax
 from tuning.loss import Scenario, draw_batch, make_loss
 from tuning.space import GainSpace
+from usvjax.config.gains import load_gain_overrides, resolve_gains
 from usvjax.controllers.rbf import (
     INPUT_MAPS,
     OPERATING_RANGES,
@@ -17,8 +18,7 @@ from usvjax.controllers.rbf import (
     input_scale_of,
     rbf_features,
 )
-from usvjax.gainfile import load_gain_overrides, resolve_gains
-from usvjax.variation import VariationSpec
+from usvjax.experiments.variation import VariationSpec
 
 RNG = np.random.default_rng(21)
 P = RNG.normal(size=12) * np.array([2, 2, 0.2, 1e-2, 1e-2, 1e-2, 40, 40, 3, 1e-3, 1e-3, 1e-3])

@@ -20,9 +20,9 @@ from tuning.loss import Scenario
 from tuning.optimise import AdamConfig, adam_tune
 from tuning.run import print_table, tune
 from usvjax.cli import main
-from usvjax.gainfile import load_gain_overrides, validate_gain_overrides
-from usvjax.runfiles import atomic_write, dumps, json_safe, read_npz
-from usvjax.sweep import SweepConfig, run_sweep
+from usvjax.config.gains import load_gain_overrides, validate_gain_overrides
+from usvjax.experiments.runfiles import atomic_write, dumps, json_safe, read_npz
+from usvjax.experiments.sweep import SweepConfig, run_sweep
 
 # the programs of tests/test_sweep.py and tests/test_tuning.py (the compilation cache
 # then shares them): C2 on SET1, dt = 2e-3, 1 s, chunks of 8
@@ -315,7 +315,7 @@ _FLOAT32 = """
 import sys, tempfile
 import usvjax
 from tuning.run import tune
-from usvjax.sweep import SweepConfig, run_sweep
+from usvjax.experiments.sweep import SweepConfig, run_sweep
 usvjax.register_controller(usvjax.ASMC.replace(name="C4F64", float32_ok=False))
 for call in (
     lambda: usvjax.make_rollout("C4F64", "SET1", t_final=0.1),
@@ -431,7 +431,7 @@ def test_chunk_never_exceeds_n(tmp_path):
 
 
 def test_default_chunk_keeps_every_device_busy():
-    from usvjax.sweep import default_chunk
+    from usvjax.experiments.sweep import default_chunk
 
     assert default_chunk(8, 2) == 4 and default_chunk(7, 2) == 4 and default_chunk(1, 16) == 1
     assert default_chunk(10_000, 2) == 1024 and default_chunk(1500, 2) == 750

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from usvjax.cli import main
-from usvjax.scenario import load_scenario
+from usvjax.config.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = """
@@ -116,7 +116,7 @@ def test_bad_scenarios_fail_in_one_line_and_write_nothing(tmp_path, capsys, chan
 
 
 def test_function_trajectory_and_missing_file(tmp_path, capsys):
-    text = "[trajectory]\nkind = 'function'\nfunction = 'usvjax.trajectories:SET2'\n"
+    text = "[trajectory]\nkind = 'function'\nfunction = 'usvjax.guidance.trajectories:SET2'\n"
     path = _write(tmp_path, text)
     assert load_scenario(path, allow_import=True).trajectory.name == "SET2"
     missing = _write(tmp_path, text.replace("trajectories:SET2", "no_such_module:f"))

@@ -13,9 +13,9 @@ from tuning.loss import Scenario, draw_batch, make_loss
 from tuning.optimise import AdamConfig, adam_tune
 from tuning.space import GainSpace
 from usvjax.cli import main
-from usvjax.scenario import parse_scenario
-from usvjax.sweep import SweepConfig
-from usvjax.variation import VariationSpec
+from usvjax.config.scenario import parse_scenario
+from usvjax.experiments.sweep import SweepConfig
+from usvjax.experiments.variation import VariationSpec
 
 #: A short mission: two legs joined by a 1 m turn, its joints at 2.21 s and 3.78 s.
 FILE = {
@@ -58,7 +58,7 @@ def waypoint_loss():
     joints = scenario.setting().trajectory.breakpoints
     assert any(0 < b < 5.0 and b / 0.01 % 1 > 1e-6 for b in joints)  # steps split there
     base = parse_scenario(FILE).gains["C2"]
-    from usvjax.gainfile import resolve_gains
+    from usvjax.config.gains import resolve_gains
 
     space = GainSpace.create("C2", base=resolve_gains("C2", base))
     loss_fn, _ = make_loss(space, scenario, draw_batch(scenario, 0, 2))

@@ -1,4 +1,4 @@
-"""The sea in the variation model (usvjax/sea_variation.py): sea states stratified by
+"""The sea in the variation model (usvjax/elements/sea_variation.py): sea states stratified by
 index, wave/current/noise draws reproducible per sample and within their ranges, a calm
 "sea" that changes no bit, the rollouts' own time-in-saturation count against the
 history's, and a sweep and a robust tuning run over sea states."""
@@ -14,10 +14,10 @@ from tuning.loss import Scenario, draw_batch, make_loss
 from tuning.optimise import AdamConfig, _jitted_value_and_grad, adam_tune
 from tuning.space import GainSpace
 from usvjax.cli import main
-from usvjax.gainfile import resolve_gains
-from usvjax.sea_variation import SeaVariation, sea_state_of
-from usvjax.sweep import SweepConfig, load_results, run_sweep
-from usvjax.variation import VariationSpec, sample
+from usvjax.config.gains import resolve_gains
+from usvjax.elements.sea_variation import SeaVariation, sea_state_of
+from usvjax.experiments.sweep import SweepConfig, load_results, run_sweep
+from usvjax.experiments.variation import VariationSpec, sample
 
 NOMINAL = usvjax.cybership2()
 ETA0, ETA_DOT0 = usvjax.initial_state("SET1")
@@ -257,9 +257,9 @@ def test_robust_tuning_over_sea_states_lowers_the_loss():
 @pytest.mark.slow  # two batched programs at sea: ~22 s cold
 def test_shared_wave_frequencies_change_no_number():
     """The sweep's and the tuning loss's batches pass the frequencies once
-    (usvjax.batching.shared_wave_frequencies): the same MIAC as every member's own copy,
+    (usvjax.simulation.batching.shared_wave_frequencies): the same MIAC as every member's own copy,
     to rounding; a batch whose frequencies differ is passed as it is."""
-    from usvjax.batching import batch_rollouts, shared_wave_frequencies
+    from usvjax.simulation.batching import batch_rollouts, shared_wave_frequencies
 
     s = _draw(VariationSpec(0.1, sea=SeaVariation(sea_states=[(0.05, 1.2), (0.1, 1.5)])),
               np.arange(4))  # fmt: skip

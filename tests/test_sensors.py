@@ -11,7 +11,7 @@ import pytest
 
 import usvjax
 from usvjax.cli import main
-from usvjax.sensors import noise_sample, sensor_noise
+from usvjax.elements.sensors import noise_sample, sensor_noise
 
 ROLLOUT = usvjax.make_rollout("C2", "SET1", dt=2e-3, t_final=4.0)
 GAINS, PLANT = usvjax.pid_gains(), usvjax.cybership2()

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.sweep import SweepConfig, load_results, run_sweep, sensitivity
-from usvjax.variation import VariationSpec, sample
+from usvjax.experiments.sweep import SweepConfig, load_results, run_sweep, sensitivity
+from usvjax.experiments.variation import VariationSpec, sample
 
 SMALL = dict(trajectory="SET1", controllers=("C2", "C4"), n=20, chunk=8, dt=2e-3, t_final=1.0)
 CLI_SMALL = [

@@ -1,4 +1,4 @@
-"""First-order thrusters with a rate limit (usvjax.actuators): the closed form of the lag,
+"""First-order thrusters with a rate limit (usvjax.elements.actuators): the closed form of the lag,
 limits never exceeded, both modes, gradients through the lag, scenario keys."""
 
 import jax
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.actuators import actuator_rate
 from usvjax.cli import main
-from usvjax.scenario import parse_scenario
+from usvjax.config.scenario import parse_scenario
+from usvjax.elements.actuators import actuator_rate
 from usvjax.vec3 import Vec3
 
 T = 4.0
@@ -23,7 +23,7 @@ def _run(mode="continuous", ts=None, **kw):
 
 def test_lag_of_a_held_command_is_the_exponential():
     """T a_dot + a = c: a(t) = c + (a0 - c) exp(-t / T), integrated by RK4 from the rate."""
-    from usvjax.integrator import rk4_step
+    from usvjax.simulation.integrator import rk4_step
 
     c, Tc, dt = Vec3(10.0, -4.0, 2.0), jnp.array([0.5, 0.2, 1.0]), 1e-3
     a = Vec3(0.0, 0.0, 0.0)
@@ -107,7 +107,7 @@ def test_time_constant_below_the_step_is_refused():
 def test_scenario_keys(tmp_path, capsys):
     from pathlib import Path
 
-    from usvjax.scenario import load_scenario
+    from usvjax.config.scenario import load_scenario
 
     shipped = load_scenario(Path(__file__).parent.parent / "scenarios" / "thruster_lag.toml")
     np.testing.assert_array_equal(shipped.dist.tau_time_constant, [0.05, 0.05, 0.1])

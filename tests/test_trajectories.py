@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.trajectories import SET2_JOINTS
+from usvjax.guidance.trajectories import SET2_JOINTS
 
 T6 = 40 + 10 * math.pi
 

@@ -9,7 +9,7 @@ import pytest
 from tuning.loss import Scenario, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, adam_tune
 from tuning.space import GainSpace
-from usvjax.variation import VariationSpec
+from usvjax.experiments.variation import VariationSpec
 
 SMALL = Scenario(
     trajectory="SET1", mode="sampled", ts=0.01, dt=2e-3, t_final=1.5, variation=VariationSpec(0.2)
@@ -202,7 +202,7 @@ import json, jax
 jax.config.update("jax_enable_x64", True)
 from tuning.loss import Scenario, draw_batch, make_loss
 from tuning.space import GainSpace
-from usvjax.variation import VariationSpec
+from usvjax.experiments.variation import VariationSpec
 scenario = Scenario(trajectory="SET1", mode="sampled", ts=0.01, dt=2e-3, t_final=0.2,
                     variation=VariationSpec(0.2))
 space = GainSpace.create("C2")

@@ -135,7 +135,7 @@ def test_healthy_run_has_no_divergence_time():
 def test_float32_miac_within_one_percent_of_float64(tmp_path, mode, capsys):
     """``usvjax reproduce --dtype float32`` (a fresh process, x64 off) against float64:
     C1-C4 on SET1 and SET2 within 1 % on every axis. The loop carries the tracking error,
-    not the pose (usvjax/closed_loop.py); with absolute positions C3/C4 were off by up
+    not the pose (usvjax/simulation/closed_loop.py); with absolute positions C3/C4 were off by up
     to 85 %."""
     import json
     import os

@@ -10,9 +10,9 @@ import jax.numpy as jnp
 import pytest
 
 import usvjax
-from usvjax.sensors import sensor_noise
-from usvjax.stability import closed_loop_eigenvalues
-from usvjax.waves import wave_components
+from usvjax.elements.sensors import sensor_noise
+from usvjax.elements.waves import wave_components
+from usvjax.simulation.stability import closed_loop_eigenvalues
 
 _EVENTS: list[str] = []
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import usvjax
-import usvjax.vessel as vm
+import usvjax.vessels.hull as vm
+import usvjax.vessels.matrices as vmat
 
 
 @pytest.fixture(params=["cybership2", "paper_table1"])
@@ -16,25 +17,25 @@ def params(request):
 
 def test_preset_values():
     cs2, t1 = usvjax.cybership2(), usvjax.paper_table1()
-    M = np.asarray(vm.mass_matrix(cs2))
+    M = np.asarray(vmat.mass_matrix(cs2))
     # m11 = m - X_udot, m22 = m - Y_vdot, m23 = m xg - Y_rdot, m33 = Iz - N_rdot
     np.testing.assert_allclose(M, [[25.8, 0, 0], [0, 33.8, 1.0948], [0, 1.0948, 2.76]], rtol=1e-14)
-    Mt = np.asarray(vm.mass_matrix(t1))
+    Mt = np.asarray(vmat.mass_matrix(t1))
     np.testing.assert_allclose(Mt[1, 2], 23.8 * 0.046 + 0.1)
     np.testing.assert_allclose(Mt, Mt.T)  # blank N_vdot := Y_rdot keeps M' symmetric
-    D = np.asarray(vm.damping_matrix(cs2, jnp.zeros(3)))
+    D = np.asarray(vmat.damping_matrix(cs2, jnp.zeros(3)))
     np.testing.assert_allclose(D, [[0.72253, 0, 0], [0, 0.88965, 7.25], [0, -0.0313, 1.9]])
 
 
 def test_mass_inverse_closed_form(params):
     np.testing.assert_allclose(
-        vm.mass_matrix_inverse(params) @ vm.mass_matrix(params), np.eye(3), atol=1e-14
+        vmat.mass_matrix_inverse(params) @ vmat.mass_matrix(params), np.eye(3), atol=1e-14
     )
 
 
 def test_coriolis_skew(params):
     V = jnp.array([1.3, -0.4, 0.7])
-    C = np.asarray(vm.coriolis_matrix(params, V))
+    C = np.asarray(vmat.coriolis_matrix(params, V))
     np.testing.assert_allclose(C, -C.T, atol=0)
 
 
@@ -58,10 +59,10 @@ def test_body_and_earth_frames_agree(params, nonlinear):
         params = usvjax.with_nonlinear_damping(params)
     for psi, V, tau, d in _random_states(20):
         psi, V, tau, d = map(jnp.asarray, (psi, V, tau, d))
-        R = vm.rotation(psi)
+        R = vmat.rotation(psi)
         V_dot = vm.body_acceleration(params, psi, V, tau, d)
-        eta_ddot_body = R @ (V_dot + vm.rotation_rate_skew(V[2]) @ V)
-        M0, C0, D0 = vm.earth_frame_matrices(params, psi, V)
+        eta_ddot_body = R @ (V_dot + vmat.rotation_rate_skew(V[2]) @ V)
+        M0, C0, D0 = vmat.earth_frame_matrices(params, psi, V)
         eta_dot = R @ V
         eta_ddot_earth = jnp.linalg.solve(M0, R @ tau + d - C0 @ eta_dot - D0 @ eta_dot)
         np.testing.assert_allclose(eta_ddot_earth, eta_ddot_body, rtol=1e-12, atol=1e-12)
@@ -73,17 +74,17 @@ def test_property1_skew_symmetry(params):
         psi, V = jnp.asarray(psi), jnp.asarray(V)
 
         def M0_of(p, V=V):
-            return vm.earth_frame_matrices(params, p, V)[0]
+            return vmat.earth_frame_matrices(params, p, V)[0]
 
         M0_dot = jax.jacfwd(M0_of)(psi) * V[2]
-        C0 = vm.earth_frame_matrices(params, psi, V)[1]
+        C0 = vmat.earth_frame_matrices(params, psi, V)[1]
         A = np.asarray(M0_dot - 2 * C0)
         np.testing.assert_allclose(A, -A.T, atol=1e-12)
         assert np.max(np.abs(A)) > 1e-3  # not trivially zero
 
 
 def test_rotation_orthonormal():
-    R = np.asarray(vm.rotation(jnp.asarray(0.3)))
+    R = np.asarray(vmat.rotation(jnp.asarray(0.3)))
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
     np.testing.assert_allclose(R[:2, 0], [np.cos(0.3), np.sin(0.3)])
 
@@ -128,16 +129,16 @@ def test_products_equal_the_matrices(params):
         V, w, a, b = (jnp.asarray(rng.normal(size=3)) for _ in range(4))
         psi = jnp.asarray(rng.uniform(-4, 4))
         Vv = Vec3.of(V)
-        M, C, D = vm.mass_matrix(p), vm.coriolis_matrix(p, V), vm.damping_matrix(p, V)
+        M, C, D = vmat.mass_matrix(p), vmat.coriolis_matrix(p, V), vmat.damping_matrix(p, V)
         np.testing.assert_allclose(vm.mass_times(p, w), M @ w, rtol=1e-13)
         np.testing.assert_allclose(vm.mass_solve(p, w), np.linalg.solve(M, w), rtol=1e-12)
         np.testing.assert_allclose(vm.coriolis_times(p, Vv, w), C @ w, rtol=1e-13, atol=1e-15)
         np.testing.assert_allclose(vm.damping_times(p, Vv, w), D @ w, rtol=1e-13)
         heading = vm.Heading.of(psi)
-        R = vm.rotation(psi)
+        R = vmat.rotation(psi)
         np.testing.assert_allclose(heading.to_earth(w), R @ w, rtol=1e-13, atol=1e-15)
         np.testing.assert_allclose(heading.to_body(w), R.T @ w, rtol=1e-13, atol=1e-15)
-        M0, C0, D0 = vm.earth_frame_matrices(p, psi, V)
+        M0, C0, D0 = vmat.earth_frame_matrices(p, psi, V)
         expected = M0 @ a - C0 @ b - D0 @ (R @ V)
         np.testing.assert_allclose(rho_term(p, heading, Vv, a, b), expected, rtol=1e-12, atol=1e-12)
 
@@ -155,7 +156,7 @@ def test_vec3_of_refuses_a_wrongly_shaped_input():
 def test_otter_preset_is_the_3dof_reduction_of_fossens_6dof_model():
     """M' and D' of the "otter" preset against the 6-DOF formulas of Fossen's Python
     Vehicle Simulator (vehicles/otter.py), reduced to the rows and columns u, v, r."""
-    from usvjax.vessel import damping_matrix, mass_matrix
+    from usvjax.vessels.matrices import damping_matrix, mass_matrix
 
     g, m, mp, B, L = 9.81, 55.0, 25.0, 1.08, 2.0
     r_p, r_g = np.array([0.05, 0, -0.35]), np.array([0.2, 0, -0.2])
@@ -183,8 +184,8 @@ def test_otter_preset_is_the_3dof_reduction_of_fossens_6dof_model():
 def test_otter_scenario_carries_the_otter_gains():
     from pathlib import Path
 
-    from usvjax.otter import OTTER_GAINS
-    from usvjax.scenario import load_scenario
+    from usvjax.config.scenario import load_scenario
+    from usvjax.vessels.otter import OTTER_GAINS
 
     sc = load_scenario(Path(__file__).resolve().parent.parent / "scenarios" / "otter.toml")
     assert float(sc.plant.m) == 80.0 and sc.controllers == ("C2", "C3", "C4")

@@ -10,15 +10,20 @@ import pytest
 
 import usvjax
 from usvjax.backend.context import PLAIN
-from usvjax.disturbances import environmental_force
+from usvjax.config.scenario import parse_scenario
 from usvjax.elements import ELEMENTS, PlantInputs
+from usvjax.elements.disturbances import environmental_force
 from usvjax.elements.wave_drift import WaveDrift, drift_force, wave_drift
-from usvjax.scenario import parse_scenario
-from usvjax.trajectories import get_trajectory
+from usvjax.elements.waves import WaveParams, wave_components, wave_force
+from usvjax.guidance.trajectories import get_trajectory
 from usvjax.vec3 import Vec3
-from usvjax.waves import WaveParams, wave_components, wave_force
 
 RHO, G = 1025.0, 9.81
+
+
+def _full():
+    """Full reflection, R = 1 (the short-wave bound)."""
+    return wave_drift(reflection=1.0)
 
 
 def _one_component(a, beta):
@@ -49,7 +54,7 @@ def test_head_seas_meet_the_beam_and_beam_seas_the_length():
 def test_an_irregular_sea_drifts_as_its_significant_height_says():
     hs, beta = 0.12, 0.4
     sea = wave_components(hs, 1.0, beta, 23.8, seed=3, n=400)
-    f = drift_force(wave_drift(), sea.amplitude, sea.direction, math.cos(beta), math.sin(beta))
+    f = drift_force(_full(), sea.amplitude, sea.direction, math.cos(beta), math.sin(beta))
     # head seas: D = B; sum a_i^2 / 2 ~ H_s^2 / 16 (the spectrum's normalisation, 0.5 %,
     # and the realisation's random frequencies, a few per cent at n = 400)
     expect = RHO * G * 0.29 * hs**2 / 16
@@ -59,7 +64,7 @@ def test_an_irregular_sea_drifts_as_its_significant_height_says():
 
 def test_the_element_reads_the_rollouts_sea_through_plant_inputs():
     sea = wave_components(0.1, 1.0, 1.0, 23.8, seed=0, n=20)
-    dist = usvjax.disturbance(waves=sea, elements=(wave_drift(),))
+    dist = usvjax.disturbance(waves=sea, elements=(_full(),))
     ref = get_trajectory("SET1")(0.0)
     x = PlantInputs(0.0, Vec3(0.0, 0.0, 0.3), Vec3(0.0, 0.0, 0.0), ref, PLAIN, dist)
     psi = float(ref.eta_d.psi) + 0.3
@@ -88,7 +93,7 @@ def test_the_drift_joins_d_s_on_the_plant(pushed):
     t, eta = np.asarray(hist.t), np.asarray(hist.eta)
     for k in (0, 700, 1999):
         first = wave_force(sea, t[k])
-        drift = drift_force(wave_drift(), sea.amplitude, sea.direction, math.cos(eta[k, 2]),
+        drift = drift_force(_full(), sea.amplitude, sea.direction, math.cos(eta[k, 2]),
                             math.sin(eta[k, 2]))  # fmt: skip
         off = environmental_force(t[k], jnp.zeros(3), jnp.zeros((3, 2)))  # ds = false
         expect = [first.x + drift.x + off.x, first.y + drift.y + off.y, 0.0]
@@ -123,7 +128,7 @@ def test_the_table_builds_the_element_with_the_presets_hull():
     (el,) = sc.dist.elements
     assert isinstance(el, WaveDrift)
     assert (float(el.reflection), float(el.length), float(el.beam)) == (0.5, 1.255, 0.29)
-    otter = parse_scenario(_scenario({}, preset="otter")).dist.elements[0]
+    otter = parse_scenario(_scenario({"draft": 0.2}, preset="otter")).dist.elements[0]
     assert (float(otter.length), float(otter.beam)) == (2.0, 1.08)
 
 
@@ -132,10 +137,21 @@ def test_the_table_builds_the_element_with_the_presets_hull():
     [
         ({"reflection": 2.0}, _SEA, r"\[environment.wave_drift\] reflection must be <= 1"),
         ({"reflection": True}, _SEA, r"\[environment.wave_drift\] reflection must be a number"),
-        ({"beam": -1.0}, _SEA, r"\[environment.wave_drift\] beam must be > 0"),
-        ({"rho": float("nan")}, _SEA, r"\[environment.wave_drift\] rho must be finite"),
-        ({"width": 1.0}, _SEA, r"unknown key\(s\) \['width'\] in \[environment.wave_drift\]"),
-        ({}, None, r"\[environment.wave_drift\] needs \[environment.waves\]"),
+        ({"reflection": 1.0, "beam": -1.0}, _SEA, r"\[environment.wave_drift\] beam must be > 0"),
+        (
+            {"reflection": 1.0, "rho": float("nan")},
+            _SEA,
+            r"\[environment.wave_drift\] rho must be finite",
+        ),
+        (
+            {"reflection": 1.0, "width": 1.0},
+            _SEA,
+            r"unknown key\(s\) \['width'\] in \[environment.wave_drift\]",
+        ),
+        ({"reflection": 1.0}, None, r"\[environment.wave_drift\] needs \[environment.waves\]"),
+        ({}, _SEA, r"\[environment.wave_drift\] needs reflection .* or draft"),
+        ({"reflection": 0.5, "draft": 0.1}, _SEA, "one of them"),
+        ({"draft": 0.0}, _SEA, r"\[environment.wave_drift\] draft must be > 0"),
     ],
 )
 def test_a_bad_table_is_refused_naming_the_key(drift, waves, message):
@@ -150,11 +166,39 @@ def test_an_unknown_environment_table_names_the_registered_ones():
 
 def test_the_python_api_refuses_a_drift_without_a_sea():
     with pytest.raises(ValueError, match="WaveDrift needs waves"):
-        usvjax.disturbance(elements=(wave_drift(),))
+        usvjax.disturbance(elements=(_full(),))
 
 
 def test_the_drift_is_differentiable_in_its_settings():
     sea = wave_components(0.1, 1.0, 0.0, 23.8, seed=0, n=10)
-    grad = jax.grad(lambda r: drift_force(wave_drift()._replace(reflection=r), sea.amplitude,
+    grad = jax.grad(lambda r: drift_force(_full()._replace(reflection=r), sea.amplitude,
                                           sea.direction, 1.0, 0.0).x)(1.0)  # fmt: skip
     assert float(grad) == pytest.approx(2 * 0.5 * RHO * G * 0.29 * float(jnp.sum(sea.amplitude**2)))
+
+
+def test_ursells_reflection_against_scipys_bessel_functions():
+    from scipy.special import i1, k1, k1e
+
+    from usvjax.elements.wave_drift import bessel_k1e, ursell_reflection
+
+    x = np.array([1e-3, 0.05, 0.3, 1.0, 1.99, 2.0, 2.01, 5.0, 30.0])
+    np.testing.assert_allclose(bessel_k1e(x), k1e(x), rtol=2.2e-7)
+    expect = np.pi * i1(x) / np.sqrt(np.pi**2 * i1(x) ** 2 + k1(x) ** 2)
+    np.testing.assert_allclose(ursell_reflection(x), expect, rtol=1e-8)
+    # the limits: no reflection of very long waves, full reflection of short ones
+    assert float(ursell_reflection(1e-3)) == pytest.approx(np.pi / 2 * 1e-6, rel=1e-3)
+    assert float(ursell_reflection(300.0)) == 1.0
+
+
+def test_a_draft_gives_each_component_its_own_reflection():
+    omega, a, T = jnp.array([2.0, 6.0]), jnp.array([0.05, 0.02]), 0.15
+    drift = wave_drift(draft=T, length=2.0, beam=1.0)
+    f = drift_force(drift, a, jnp.array([1.0, 0.0]), 1.0, 0.0, omega)  # head seas: D = B
+    from scipy.special import i1, k1
+
+    kt = np.asarray(omega) ** 2 / G * T
+    R = np.pi * i1(kt) / np.sqrt(np.pi**2 * i1(kt) ** 2 + k1(kt) ** 2)
+    expect = 0.5 * RHO * G * 1.0 * np.sum((R * np.asarray(a)) ** 2)
+    assert float(f.x) == pytest.approx(expect, rel=1e-7)
+    # the longer wave reflects far less: drift is a short-wave force
+    assert R[0] < 0.1 * R[1]

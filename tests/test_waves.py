@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.waves import jonswap, wave_components, wave_elevation, wave_force
+from usvjax.elements.waves import jonswap, wave_components, wave_elevation, wave_force
 
 HS, TP = 0.1, 1.5
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.waypoints import waypoint_trajectory
+from usvjax.guidance.waypoints import waypoint_trajectory
 
 POINTS = [[0.0, 0.0], [30.0, 0.0], [30.0, 25.0], [0.0, 40.0], [-10.0, 10.0]]
 
@@ -112,7 +112,7 @@ def test_rollout_tracks_the_path_across_its_joints():
 def _crab(course_law, steps=20000, dt=0.05):
     """A point moving at U = 2 m/s along the x axis' path with a 10 deg crab angle (a
     constant lateral current or sideslip): its course is chi_d + beta. Returns y_e(t)."""
-    from usvjax.guidance import track_errors
+    from usvjax.guidance.los import track_errors
 
     U, beta = 2.0, math.radians(10.0)
 
@@ -128,7 +128,7 @@ def _crab(course_law, steps=20000, dt=0.05):
 
 
 def test_ilos_removes_the_steady_cross_track_error_that_los_keeps():
-    from usvjax.guidance import ilos_course, los_course
+    from usvjax.guidance.los import ilos_course, los_course
 
     delta = 20.0
     los = _crab(lambda y_e, y_int: (los_course(y_e, 0.0, delta), 0.0 * y_int))
@@ -139,7 +139,7 @@ def test_ilos_removes_the_steady_cross_track_error_that_los_keeps():
 
 
 def test_track_errors_rotate_into_the_path_frame():
-    from usvjax.guidance import track_errors
+    from usvjax.guidance.los import track_errors
 
     # x north, y east: a path from (1, 1) heading east
     e = track_errors(1.0, 3.0, 1.0, 1.0, math.pi / 2)  # 2 m ahead on it

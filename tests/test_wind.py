@@ -1,4 +1,4 @@
-"""Wind (usvjax.wind): the NORSOK spectrum, the gusts' statistics, the coefficient
+"""Wind (usvjax.elements.wind): the NORSOK spectrum, the gusts' statistics, the coefficient
 model's directions and symmetry, the loop with wind, gradients, scenario keys."""
 
 import math
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.scenario import parse_scenario
+from usvjax.config.scenario import parse_scenario
+from usvjax.elements.wind import RHO_AIR, norsok, wind_components, wind_force, wind_speed
 from usvjax.vec3 import Vec3
-from usvjax.wind import RHO_AIR, norsok, wind_components, wind_force, wind_speed
 
 
 def test_norsok_spectrum_closed_form_and_decay():

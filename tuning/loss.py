@@ -28,13 +28,13 @@ import numpy as np
 
 from tuning.space import GainSpace
 from usvjax import jit
-from usvjax.batching import batch_mesh, shard_batch, shared_wave_frequencies
-from usvjax.modes import check_grid
-from usvjax.rollout import Rollout, make_rollout
-from usvjax.scenario import Setting, apply_file, setting_of
+from usvjax.config.scenario import Setting, apply_file, setting_of
+from usvjax.experiments.variation import Samples, VariationSpec, sample
+from usvjax.simulation.batching import batch_mesh, shard_batch, shared_wave_frequencies
+from usvjax.simulation.modes import check_grid
+from usvjax.simulation.rollout import Rollout, make_rollout
 from usvjax.validation import real
-from usvjax.variation import Samples, VariationSpec, sample
-from usvjax.vessel import PRESETS
+from usvjax.vessels.hull import PRESETS
 
 __all__ = ["Scenario", "LossParts", "make_loss", "draw_batch", "batch_metrics", "evaluate"]
 
@@ -45,7 +45,7 @@ class Scenario:
 
     ``file``: a scenario file's tables (``usvjax tune --scenario``); its trajectory, grid,
     vessel and initial state replace the fields left at their defaults
-    (:func:`usvjax.scenario.apply_file`).
+    (:func:`usvjax.config.scenario.apply_file`).
     """
 
     trajectory: str = "SET1"

@@ -25,7 +25,7 @@ import numpy as np
 import optax
 
 from usvjax import jit
-from usvjax.runfiles import (
+from usvjax.experiments.runfiles import (
     UnreadableFile,
     atomic_write,
     config_differences,

@@ -2,15 +2,15 @@
 FILE`` with ``[guidance]``): its lookahead, ILOS gain and autopilot bandwidths.
 
 Parameters ``theta = log(p)`` for p of :data:`TUNABLE` (positive by construction). For a
-batch of vessels from the variation model (:func:`usvjax.variation.sample`: plants, d_s
+batch of vessels from the variation model (:func:`usvjax.experiments.variation.sample`: plants, d_s
 scales, initial offsets and, with a sea, currents; the autopilot keeps the nominal
-vessel, as in :mod:`usvjax.path_sweep`), per sample::
+vessel, as in :mod:`usvjax.experiments.path_sweep`), per sample::
 
     J_i = mean|y_e|_i / mean|y_e|_0 + w (mean|tau_X|_i / tau_X,0 + mean|tau_N|_i / tau_N,0) / 2
 
 normalised by the batch means at the starting values (subscript 0), so that J = 1 + w
 there; the loss is the batch mean of J_i. |y_e| is the cross-track error of
-:func:`~usvjax.path_following.follow_path`, differentiated through the rollout (the leg
+:func:`~usvjax.guidance.path_following.follow_path`, differentiated through the rollout (the leg
 switches are where the gradient ignores a jump). Adam as for the gains
 (:func:`tuning.optimise.adam_tune`), resumable from the run folder; held-out vessels from
 ``seed + 1000``.
@@ -28,14 +28,14 @@ import numpy as np
 
 import usvjax
 from tuning.optimise import AdamConfig, adam_tune
-from usvjax.current import current_velocity
-from usvjax.path_following import follow_path, path_of
-from usvjax.path_sweep import check_path_variation
-from usvjax.runfiles import check_manifest, dumps, prepare_output_folder, write_json
-from usvjax.scenario import parse_scenario
+from usvjax.config.scenario import parse_scenario
+from usvjax.elements.current import current_velocity
+from usvjax.experiments.path_sweep import check_path_variation
+from usvjax.experiments.runfiles import check_manifest, dumps, prepare_output_folder, write_json
+from usvjax.experiments.variation import VariationSpec, sample
+from usvjax.guidance.path_following import follow_path, path_of
 from usvjax.validation import dtype_name, integer, real
 from usvjax.validation import seed as check_seed
-from usvjax.variation import VariationSpec, sample
 
 __all__ = ["TUNABLE", "draw_vessels", "path_loss", "tune_guidance"]
 
@@ -93,7 +93,7 @@ def path_loss(file: dict, kind: str, batch, tuned: tuple[str, ...], effort_weigh
     def one(values, plant, ds_scale, current, e0):
         polar = (jnp.hypot(current[0], current[1]), jnp.arctan2(current[1], current[0]))
         m = follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=polar,
-                        ds_scale=ds_scale * ds, eta0=e0, model=sc.plant,
+                        ds_scale=ds_scale * ds, eta0=e0, model=sc.plant, dist=sc.dist,
                         tuned=dict(zip(tuned, values, strict=True)))  # fmt: skip
         return jnp.stack([m.mean_abs_cross_track, m.mean_abs_tau[0], m.mean_abs_tau[2]])
 

@@ -32,12 +32,12 @@ import numpy as np
 from tuning.loss import Scenario, batch_metrics, draw_batch
 from tuning.run import HELDOUT_SEED_OFFSET, tune
 from tuning.space import GainSpace
+from usvjax.config.gains import resolve_gains
 from usvjax.controllers.rbf import INPUT_MAPS
-from usvjax.gainfile import resolve_gains
-from usvjax.runfiles import check_manifest, dumps, prepare_output_folder, write_json
+from usvjax.experiments.runfiles import check_manifest, dumps, prepare_output_folder, write_json
+from usvjax.experiments.variation import VariationSpec
 from usvjax.validation import dtype_name, integer, real
 from usvjax.validation import seed as check_seed
-from usvjax.variation import VariationSpec
 
 __all__ = ["StudyConfig", "SMALL", "CONDITIONS", "run_study", "variants_of", "main"]
 

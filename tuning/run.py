@@ -15,15 +15,15 @@ from tuning.loss import Scenario, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, adam_tune, cmaes_tune, random_search
 from tuning.space import GainSpace
 from usvjax import check_step_size, jit
-from usvjax.gainfile import gains_to_json
-from usvjax.metrics import AXES
-from usvjax.runfiles import (
+from usvjax.config.gains import gains_to_json
+from usvjax.experiments.runfiles import (
     check_manifest,
     dumps,
     prepare_output_folder,
     save_figure,
     write_json,
 )
+from usvjax.simulation.metrics import AXES
 from usvjax.validation import dtype_name, float32_allowed, integer, real
 from usvjax.validation import seed as check_seed
 

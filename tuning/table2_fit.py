@@ -4,13 +4,13 @@
 combination is kept in DIR)
 
 The loss is the mean square of ``log(ours / printed)`` over the 12 printed SET1 entries
-(C1-C4, x, y, psi; :data:`usvjax.reproduce.PAPER_TABLE2`). The candidate unknowns, none of
-which the paper prints:
+(C1-C4, x, y, psi; :data:`usvjax.experiments.reproduce.PAPER_TABLE2`). The candidate
+unknowns, none of which the paper prints:
 
 - continuous, fitted by Levenberg-Marquardt on their logarithms with the Jacobian from
   forward-mode AD (:data:`CONTINUOUS`): the boundary layer Delta of sat (23) (C3, C4), the
   RBF width b (26) and adaptation constant delta (30) (C4), and a measurement-noise level
-  on the pose and on the velocity (every controller, :mod:`usvjax.sensors`);
+  on the pose and on the velocity (every controller, :mod:`usvjax.elements.sensors`);
 - discrete, every combination enumerated (:data:`DISCRETE`): the preset (the 2004
   CyberShip II coefficients or the paper's Table 1), the sampling (continuous control,
   or zero-order-hold control at Ts = 0.01 s or 0.05 s) and the observer's start
@@ -42,21 +42,21 @@ import numpy as np
 from usvjax import jit
 from usvjax.controllers import get_controller
 from usvjax.controllers.smc import SMCState
-from usvjax.disturbances import disturbance
-from usvjax.reproduce import PAPER_TABLE2
-from usvjax.rollout import make_rollout
-from usvjax.runfiles import (
+from usvjax.elements.disturbances import disturbance
+from usvjax.elements.sensors import SensorNoise
+from usvjax.experiments.reproduce import PAPER_TABLE2
+from usvjax.experiments.runfiles import (
     check_manifest,
     config_differences,
     dumps,
     prepare_output_folder,
     write_json,
 )
-from usvjax.sensors import SensorNoise
-from usvjax.simulation import initial_state
-from usvjax.trajectories import get_trajectory
+from usvjax.guidance.trajectories import get_trajectory
+from usvjax.simulation.rollout import make_rollout
+from usvjax.simulation.simulate import initial_state
 from usvjax.validation import dtype_name, integer, real
-from usvjax.vessel import make_vessel
+from usvjax.vessels.hull import make_vessel
 
 __all__ = ["CONTINUOUS", "DISCRETE", "FitConfig", "SMALL", "fit_table2", "main"]
 

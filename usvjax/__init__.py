@@ -6,12 +6,10 @@ Vessel Using RBFNN and Disturbance-Observer"; docs/design.md resolves the paper'
 parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (the CLI does).
 """
 
-from usvjax import otter as otter  # registers the "otter" vessel preset
 from usvjax._version import __version__ as __version__
 from usvjax.backend import PLAIN, StepContext, jit
 from usvjax.backend.cache import enable_compilation_cache
-from usvjax.batching import batch_rollouts
-from usvjax.closed_loop import History, LoopState, StepOutput
+from usvjax.config.scenario import load_scenario
 from usvjax.controllers import (
     ASMC,
     CONTROLLERS,
@@ -29,24 +27,18 @@ from usvjax.controllers import (
     register_controller,
     smc_gains,
 )
-from usvjax.disturbances import (
+from usvjax.elements.disturbances import (
     DisturbanceParams,
     disturbance,
     environmental_force,
     modelling_uncertainty,
 )
-from usvjax.linear_model import LinearModel, linearise
-from usvjax.metrics import AXES, Metrics, miac
-from usvjax.modes import Continuous, Sampled, check_grid
-from usvjax.path_following import GuidanceSpec, follow_path, path_of
-from usvjax.rollout import Rollout, make_rollout
-from usvjax.scenario import load_scenario
-from usvjax.scenario_run import run_scenario
-from usvjax.sea_variation import SeaVariation
-from usvjax.simulation import SimulationResult, initial_state, simulate
-from usvjax.stability import StepSizeError, check_step_size, closed_loop_eigenvalues
-from usvjax.sweep import SweepConfig, run_sweep, sensitivity
-from usvjax.trajectories import (
+from usvjax.elements.sea_variation import SeaVariation
+from usvjax.experiments.scenario_run import run_scenario
+from usvjax.experiments.sweep import SweepConfig, run_sweep, sensitivity
+from usvjax.experiments.variation import VariationSpec, sample
+from usvjax.guidance.path_following import GuidanceSpec, follow_path, path_of
+from usvjax.guidance.trajectories import (
     SET1,
     SET2,
     TRAJECTORIES,
@@ -55,20 +47,28 @@ from usvjax.trajectories import (
     get_trajectory,
     register_trajectory,
 )
-from usvjax.variation import VariationSpec, sample
+from usvjax.guidance.waypoints import waypoint_trajectory
+from usvjax.simulation.batching import batch_rollouts
+from usvjax.simulation.closed_loop import History, LoopState, StepOutput
+from usvjax.simulation.metrics import AXES, Metrics, miac
+from usvjax.simulation.modes import Continuous, Sampled, check_grid
+from usvjax.simulation.rollout import Rollout, make_rollout
+from usvjax.simulation.simulate import SimulationResult, initial_state, simulate
+from usvjax.simulation.stability import StepSizeError, check_step_size, closed_loop_eigenvalues
 from usvjax.vec3 import Vec3
-from usvjax.vessel import (
+from usvjax.vessels import otter as otter  # registers the "otter" vessel preset
+from usvjax.vessels.hull import (
     PRESETS,
     VesselParams,
     cybership2,
-    earth_frame_matrices,
     make_vessel,
     paper_table1,
     register_vessel,
     with_nonlinear_damping,
 )
-from usvjax.waterjet import waterjet_allocation, waterjet_force
-from usvjax.waypoints import waypoint_trajectory
+from usvjax.vessels.linear_model import LinearModel, linearise
+from usvjax.vessels.matrices import earth_frame_matrices
+from usvjax.vessels.waterjet import waterjet_allocation, waterjet_force
 
 __all__ = [
     "ASMC", "AXES", "CONTROLLERS", "DOB_SMC", "PID", "PRESETS", "SET1", "SET2", "TRAJECTORIES",

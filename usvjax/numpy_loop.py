@@ -7,7 +7,7 @@ Python loops and explicit matrices, so that a shared mistake is unlikely. Used b
 that ``usvjax bench`` runs from an installed copy).
 
 ``Sim(..., coordinates="error")`` integrates the same equations with the pose replaced by
-the tracking error e = eta - eta_d, as usvjax's loop does (usvjax/closed_loop.py): the
+the tracking error e = eta - eta_d, as usvjax's loop does (usvjax/simulation/closed_loop.py): the
 same ODE, a different RK4 discretisation. Their MIAC agree to 3e-11 relative where the
 right-hand side is smooth (C2 on SET1/SET2, C3/C4 on SET1, dt = 2e-3). C3/C4 on SET2 differ
 by up to 4e-8 (14 s) and 2e-7 (full horizon): their right-hand side jumps at SET2's joints

@@ -60,6 +60,9 @@ def check_fields_finite(params, prefix: str) -> None:
     for field, value in params._asdict().items():
         if hasattr(value, "_asdict"):  # a nested NamedTuple (a sea's components)
             check_fields_finite(value, f"{prefix}{field}.")
+        elif isinstance(value, tuple) and all(hasattr(v, "_asdict") for v in value):
+            for i, v in enumerate(value):  # a tuple of elements
+                check_fields_finite(v, f"{prefix}{field}[{i}].")
         elif value is not None:
             check_finite(value, f"{prefix}{field}")
 

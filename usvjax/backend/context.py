@@ -24,7 +24,7 @@ import jax.numpy as jnp
 
 from usvjax.backend.fusion import materialize, materialize_cotangent
 from usvjax.backend.trig import sin_cos
-from usvjax.vessel import Heading
+from usvjax.vessels.hull import Heading
 
 __all__ = ["StepContext", "GenericContext", "PLAIN", "GENERIC", "devices_for", "loops_stages"]
 
@@ -119,7 +119,7 @@ def devices_for(backend: str | None = None) -> str:
 
 def loops_stages(devices: str, boundaries: bool) -> bool:
     """Whether RK4's four stages run as a ``lax.scan`` over one copy of the right-hand
-    side (:func:`usvjax.integrator.rk4_step`) rather than four inlined copies.
+    side (:func:`usvjax.simulation.integrator.rk4_step`) rather than four inlined copies.
 
     On XLA:CPU without fusion boundaries (a single rollout, :func:`usvjax.simulate`)
     the inlined copies give XLA four times the fusion work and

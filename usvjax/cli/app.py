@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> int:
         # float32 or the scenario file's dtype; the benchmark sets it per measurement.
         dtype = getattr(args, "dtype", "float64")
         if getattr(args, "scenario", None) is not None:
-            from usvjax.scenario import scenario_dtype
+            from usvjax.config.scenario import scenario_dtype
 
             file_dtype = scenario_dtype(args.scenario)
             if dtype not in ("float64", file_dtype):

@@ -31,7 +31,7 @@ import sys
 import tempfile
 import time
 
-from usvjax.runfiles import dumps
+from usvjax.experiments.runfiles import dumps
 
 
 def throughput(x64: bool, devices: int, controllers, batches, dt, t_final, repeats):
@@ -80,8 +80,8 @@ def _one_step_program(controller: str, dt: float, batch: int):
     import jax.numpy as jnp
 
     import usvjax
-    from usvjax.closed_loop import closed_loop_rhs, initial_loop_state
-    from usvjax.integrator import rk4_step
+    from usvjax.simulation.closed_loop import closed_loop_rhs, initial_loop_state
+    from usvjax.simulation.integrator import rk4_step
 
     c = usvjax.get_controller(controller)
     gains, v, dist = c.default_gains(), usvjax.cybership2(), usvjax.disturbance()

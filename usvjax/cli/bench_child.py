@@ -6,8 +6,8 @@ The precision and the device count are fixed when JAX starts, so each combinatio
 in a fresh process (:func:`usvjax.cli.bench.throughput` starts them); this prints one
 JSON list of rows on stdout: per controller and batch, compile seconds, the best of the
 repeats and rollout-steps/s. The batch runs as ``usvjax sweep`` runs it: one share per
-device (:func:`usvjax.batching.shard_batch`), L2-sized blocks within it
-(:func:`usvjax.batching.batch_rollouts`).
+device (:func:`usvjax.simulation.batching.shard_batch`), L2-sized blocks within it
+(:func:`usvjax.simulation.batching.batch_rollouts`).
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ __all__ = ["main"]
 def _sea():
     """ "C4@sea": C4 with waves (JONSWAP, 100 components), a current and sensor noise."""
     import usvjax
-    from usvjax.sensors import sensor_noise
-    from usvjax.waves import wave_components
+    from usvjax.elements.sensors import sensor_noise
+    from usvjax.elements.waves import wave_components
 
     return usvjax.disturbance(current=(0.1, 2.36), waves=wave_components(0.1, 1.5, 1.05, 23.8, 0),
                               noise=sensor_noise(0.01, 0.01, 0))  # fmt: skip
@@ -42,7 +42,7 @@ def rows(cfg: dict) -> list[dict]:
     jax.config.update("jax_enable_x64", cfg["x64"])
     import usvjax
     from usvjax.backend import jit
-    from usvjax.batching import batch_mesh, batch_rollouts, batch_shardings, shard_batch
+    from usvjax.simulation.batching import batch_mesh, batch_rollouts, batch_shardings, shard_batch
 
     devices = jax.devices()
     mesh = batch_mesh(devices)

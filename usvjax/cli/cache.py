@@ -8,7 +8,7 @@ __all__ = ["cache_command"]
 
 def cache_command(args, parser) -> int:
     from usvjax.backend.cache import cache_info, clear_cache
-    from usvjax.runfiles import dumps
+    from usvjax.experiments.runfiles import dumps
 
     if args.stale and args.action != "clear":
         parser.error("--stale goes with clear")

@@ -14,9 +14,9 @@ __all__ = ["COMMANDS"]
 def run_command(args, parser) -> int:
     from pathlib import Path
 
-    from usvjax.runfiles import dumps
-    from usvjax.scenario import load_scenario
-    from usvjax.scenario_run import run_scenario
+    from usvjax.config.scenario import load_scenario
+    from usvjax.experiments.runfiles import dumps
+    from usvjax.experiments.scenario_run import run_scenario
 
     scenario = load_scenario(args.scenario, allow_import=args.allow_import)
     out = args.out or str(Path("results") / Path(args.scenario).stem)
@@ -31,9 +31,9 @@ def run_command(args, parser) -> int:
 
 
 def reproduce_command(args, parser) -> int:
-    from usvjax.gainfile import load_gain_overrides
-    from usvjax.reproduce import ReproduceConfig, reproduce
-    from usvjax.runfiles import dumps
+    from usvjax.config.gains import load_gain_overrides
+    from usvjax.experiments.reproduce import ReproduceConfig, reproduce
+    from usvjax.experiments.runfiles import dumps
 
     cfg = ReproduceConfig(
         out=str(args.out),
@@ -56,10 +56,10 @@ def sweep_command(args, parser) -> int:
     import jax
 
     from usvjax.cli.sea import sea_of
-    from usvjax.gainfile import load_gain_overrides
-    from usvjax.runfiles import dumps
-    from usvjax.sweep import SweepConfig, run_sweep
-    from usvjax.variation import VariationSpec
+    from usvjax.config.gains import load_gain_overrides
+    from usvjax.experiments.runfiles import dumps
+    from usvjax.experiments.sweep import SweepConfig, run_sweep
+    from usvjax.experiments.variation import VariationSpec
 
     ts = sample_time(args, parser)
     if args.coordinator:
@@ -103,7 +103,7 @@ def sweep_command(args, parser) -> int:
     if args.json:
         print(dumps(summary))
     else:
-        from usvjax.sweep_summary import print_table
+        from usvjax.experiments.sweep_summary import print_table
 
         print_table(summary)
     return 0
@@ -131,10 +131,10 @@ def tune_command(args, parser) -> int:
     from tuning.loss import Scenario
     from tuning.run import print_table, tune
     from usvjax.cli.sea import sea_of
+    from usvjax.config.gains import check_gains_run, load_gain_overrides, resolve_gains
     from usvjax.controllers import get_controller
-    from usvjax.gainfile import check_gains_run, load_gain_overrides, resolve_gains
-    from usvjax.runfiles import dumps
-    from usvjax.variation import VariationSpec
+    from usvjax.experiments.runfiles import dumps
+    from usvjax.experiments.variation import VariationSpec
 
     file = scenario_file(args)
     if file is not None and "guidance" in file:
@@ -162,7 +162,7 @@ def tune_command(args, parser) -> int:
     check_gains_run(given, (controller,))
     overrides = (given or {}).get(controller)
     if scenario.file is not None:
-        from usvjax.scenario import parse_scenario
+        from usvjax.config.scenario import parse_scenario
 
         file_all = parse_scenario(scenario.file).gains
         check_gains_run(file_all, (controller,), "the scenario's [gains]")

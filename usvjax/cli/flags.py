@@ -23,7 +23,7 @@ def scenario_file(args) -> dict | None:
     """The tables of ``--scenario FILE`` (validated), or None."""
     if args.scenario is None:
         return None
-    from usvjax.scenario import load_scenario
+    from usvjax.config.scenario import load_scenario
 
     return load_scenario(args.scenario, allow_import=args.allow_import).source
 
@@ -55,7 +55,7 @@ _FILE_FLAGS = {"trajectory": ("trajectory", "kind"), "dt": ("simulation", "dt"),
 def refuse_file_conflicts(args, file: dict) -> None:
     """A flag given explicitly against a scenario file that sets the same thing
     otherwise is refused, naming both values (the file's value would win silently)."""
-    from usvjax.scenario import parse_scenario
+    from usvjax.config.scenario import parse_scenario
 
     sc = parse_scenario(file)
     ours = {"trajectory": sc.trajectory.name, "dt": sc.dt, "mode": sc.mode, "ts": sc.ts,

@@ -76,7 +76,7 @@ def _devices_arg(p):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from usvjax.vessel import PRESETS
+    from usvjax.vessels.hull import PRESETS
 
     parser = Parser(prog="usvjax", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"usvjax {__version__}")

@@ -1,5 +1,5 @@
 """``usvjax sweep`` and ``usvjax tune`` with ``--scenario FILE`` holding ``[guidance]``: a
-path-following sweep (:mod:`usvjax.path_sweep`) and the tuning of a guidance law
+path-following sweep (:mod:`usvjax.experiments.path_sweep`) and the tuning of a guidance law
 (:mod:`tuning.path_tune`). The file sets the mission, grid and laws, so the tracking
 commands' grid and controller flags are refused when given."""
 
@@ -32,8 +32,8 @@ def path_sweep_command(args: argparse.Namespace, file: dict, spec) -> int:
         file: the scenario's tables (with ``[guidance]``).
         spec: the variation model of the flags.
     """
-    from usvjax.path_sweep import PathSweepConfig, print_path_table, run_path_sweep
-    from usvjax.runfiles import dumps
+    from usvjax.experiments.path_sweep import PathSweepConfig, print_path_table, run_path_sweep
+    from usvjax.experiments.runfiles import dumps
 
     _refuse_given(args, _FILE_SET, "a path-following sweep")
     if args.coordinator:
@@ -65,7 +65,7 @@ def path_tune_command(args: argparse.Namespace, file: dict, spec) -> int:
         spec: the variation model of the flags.
     """
     from tuning.path_tune import tune_guidance
-    from usvjax.runfiles import dumps
+    from usvjax.experiments.runfiles import dumps
 
     _refuse_given(args, _TUNE_FILE_SET, "tuning a guidance law")
     if args.method != "adam":

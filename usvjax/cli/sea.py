@@ -1,5 +1,5 @@
 """The sea flags of ``usvjax sweep`` and ``usvjax tune``: the variation model's sea states,
-current and sensor noise (:class:`~usvjax.sea_variation.SeaVariation`).
+current and sensor noise (:class:`~usvjax.elements.sea_variation.SeaVariation`).
 
 Every value is text until :func:`sea_of` parses it; a bad one is a ``ValueError`` naming
 the flag (the command line turns it into one line and exit code 2).
@@ -79,7 +79,7 @@ _FLAGS = {"sea state hs": "--sea-states HS", "sea state tp": "--sea-states TP",
 
 def _checked(kwargs: dict):
     """The SeaVariation of ``kwargs``; its check's error names the flag, not the field."""
-    from usvjax.sea_variation import SeaVariation
+    from usvjax.elements.sea_variation import SeaVariation
 
     try:
         return SeaVariation(**kwargs)
@@ -93,7 +93,7 @@ def _checked(kwargs: dict):
 
 
 def sea_of(args: argparse.Namespace):
-    """The :class:`~usvjax.sea_variation.SeaVariation` of the flags, or None if no flag
+    """The :class:`~usvjax.elements.sea_variation.SeaVariation` of the flags, or None if no flag
     asks for a sea (waves, current or noise).
 
     Args:

@@ -16,7 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
-from usvjax.trajectories import Reference
+from usvjax.guidance.trajectories import Reference
 from usvjax.vec3 import Vec3, as_vec3
 
 __all__ = ["Reference", "ControllerOutput", "Controller", "tracking_errors"]
@@ -51,15 +51,16 @@ class Controller:
         law: ``law(ctx, gains, model, state, ref, e, e_dot) -> (ControllerOutput,
             state_dot)``, ``state_dot`` with the structure of ``state``. ``e`` and
             ``e_dot`` are the tracking errors ``eta - eta_d`` and ``eta_dot - eta_d_dot``
-            (20), the small numbers the loop carries (:mod:`usvjax.closed_loop`); form the
-            pose and velocity as ``ref.eta_d + e`` and ``ref.eta_d_dot + e_dot`` where a
+            (20), the small numbers the loop carries
+            (:mod:`usvjax.simulation.closed_loop`); form the pose and velocity as
+            ``ref.eta_d + e`` and ``ref.eta_d_dot + e_dot`` where a
             law needs them, never a difference of them. ``ctx`` is the evaluation's
             :class:`~usvjax.backend.StepContext`: ask it for the heading
             (``ctx.heading(ref.eta_d.psi + e.psi)``) and wrap a value many terms reuse in
             ``ctx.share(...)``. ``e``, ``e_dot`` and the outputs are
             :class:`~usvjax.vec3.Vec3`; keep states as Vec3s or scalars too, so a batch
             stays structure-of-arrays. Inside a rollout every per-axis ``(3,)`` gain
-            arrives as a ``Vec3`` (:func:`usvjax.closed_loop.split_per_axis_gains`), so
+            arrives as a ``Vec3`` (:func:`usvjax.simulation.closed_loop.split_per_axis_gains`), so
             use such gains componentwise (``Vec3`` arithmetic, ``g.K[0]``).
         default_gains: ``(**overrides) -> gains``; with no arguments the method's
             defaults (the paper's section V values for C1-C4).

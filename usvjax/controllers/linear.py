@@ -11,7 +11,7 @@ controller, good near the equilibrium (SET1 keeps psi = psi0) and poor away from
 
 With ``R0 = R(psi0)``, ``Kc = diag(k_c1, k_c1, k_c2)``, ``V0 = [u0, 0, 0]`` and the
 linearised hydrodynamic force ``n(V) ~ tau0 + N (V - V0)`` (``tau0``, ``N`` from
-:func:`usvjax.linear_model.linearise`, i.e. ``jax.jacfwd`` of ``C'(V) V + D'(V) V``)::
+:func:`usvjax.vessels.linear_model.linearise`, i.e. ``jax.jacfwd`` of ``C'(V) V + D'(V) V``)::
 
     z1        = R0^T (eta - eta_d)                      first surface, frozen frame
     alpha     = clip(R0^T eta_d_dot - Kc z1, +-v_max)   virtual body-velocity command
@@ -44,7 +44,6 @@ import jax.numpy as jnp
 
 from usvjax.backend.context import PLAIN
 from usvjax.controllers.base import Controller, ControllerOutput
-from usvjax.linear_model import hydrodynamic_force
 from usvjax.validation import (
     as_float_array,
     broadcast3,
@@ -53,7 +52,8 @@ from usvjax.validation import (
     check_positive,
 )
 from usvjax.vec3 import Vec3, as_vec3
-from usvjax.vessel import Heading, mass_times
+from usvjax.vessels.hull import Heading, mass_times
+from usvjax.vessels.linear_model import hydrodynamic_force
 
 __all__ = ["LinearGains", "LinearState", "linear_gains", "LINEAR"]
 

@@ -11,7 +11,7 @@ containing d_m, so the observer estimates the lumped ``d_s + d_m`` (docs/design.
 from __future__ import annotations
 
 from usvjax.vec3 import Vec3, as_vec3
-from usvjax.vessel import (
+from usvjax.vessels.hull import (
     Heading,
     VesselParams,
     coriolis_times,

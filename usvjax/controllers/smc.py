@@ -17,7 +17,7 @@ C4 adds the RBFNN estimate ``d_m_hat = W_hat h(p)`` with ``W_hat_dot = s h^T / d
 The earth-frame matrices are applied as products, never built: with ``R^T eta_dot = V``,
 ``rho = R (M' R^T a - (C'(V) - M' S(r)) R^T b - D' V)`` for ``a = K e_dot - eta_d_ddot``,
 ``b = eta_d_dot - K e`` is exactly ``M0 a - C0 b - D0 eta_dot`` of (22) (a test checks
-it against :func:`usvjax.vessel.earth_frame_matrices`).
+it against :func:`usvjax.vessels.matrices.earth_frame_matrices`).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ from usvjax.validation import (
     integer,
 )
 from usvjax.vec3 import Vec3, as_vec3
-from usvjax.vessel import Heading, coriolis_times, damping_times, mass_times, skew_times
+from usvjax.vessels.hull import Heading, coriolis_times, damping_times, mass_times, skew_times
 
 __all__ = ["SMCGains", "SMCState", "smc_gains", "DOB_SMC", "ASMC", "saturation"]
 

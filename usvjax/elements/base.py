@@ -41,10 +41,10 @@ class PlantInputs(NamedTuple):
         t: the time [s].
         e, e_dot: the tracking error ``eta - eta_d`` and its rate (20), Vec3s; the pose
             is ``ref.eta_d + e``, the ground velocity ``ref.eta_d_dot + e_dot``.
-        ref: the reference at ``t`` (:class:`~usvjax.trajectories.Reference`).
+        ref: the reference at ``t`` (:class:`~usvjax.guidance.trajectories.Reference`).
         ctx: the evaluation's :class:`~usvjax.backend.StepContext` (its ``heading``
             gives R(psi)'s cos and sin, shared with the rest of the step).
-        dist: the rollout's :class:`~usvjax.disturbances.DisturbanceParams` (an element
+        dist: the rollout's :class:`~usvjax.elements.disturbances.DisturbanceParams` (an element
             that works on another one's output, as wave drift on the sea, reads it here,
             so a sweep that varies the sea varies both).
     """
@@ -70,8 +70,8 @@ class ElementContext(NamedTuple):
 
     Attributes:
         preset: the vessel preset's name (defaults such as the hull's size).
-        plant: the true vessel's :class:`~usvjax.vessel.VesselParams`.
-        waves: the scenario's realised sea (:class:`~usvjax.waves.WaveParams`) or None.
+        plant: the true vessel's :class:`~usvjax.vessels.hull.VesselParams`.
+        waves: the scenario's realised sea (:class:`~usvjax.elements.waves.WaveParams`) or None.
     """
 
     preset: str
@@ -142,14 +142,14 @@ def plant_force_elements(dist) -> tuple:
     first-order force, the wind's load, then ``dist.elements``.
 
     Args:
-        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
     """
     built_in = tuple(p for p in (dist.waves, dist.wind) if p is not None)
     return built_in + tuple(dist.elements)
 
 
 #: The ``[environment.*]`` tables that are not registered elements (their own parsers:
-#: :mod:`usvjax.scenario_guidance`).
+#: :mod:`usvjax.config.guidance`).
 BUILT_IN_TABLES = ("current", "waves", "wind")
 
 

@@ -1,5 +1,5 @@
-"""The elements a :class:`~usvjax.disturbances.DisturbanceParams` holds, by what each
-contributes to the closed loop (:mod:`usvjax.closed_loop` folds over these tuples):
+"""The elements a :class:`~usvjax.elements.disturbances.DisturbanceParams` holds, by what each
+contributes to the closed loop (:mod:`usvjax.simulation.closed_loop` folds over these tuples):
 
 - force elements (``earth_force(x)``, joining d_s (47)): the sea's first-order force,
   the wind's load, then ``dist.elements`` (:func:`~usvjax.elements.plant_force_elements`);
@@ -17,9 +17,9 @@ set), so it is static; the numbers inside stay leaves.
 
 from __future__ import annotations
 
-from usvjax.actuators import ForceLimit, ThrusterLag
-from usvjax.current import Current
+from usvjax.elements.actuators import ForceLimit, ThrusterLag
 from usvjax.elements.base import plant_force_elements
+from usvjax.elements.current import Current
 
 __all__ = [
     "plant_force_elements", "velocity_elements", "command_elements", "state_element",
@@ -31,7 +31,7 @@ def velocity_elements(dist) -> tuple:
     """The current, if any.
 
     Args:
-        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
     """
     if dist.current is None:
         return ()
@@ -42,7 +42,7 @@ def command_elements(dist) -> tuple:
     """The allocation, then the force limit, those that are set.
 
     Args:
-        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
     """
     chain = () if dist.thrusters is None else (dist.thrusters,)
     if dist.max_tau is not None:
@@ -54,7 +54,7 @@ def state_element(dist) -> ThrusterLag | None:
     """The thrusters' lag, or None.
 
     Args:
-        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
     """
     if dist.tau_time_constant is None:
         return None
@@ -65,6 +65,6 @@ def measurement_elements(dist) -> tuple:
     """The sensors' noise, if any.
 
     Args:
-        dist: the :class:`~usvjax.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
     """
     return () if dist.noise is None else (dist.noise,)

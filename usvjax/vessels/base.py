@@ -5,8 +5,8 @@ that use a nominal model (C1's (16), C3/C4's (22)-(23) and the observer (35)) ne
 hull only through four products: ``M' w``, ``M'^-1 w``, ``C'(V) w`` and ``D'(V) w``.
 A vessel type is a pytree (a ``NamedTuple``, its coefficients leaves) with those four
 methods and a ``validate(name)`` that checks its concrete numbers at the edge; the
-functions of :mod:`usvjax.vessel` (``mass_times(p, w)`` ...) call them for any vessel
-that is not a :class:`~usvjax.vessel.VesselParams`. So a hull with other dynamics is one
+functions of :mod:`usvjax.vessels.hull` (``mass_times(p, w)`` ...) call them for any vessel
+that is not a :class:`~usvjax.vessels.hull.VesselParams`. So a hull with other dynamics is one
 file: :mod:`usvjax.vessels.otter_hull` is the Otter with its cross-flow drag.
 
 ``D'(V) w`` is a matrix times ``w``, and the loop and the laws apply it to ``w = V``: a

@@ -1,12 +1,12 @@
 """The Otter USV complete in surge, sway and yaw: PythonVehicleSimulator's model.
 
-The ``otter`` preset (:mod:`usvjax.otter`) keeps the Otter in CyberShip II's form: M', C'
+The ``otter`` preset (:mod:`usvjax.vessels.otter`) keeps the Otter in CyberShip II's form: M', C'
 and linear damping. PythonVehicleSimulator's ``vehicles/otter.py`` (Fossen 2021) adds two
 terms that change the accelerations by tens of per cent at working speeds, and this
 vessel type has them, with roll, pitch and heave held at zero:
 
 - quadratic yaw damping ``N = 10 N_r |r| r`` (PVS: ``-10 D_66 |r| r``), which is
-  :class:`~usvjax.vessel.VesselParams`'s ``N_rr = 10 N_r``;
+  :class:`~usvjax.vessels.hull.VesselParams`'s ``N_rr = 10 N_r``;
 - cross-flow drag by strip theory (PVS ``gnc.crossFlowDrag``): with ``s_i = v + x_i r``
   at the strips ``x_i = -L/2 + i L/20``, ``i = 0..20`` (PVS's 21 strips of width
   ``dx = L/20``), a pontoon's draft T and Hoerner's 2-D coefficient C_d(B_pont / 2T)::
@@ -30,10 +30,10 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax.otter import OTTER
 from usvjax.validation import check_fields_finite, real
 from usvjax.vec3 import Vec3, as_vec3
-from usvjax.vessel import VesselParams, make_vessel, validate_vessel
+from usvjax.vessels.hull import VesselParams, make_vessel, validate_vessel
+from usvjax.vessels.otter import OTTER
 
 __all__ = ["OtterHull", "otter_hull", "hoerner", "propeller_force", "PROPELLERS"]
 
@@ -115,7 +115,7 @@ def otter_hull(rho: float = 1026.0, **overrides: float) -> OtterHull:
 
     Args:
         rho: the water's density in the cross-flow drag [kg/m^3] (PVS's 1026).
-        **overrides: any :class:`~usvjax.vessel.VesselParams` field of the hull, e.g.
+        **overrides: any :class:`~usvjax.vessels.hull.VesselParams` field of the hull, e.g.
             ``Iz`` for MSS's corrected payload inertia (the default is PVS's).
     """
     values = dict(OTTER, N_rr=10 * OTTER["N_r"]) | overrides

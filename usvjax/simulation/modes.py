@@ -1,0 +1,325 @@
+"""How the controller meets the plant in time: :class:`Continuous` and :class:`Sampled`.
+
+docs/design.md section 7:
+
+- :class:`Continuous` (default): the controller is evaluated inside the right-hand side;
+  plant and controller states advance together by RK4 on ``t_k = k dt``, ``k = 0..N``,
+  ``N = round(t_final / dt)``.
+- :class:`Sampled`: at ``t_k = k Ts`` the controller reads (eta, eta_dot) and computes
+  ``tau_k`` and its state derivative; ``tau_k`` is held for ``Ts`` while the plant takes
+  ``Ts / dt`` RK4 substeps of ``dt``; then the controller state takes one forward-Euler
+  step of ``Ts``. Metrics are taken on the fine grid ``j dt``; the history at samples.
+
+A mode is a small frozen object with one method, :meth:`period`, that advances the loop
+by one of its periods and accumulates the metrics; :func:`run_periods` is the one scan
+both share, with the divergence guard and the optional checkpointing. Why objects and
+not a string switch: a new mode (a delayed or multirate controller) is one class, and
+its grid checks live with it.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax.ad_checkpoint import checkpoint_name
+
+from usvjax.simulation.closed_loop import ClosedLoop, LoopState
+from usvjax.simulation.integrator import rk4_step_with_breaks
+from usvjax.simulation.metrics import init_accumulator, update_accumulator
+from usvjax.validation import real
+
+__all__ = ["Continuous", "Sampled", "MODES", "MAX_STEPS", "as_mode", "check_grid"]
+
+MODES = ("continuous", "sampled")
+
+#: Most fine-grid steps one rollout may take: beyond this a dt is a typo, not a plan.
+MAX_STEPS = 10**8
+
+
+class Options(NamedTuple):
+    """What every mode's scan needs besides the loop (static)."""
+
+    dtype: Any
+    history: bool
+    threshold: float
+    eps: tuple | None = None
+    checkpoint: bool = False
+
+
+@dataclass(frozen=True)
+class Continuous:
+    """The controller inside the right-hand side; one RK4 step of ``dt`` per period."""
+
+    def periods(self, t_final: float, dt: float) -> tuple[int, int]:
+        """(number of periods, fine steps per period)."""
+        return int(round(t_final / dt)), 1
+
+    def period_length(self, dt: float) -> float:
+        return dt
+
+    def prepare(self, loop: ClosedLoop, y0: LoopState) -> LoopState:
+        """``y0`` as the scan carries it (unchanged)."""
+        return y0
+
+    def start(self, loop: ClosedLoop, y0: LoopState, dtype):
+        """The record at t = 0."""
+        return loop.rhs(jnp.zeros((), dtype), y0)[1]
+
+    def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
+        t = k.astype(opts.dtype) * dt
+        y_next, out = rk4_step_with_breaks(
+            loop.rhs, t, y, dt, loop.trajectory.breakpoints, loop.loops_stages
+        )
+        acc = update_accumulator(acc, out.e, out.tau, opts.eps, loop.saturated(out.tau))
+        return y_next, acc, out.e, t, t + dt, out
+
+    def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
+        """The record at the final time."""
+        return loop.rhs(t_n, y_n)[1]
+
+
+@dataclass(frozen=True)
+class Sampled:
+    """The controller at ``t_k = k ts``, tau held in between (zero-order hold).
+
+    With ``delay = d`` the controller at t_k sees the pose and velocity measured at
+    ``t_{k-d}`` (before t = 0: the initial state), expressed against the reference at
+    t_k: ``e_seen = e(t_{k-d}) + eta_d(t_{k-d}) - eta_d(t_k)``, likewise e_dot. The loop
+    carries the d last measurements as one ring of d slots (:attr:`LoopState.meas`); d
+    is bounded by the run's number of samples (:func:`check_grid`).
+
+    Args:
+        ts: the sample time [s], a whole multiple of the RK4 step.
+        delay: the measurement delay in samples, >= 0.
+    """
+
+    ts: float
+    delay: int = 0
+
+    def __post_init__(self):
+        if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
+            raise ValueError(f"delay must be a whole number of samples >= 0, got {self.delay!r}")
+
+    def prepare(self, loop: ClosedLoop, y0: LoopState) -> LoopState:
+        """``y0`` with the delay's buffer filled with the measurement at t = 0."""
+        if not self.delay:
+            return y0
+        zero = jnp.zeros_like(y0.e.x)
+        ref0 = loop.trajectory(zero)
+        _, _, e_dot0 = loop.kinematics(zero, ref0, y0.e, y0.V, loop.context(zero))
+        fill = lambda x: jnp.broadcast_to(x, (self.delay, *jnp.shape(x)))  # noqa: E731
+        return y0._replace(meas=jax.tree_util.tree_map(fill, (y0.e, e_dot0)))
+
+    def _slot(self, k):
+        """The buffer's slot of sample k: it holds the measurement of sample k - d (a
+        ring of d slots, read and then overwritten at each sample: one array, whatever
+        d, instead of d carried leaves)."""
+        return jnp.asarray(k) % self.delay
+
+    def _seen(self, loop: ClosedLoop, t_k, y: LoopState, k):
+        """The delayed ``(e, e_dot)`` the controller sees at t_k (sample ``k``), or None
+        without delay."""
+        if not self.delay:
+            return None
+        slot = self._slot(k)
+        e_old, e_dot_old = jax.tree_util.tree_map(lambda b: b[slot], y.meas)
+        then = loop.trajectory(jnp.maximum(t_k - self.delay * self.ts, 0.0))
+        now = loop.trajectory(t_k)
+        return (e_old + (then.eta_d - now.eta_d),
+                e_dot_old + (then.eta_d_dot - now.eta_d_dot))  # fmt: skip
+
+    def periods(self, t_final: float, dt: float) -> tuple[int, int]:
+        return int(round(t_final / self.ts)), int(round(self.ts / dt))
+
+    def period_length(self, dt: float) -> float:
+        return self.ts
+
+    def start(self, loop: ClosedLoop, y0: LoopState, dtype):
+        zero = jnp.zeros((), dtype)
+        out, _, ref, eta_dot = loop.sample(zero, y0, self._seen(loop, zero, y0, 0))
+        return loop.sample_record(zero, y0, out, ref, eta_dot)
+
+    def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
+        ts = self.ts
+        substeps = int(round(ts / dt))
+        t_k = k.astype(opts.dtype) * ts
+        out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y, self._seen(loop, t_k, y, k))
+        # the measurement now takes the slot of the oldest, just read
+        meas_n = ()
+        if self.delay:
+            slot = self._slot(k)
+            meas_n = jax.tree_util.tree_map(lambda b, x: b.at[slot].set(x), y.meas,
+                                            (y.e, eta_dot - ref.eta_d_dot))  # fmt: skip
+        saturated = loop.saturated(out.tau)  # the command is held over the period
+
+        def substep(inner, j):
+            plant, acc = inner
+            t = t_k + j.astype(opts.dtype) * dt
+            plant_n, _ = rk4_step_with_breaks(
+                lambda tt, yy: loop.plant_rhs(tt, yy, out.tau), t, plant, dt,
+                loop.trajectory.breakpoints, loop.loops_stages,
+            )  # fmt: skip
+            acc = update_accumulator(acc, plant[0], out.tau, opts.eps, saturated)
+            return (plant_n, acc), None
+
+        plant0 = (y.e, y.V, y.act)  # the thrusters' tau_a, if any, evolve with the plant
+        ((e_n, V_n, act_n), acc), _ = jax.lax.scan(substep, (plant0, acc), jnp.arange(substeps))
+        ctrl_n = jax.tree_util.tree_map(lambda c, cd: c + ts * cd, y.ctrl, ctrl_dot)
+        rec = loop.sample_record(t_k, y, out, ref, eta_dot) if opts.history else None
+        return LoopState(e_n, V_n, ctrl_n, act_n, meas_n), acc, y.e, t_k, t_k + ts, rec
+
+    def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
+        k_n = jnp.round(t_n / self.ts).astype(jnp.int32) if self.delay else 0
+        out, _, ref, eta_dot = loop.sample(t_n, y_n, self._seen(loop, t_n, y_n, k_n))
+        return loop.sample_record(t_n, y_n, out, ref, eta_dot)
+
+
+def as_mode(mode: str | Continuous | Sampled, ts: float | None = None) -> Continuous | Sampled:
+    """A mode object from ``"continuous"``, ``"sampled"`` (with ``ts``) or a mode object."""
+    if isinstance(mode, (Continuous, Sampled)):
+        if ts is not None:
+            raise ValueError("give the sample time in the mode object, Sampled(ts), not as ts")
+        return mode
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if mode == "continuous":
+        if ts is not None:
+            raise ValueError("ts is only meaningful with mode='sampled'")
+        return Continuous()
+    if ts is None:
+        raise ValueError("sampled mode needs a positive sample time ts, got None")
+    return Sampled(real(ts, "ts (sample time)", positive=True))
+
+
+def check_grid(
+    dt: float,
+    t_final: float,
+    mode: str | Continuous | Sampled = "continuous",
+    ts: float | None = None,
+    explicit_horizon: bool = True,
+) -> Continuous | Sampled:
+    """Check the grid of docs/design.md section 7 before anything is built; return the mode.
+
+    An explicit ``t_final`` must be a whole number of periods (``dt``, or ``ts`` when
+    sampled): the run would otherwise end elsewhere than asked. A trajectory's own
+    horizon is rounded to the grid as docs/design.md section 7 says (SET2's T6 = 40 + 10 pi
+    is no multiple of any dt).
+
+    Args:
+        dt: the RK4 step [s], > 0.
+        t_final: the horizon [s], > 0.
+        mode: ``"continuous"``, ``"sampled"`` or a mode object.
+        ts: the sample time of ``"sampled"``.
+        explicit_horizon: ``t_final`` was given by the user (not the trajectory's own).
+
+    Raises:
+        ValueError: the first inconsistency, named in one line.
+    """
+    mode = as_mode(mode, ts)
+    dt = real(dt, "dt", positive=True)
+    t_final = real(t_final, "t_final", positive=True)
+    if isinstance(mode, Sampled):
+        ratio = mode.ts / dt
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            raise ValueError(
+                f"ts = {mode.ts} must be a whole multiple of dt = {dt} (ts/dt = {ratio:.6g})"
+            )
+    if dt > t_final:
+        raise ValueError(f"dt = {dt} is longer than the horizon t_final = {t_final}")
+    period = mode.period_length(dt)
+    if period > t_final:
+        # round(t_final / ts) would be 0 or 1 sample: no run or one past the horizon
+        raise ValueError(f"ts = {period} is longer than the horizon t_final = {t_final}")
+    n = t_final / period
+    if isinstance(mode, Sampled) and mode.delay >= round(n):
+        raise ValueError(
+            f"a measurement delay of {mode.delay} samples ({mode.delay * period:g} s) is not "
+            f"shorter than the run's {round(n)} samples (t_final = {t_final:g} s)"
+        )
+    if n * round(period / dt) > MAX_STEPS:
+        raise ValueError(
+            f"dt = {dt:g} over t_final = {t_final:g} s is {n * (period / dt):.3g} steps, more "
+            f"than the {MAX_STEPS:.0e} one rollout may take; use a larger dt"
+        )
+    if explicit_horizon and abs(n - round(n)) > 1e-9 * max(1.0, n):
+        name = "ts" if isinstance(mode, Sampled) else "dt"
+        raise ValueError(
+            f"t_final = {t_final:g} s is not a whole number of steps of {name} = {period:g} s "
+            f"(t_final/{name} = {n:.6g}); use t_final = {round(n) * period:.10g}"
+        )
+    return mode
+
+
+# ----------------------------------------------------------------------------- the scan
+
+_GUARD_FLAG = "usvjax_guard_flag"
+
+
+def _checkpointed(step):
+    """``jax.checkpoint(step)``, saving the guard's flag with the carry.
+
+    The reverse pass needs the flag for every leaf's select, and recomputing it means
+    recomputing the next state and testing every leaf for finiteness, for the price of
+    one stored bool per rollout and step.
+    """
+    policy = jax.checkpoint_policies.save_only_these_names(_GUARD_FLAG)
+    return jax.checkpoint(step, policy=policy)
+
+
+def _finite_tree(tree):
+    leaves = jax.tree_util.tree_leaves(tree)
+    return functools.reduce(jnp.logical_and, [jnp.all(jnp.isfinite(x)) for x in leaves])
+
+
+def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold, ctx):
+    """Freeze the state and record the time at the first non-finite state or |e| > threshold."""
+    err_bad = functools.reduce(
+        jnp.logical_or, [(jnp.abs(c) > threshold) | ~jnp.isfinite(c) for c in e]
+    )
+    # Shared: every leaf's select (and in reverse mode its cotangent's) reads the flag.
+    err_bad, bad = ctx.share((err_bad, err_bad | ~_finite_tree(y_next)))
+    bad = checkpoint_name(bad, _GUARD_FLAG)  # saved by _checkpointed
+    first = bad & ~diverged
+    t_div = jnp.where(first, jnp.where(err_bad, t, t_next), t_div)
+    diverged = diverged | bad
+    y_next = jax.tree_util.tree_map(lambda a, b: jnp.where(diverged, b, a), y_next, y)
+    return y_next, diverged, t_div
+
+
+def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts: Options):
+    """The scan every mode shares: ``n_periods`` periods of ``mode``, guarded.
+
+    Returns:
+        ``((accumulator, record at 0, record at the end, diverged, t_diverged), history)``
+        with ``history`` the stacked records (None unless ``opts.history``).
+    """
+    y0 = mode.prepare(loop, y0)
+    out0 = mode.start(loop.at_period(0), y0, opts.dtype)
+    acc0 = init_accumulator(out0, opts.dtype)
+
+    def step(carry, k):
+        y, acc, diverged, t_div = carry
+        y_next, acc, e, t, t_next, rec = mode.period(loop.at_period(k), y, acc, k, dt, opts)
+        y_next, diverged, t_div = _guard(
+            y, y_next, e, t, t_next, diverged, t_div, opts.threshold, loop.context(t)
+        )
+        return (y_next, acc, diverged, t_div), (rec if opts.history else None)
+
+    if opts.checkpoint:
+        step = _checkpointed(step)
+    carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, opts.dtype))
+    (y_n, acc, diverged, t_div), recs = jax.lax.scan(step, carry0, jnp.arange(n_periods))
+    t_n = jnp.asarray(n_periods, opts.dtype) * mode.period_length(dt)
+    out_n = mode.finish(loop.at_period(n_periods), y_n, t_n)
+    hist = _append(recs, out_n) if opts.history else None
+    return (acc, out0, out_n, diverged, t_div), hist
+
+
+def _append(outs, last):
+    return jax.tree_util.tree_map(
+        lambda a, b: jnp.concatenate([a, jnp.asarray(b)[None]]), outs, last
+    )

@@ -1,0 +1,196 @@
+"""A rollout as a pure function of arrays: :func:`make_rollout` and the :class:`Rollout`.
+
+The closed loop of docs/design.md section 7 ((7), the controller's law, d_m (44)-(46) and
+d_s (47)) integrated by RK4 inside ``lax.scan``. A :class:`Rollout` holds only static
+configuration (controller, trajectory, grid, what to record) and is called with array
+pytrees (gains, plant, model, disturbance, initial state), so ``jax.jit`` and
+``jax.vmap`` compose over it without code changes and a new gain value compiles
+nothing. It is an object with attributes rather than a closure with attributes attached,
+as equinox modules and optax transformations are: its configuration is inspectable,
+hashable and compared by value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from usvjax.backend.context import devices_for
+from usvjax.controllers import Controller, get_controller
+from usvjax.elements.of_disturbance import velocity_elements
+from usvjax.guidance.trajectories import Trajectory, get_trajectory
+from usvjax.simulation.closed_loop import ClosedLoop, initial_loop_state, split_per_axis_gains
+from usvjax.simulation.metrics import Metrics, finish_metrics
+from usvjax.simulation.modes import Continuous, Options, Sampled, check_grid, run_periods
+from usvjax.validation import float32_allowed, real
+from usvjax.vec3 import Vec3, as_vec3, to_array
+
+__all__ = ["Rollout", "make_rollout", "DIVERGENCE_THRESHOLD"]
+
+#: A tracking error beyond this (m or rad) marks a rollout as diverged.
+DIVERGENCE_THRESHOLD = 1e3
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """``rollout(gains, plant, model, dist, eta0, eta_dot0)``: one closed-loop run.
+
+    Build it with :func:`make_rollout`, which validates the configuration.
+
+    Attributes:
+        controller, trajectory: the law and the reference.
+        mode: :class:`~usvjax.simulation.modes.Continuous` or
+            :class:`~usvjax.simulation.modes.Sampled`.
+        dt: the RK4 step [s].
+        t_final: the horizon [s], on the grid.
+        n_steps: periods of the scan (steps of ``dt``, or samples when sampled).
+        substeps: RK4 steps per period (``ts / dt``, or 1).
+        history, divergence_threshold, abs_smoothing, checkpoint, fusion_boundaries:
+            as in :func:`make_rollout`.
+        devices: ``"cpu"`` or ``"generic"``, the performance devices
+            (:func:`~usvjax.backend.devices_for`).
+    """
+
+    controller: Controller
+    trajectory: Trajectory
+    mode: Continuous | Sampled
+    dt: float
+    t_final: float
+    n_steps: int
+    substeps: int
+    history: bool = False
+    divergence_threshold: float = DIVERGENCE_THRESHOLD
+    abs_smoothing: tuple[float, float, float] | None = None
+    checkpoint: bool = False
+    fusion_boundaries: bool = True
+    devices: str = "cpu"
+
+    def __call__(self, gains, plant, model, dist, eta0, eta_dot0) -> Any:
+        """Metrics (and with ``history`` the :data:`~usvjax.simulation.closed_loop.History`).
+
+        Args:
+            gains: the controller's gain pytree.
+            plant: the true vessel (:class:`~usvjax.vessels.hull.VesselParams`).
+            model: the controller's nominal vessel.
+            dist: :class:`~usvjax.elements.disturbances.DisturbanceParams`.
+            eta0, eta_dot0: the initial pose and earth-frame velocity, (3,) each.
+
+        Returns:
+            :class:`~usvjax.simulation.metrics.Metrics`, or ``(Metrics, History)`` with ``history``.
+        """
+        gains = split_per_axis_gains(gains)
+        eta0 = as_vec3(jnp.asarray(eta0, dtype=float))
+        eta_dot0 = as_vec3(jnp.asarray(eta_dot0, dtype=float))
+        dtype = eta0.x.dtype
+        ref0 = self.trajectory(jnp.zeros((), dtype))
+        t0 = jnp.zeros((), dtype)
+        water = [el.earth_velocity(t0) for el in velocity_elements(dist)]
+        current0 = None if not water else sum(water[1:], water[0])
+        y0 = initial_loop_state(self.controller, gains, model, ref0, eta0, eta_dot0, current0)
+        loop = ClosedLoop.build(
+            self.controller, self.trajectory, gains, plant, model, dist,
+            self.fusion_boundaries, self.devices,
+        )  # fmt: skip
+        y0 = loop.with_actuator_state(y0)
+        opts = Options(
+            dtype, self.history, self.divergence_threshold, self.abs_smoothing, self.checkpoint
+        )
+        raw, hist = run_periods(self.mode, loop, y0, self.dt, self.n_steps, opts)
+        metrics: Metrics = finish_metrics(raw, self.n_steps * self.substeps, self.abs_smoothing)
+        if not self.history:
+            return metrics
+        # Vec3 fields of (N + 1,) arrays -> (N + 1, 3) arrays, once, at the end
+        hist = jax.tree_util.tree_map(
+            lambda v: to_array(v) if isinstance(v, Vec3) else v,
+            hist,
+            is_leaf=lambda v: isinstance(v, Vec3),
+        )
+        return metrics, hist
+
+
+def make_rollout(
+    controller: Controller | str,
+    trajectory: Trajectory | str,
+    *,
+    dt: float = 1e-3,
+    t_final: float | None = None,
+    mode: str | Continuous | Sampled = "continuous",
+    ts: float | None = None,
+    history: bool = False,
+    divergence_threshold: float = DIVERGENCE_THRESHOLD,
+    abs_smoothing: tuple[float, float, float] | None = None,
+    checkpoint: bool = False,
+    fusion_boundaries: bool = True,
+    allow_float32: bool = False,
+    backend: str | None = None,
+) -> Rollout:
+    """Build ``rollout(gains, plant, model, disturbance, eta0, eta_dot0)``, pure and unjitted.
+
+    Args:
+        controller: a :class:`~usvjax.controllers.Controller` or a registered name.
+        trajectory: a :class:`~usvjax.guidance.trajectories.Trajectory` or its name
+            ("SET1", "SET2").
+        dt: RK4 step [s], > 0; continuous mode needs it inside RK4's stability region
+            (:func:`~usvjax.simulation.stability.check_step_size`).
+        t_final: horizon [s]; None for the trajectory's own (rounded to the grid). An
+            explicit value must be a whole number of steps of ``dt`` (of ``ts`` when
+            sampled).
+        mode: ``"continuous"`` (the controller inside the right-hand side),
+            ``"sampled"`` (the controller at ``t_k = k ts``, tau held in between), or a
+            mode object (:class:`~usvjax.simulation.modes.Continuous`,
+            :class:`~usvjax.simulation.modes.Sampled`).
+        ts: the sample time [s] of ``"sampled"``, a whole multiple of ``dt``.
+        history: also return the full :data:`~usvjax.simulation.closed_loop.History`
+            (``(N + 1, 3)`` arrays); else metrics only, memory independent of the horizon.
+        divergence_threshold: a tracking error beyond this (m or rad), or a non-finite
+            state, marks the rollout diverged and freezes its state.
+        abs_smoothing: per-axis eps (three numbers > 0) filling ``Metrics.smooth_miac``
+            with the differentiable ``sqrt(e^2 + eps^2) - eps``; None for none.
+        checkpoint: wrap each step in ``jax.checkpoint``, so reverse mode stores one carry
+            (and the divergence guard's flag) per step, not every RK4 stage.
+        fusion_boundaries: share each stage's values among their consumers
+            (:mod:`usvjax.backend`): faster for a ``vmap``-ed batch on XLA:CPU, slower
+            for a single rollout, same numbers; :func:`~usvjax.simulation.simulate.simulate`
+            turns them off.
+        allow_float32: run a controller whose float32 results are wrong
+            (``Controller.float32_ok`` false) without ``jax_enable_x64`` anyway.
+        backend: the platform the rollout is built for ("cpu", "gpu", "tpu"), which
+            picks its performance devices (:func:`~usvjax.backend.devices_for`); None for
+            JAX's default backend.
+
+    Returns:
+        A :class:`Rollout`; calling it gives :class:`~usvjax.simulation.metrics.Metrics`, or
+        ``(Metrics, History)`` with ``history``.
+
+    Raises:
+        ValueError: a bad argument, named in one line (before anything is traced).
+
+    >>> import jax, usvjax
+    >>> rollout = usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0)
+    >>> g, v = usvjax.pid_gains(), usvjax.cybership2()
+    >>> m = jax.jit(rollout)(g, v, v, usvjax.disturbance(), *usvjax.initial_state("SET1"))
+    >>> m.miac.shape
+    (3,)
+    """
+    controller = get_controller(controller)
+    trajectory = get_trajectory(trajectory)
+    float32_allowed(controller, allow_float32)
+    explicit = t_final is not None
+    t_final = trajectory.t_final if t_final is None else t_final
+    mode = check_grid(dt, t_final, mode, ts, explicit)
+    t_final = float(t_final)
+    n_steps, substeps = mode.periods(t_final, dt)
+    real(divergence_threshold, "divergence_threshold", positive=True)
+    eps = None
+    if abs_smoothing is not None:
+        if not isinstance(abs_smoothing, (tuple, list)) or len(abs_smoothing) != 3:
+            raise ValueError(f"abs_smoothing must be three positive numbers, got {abs_smoothing!r}")
+        eps = tuple(real(x, "abs_smoothing", positive=True) for x in abs_smoothing)
+    return Rollout(
+        controller, trajectory, mode, float(dt), t_final, n_steps, substeps, bool(history),
+        float(divergence_threshold), eps, bool(checkpoint), bool(fusion_boundaries),
+        devices_for(backend),
+    )  # fmt: skip

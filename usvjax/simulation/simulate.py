@@ -1,0 +1,166 @@
+"""One validated, jitted rollout: :func:`simulate`.
+
+The convenience for a single run (a notebook cell, a test, ``usvjax reproduce``): every
+input is checked at the edge, the program is compiled once per static configuration,
+and the fusion boundaries are off (for one rollout they would only cost). Batches,
+sweeps and tuning build their own programs from :func:`~usvjax.simulation.rollout.make_rollout`.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any, NamedTuple
+
+import jax.numpy as jnp
+from jax.typing import ArrayLike
+
+from usvjax.backend.compile import jit
+from usvjax.controllers import Controller, get_controller
+from usvjax.elements.disturbances import DisturbanceParams, check_actuator_step, disturbance
+from usvjax.guidance.trajectories import Trajectory, get_trajectory
+from usvjax.simulation.closed_loop import History
+from usvjax.simulation.metrics import Metrics
+from usvjax.simulation.modes import Continuous, Sampled, check_grid
+from usvjax.simulation.rollout import DIVERGENCE_THRESHOLD, make_rollout
+from usvjax.simulation.stability import check_step_size
+from usvjax.validation import (
+    as_float_array,
+    check_fields_finite,
+    float32_allowed,
+    strongly_typed,
+)
+from usvjax.vessels.hull import VesselParams, cybership2, validate_vessel
+
+__all__ = ["SimulationResult", "simulate", "initial_state"]
+
+
+class SimulationResult(NamedTuple):
+    """What :func:`simulate` returns: the metrics, and the history when asked."""
+
+    metrics: Metrics
+    history: History | None
+
+
+def initial_state(trajectory: Trajectory | str) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """(eta0, eta_dot0) of the paper for a trajectory, as arrays.
+
+    Args:
+        trajectory: a :class:`~usvjax.guidance.trajectories.Trajectory` or its name.
+    """
+    trajectory = get_trajectory(trajectory)
+    return jnp.asarray(trajectory.eta0, dtype=float), jnp.asarray(trajectory.eta_dot0, dtype=float)
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold, allow_float32):
+    # one compiled program per static configuration; the arrays are its arguments
+    return jit(
+        make_rollout(
+            controller,
+            trajectory,
+            dt=dt,
+            t_final=t_final,
+            mode=mode,
+            ts=ts,
+            history=history,
+            divergence_threshold=threshold,
+            fusion_boundaries=False,  # one rollout: the boundaries would only cost
+            allow_float32=allow_float32,
+        )
+    )
+
+
+def _initial_vector(value, default, name):
+    if value is None:
+        return default
+    arr = as_float_array(value, name)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have 3 components [x, y, psi], got shape {arr.shape}")
+    return jnp.asarray(arr)
+
+
+def simulate(
+    controller: Controller | str = "C4",
+    trajectory: Trajectory | str = "SET1",
+    *,
+    gains: Any = None,
+    plant: VesselParams | None = None,
+    model: VesselParams | None = None,
+    dist: DisturbanceParams | None = None,
+    eta0: ArrayLike | None = None,
+    eta_dot0: ArrayLike | None = None,
+    dt: float = 1e-3,
+    t_final: float | None = None,
+    mode: str | Continuous | Sampled = "continuous",
+    ts: float | None = None,
+    history: bool = True,
+    check_dt: bool = True,
+    allow_float32: bool = False,
+) -> SimulationResult:
+    """Validate the inputs, then run one jitted rollout.
+
+    Args:
+        controller: a :class:`~usvjax.controllers.Controller` or its label ("C1"-"C4").
+        trajectory: a :class:`~usvjax.guidance.trajectories.Trajectory` or its name.
+        gains: the controller's gain pytree; None for the paper's section V values.
+        plant: the true vessel (:class:`~usvjax.vessels.hull.VesselParams`); None for the
+            ``cybership2`` preset.
+        model: the controller's nominal model; None for the plant itself.
+        dist: the disturbances (:func:`~usvjax.elements.disturbances.disturbance`); None for
+            both d_m (44)-(46) and d_s (47) on.
+        eta0, eta_dot0: the initial pose and earth-frame velocity (3 components each);
+            None for the paper's initial state of the trajectory.
+        dt, t_final, mode, ts: the grid, as in :func:`make_rollout`.
+        history: return the full :data:`History` beside the metrics.
+        check_dt: refuse a ``dt`` outside RK4's stability region for these gains
+            (:func:`check_step_size`).
+        allow_float32: without ``jax_enable_x64``, run a controller that declares its
+            float32 results inaccurate (``Controller.float32_ok`` false) anyway.
+
+    Returns:
+        :class:`SimulationResult` ``(metrics, history)``; ``history`` is None unless asked.
+
+    Raises:
+        ValueError: a bad input, named in one line; :class:`StepSizeError` (a
+            ``ValueError``) for a ``dt`` outside RK4's stability region.
+
+    >>> import usvjax
+    >>> res = usvjax.simulate("C2", "SET1", dt=1e-2, t_final=2.0)
+    >>> bool(res.metrics.diverged)
+    False
+    """
+    controller = get_controller(controller)
+    trajectory = get_trajectory(trajectory)
+    float32_allowed(controller, allow_float32)
+    gains = controller.default_gains() if gains is None else controller.validate_gains(gains)
+    plant = cybership2() if plant is None else validate_vessel(plant, "plant")
+    model = plant if model is None else validate_vessel(model, "model")
+    dist = disturbance() if dist is None else dist
+    if not isinstance(dist, DisturbanceParams):
+        raise ValueError(f"dist must be DisturbanceParams, got {type(dist).__name__}")
+    check_fields_finite(dist, "disturbance.")
+    d_eta0, d_eta_dot0 = initial_state(trajectory)
+    eta0 = _initial_vector(eta0, d_eta0, "eta0")
+    eta_dot0 = _initial_vector(eta_dot0, d_eta_dot0, "eta_dot0")
+    explicit = t_final is not None
+    t_final = trajectory.t_final if t_final is None else t_final
+    mode = check_grid(dt, t_final, mode, ts, explicit)
+    t_final = float(t_final)
+    if check_dt:
+        check_step_size(controller, trajectory, gains, model, dt, mode)
+    check_actuator_step(dist, dt)
+    fn = _compiled(
+        controller,
+        trajectory,
+        float(dt),
+        t_final if explicit else None,
+        mode,
+        None,
+        history,
+        DIVERGENCE_THRESHOLD,
+        allow_float32,
+    )
+    # a weakly typed value (25.0 where the preset holds a float64 array) would compile
+    # the same structure again
+    out = fn(*strongly_typed((gains, plant, model, dist, eta0, eta_dot0)))
+    return SimulationResult(*out) if history else SimulationResult(out, None)

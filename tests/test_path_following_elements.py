@@ -89,10 +89,46 @@ def test_the_thrusters_lag_the_autopilot(runs):
 def test_editing_an_element_value_compiles_nothing(runs, edit):
     before = len(_EVENTS)
     entries, _ = _run(_at_sea(**edit))
-    assert [e for e in _EVENTS[before:] if "follow_path" in e] == []
+    assert [e for e in _EVENTS[before:] if "_follow" in e] == []
     assert entries["ilos"]["mean_abs_cross_track"] != runs[1][0]["ilos"]["mean_abs_cross_track"]
 
 
 def test_the_compilation_log_sees_path_following_programs(runs):
     # the test above counts these; were the name not in the log it could not fail
-    assert any("follow_path" in e for e in _EVENTS)
+    assert any("_follow" in e for e in _EVENTS)
+
+
+def _sampled(ts, delay=0.0):
+    text = otter_mission([[0.0, 0.0], [25.0, 0.0], [25.0, 15.0]], 20.0, current_deg=90.0)
+    text = text.replace("dt = 0.05\n", f"dt = 0.05\nmode = 'sampled'\nts = {ts}\n")
+    return _run(text + (f"\n[sensors]\ndelay = {delay}\n" if delay else ""))[0]
+
+
+def test_a_sampled_autopilot_at_the_step_rate_is_the_continuous_one(runs):
+    (calm, _), _ = runs
+    held = _sampled(0.05)
+    for kind in ("los", "ilos"):
+        # a zero-order hold over one step and Euler integral states: O(dt) apart
+        assert held[kind]["mean_abs_cross_track"] == pytest.approx(
+            calm[kind]["mean_abs_cross_track"], rel=0.05
+        )  # fmt: skip
+        assert held[kind]["mean_abs_cross_track"] != calm[kind]["mean_abs_cross_track"]
+
+
+def test_a_measurement_delay_near_the_heading_loops_time_scale_degrades_the_path():
+    # wn = 1 rad/s: a 2 s old measurement leaves the heading loop badly lagged (at 0.5 s
+    # the mean moves by 0.1 %, either way: no test there)
+    prompt, late = _sampled(0.1), _sampled(0.1, delay=2.0)
+    for kind in ("los", "ilos"):
+        assert late[kind]["mean_abs_cross_track"] > 1.2 * prompt[kind]["mean_abs_cross_track"]
+        assert late[kind]["max_abs_cross_track"] > 2 * prompt[kind]["max_abs_cross_track"]
+        assert not late[kind]["diverged"]
+
+
+def test_editing_a_guidance_setting_compiles_nothing(runs):
+    calm = otter_mission([[0.0, 0.0], [25.0, 0.0], [25.0, 15.0]], 20.0, current_deg=90.0)
+    before = len(_EVENTS)
+    edited, _ = _run(calm.replace("lookahead = 5.0", "lookahead = 4.0").replace(
+        "kappa = 0.5", "kappa = 0.3"))  # fmt: skip
+    assert [e for e in _EVENTS[before:] if "_follow" in e] == []
+    assert edited["ilos"]["mean_abs_cross_track"] != runs[0][0]["ilos"]["mean_abs_cross_track"]

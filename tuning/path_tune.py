@@ -19,7 +19,6 @@ switches are where the gradient ignores a jump). Adam as for the gains
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import jax
@@ -28,10 +27,17 @@ import numpy as np
 
 import usvjax
 from tuning.optimise import AdamConfig, adam_tune
+from usvjax.config.guidance import path_grid
 from usvjax.config.scenario import parse_scenario
 from usvjax.elements.current import current_velocity
 from usvjax.experiments.path_sweep import check_path_variation
-from usvjax.experiments.runfiles import check_manifest, dumps, prepare_output_folder, write_json
+from usvjax.experiments.runfiles import (
+    check_manifest,
+    dumps,
+    prepare_output_folder,
+    save_figure,
+    write_json,
+)
 from usvjax.experiments.variation import VariationSpec, sample
 from usvjax.guidance.path_following import follow_path, path_of
 from usvjax.validation import dtype_name, integer, real
@@ -47,9 +53,8 @@ def _mission(file: dict):
     sc = parse_scenario(file)
     traj = file["trajectory"]
     path = path_of(traj["points"], closed=traj.get("closed", False))
-    t_final = sc.t_final or float(np.sum(np.asarray(path.length))) / sc.guidance[0].speed
     start = (float(path.start[0, 0]), float(path.start[0, 1]), float(path.course[0]))
-    return sc, path, math.ceil(t_final / sc.dt - 1e-9), jnp.asarray(sc.eta0 or start, float)
+    return sc, path, path_grid(sc, path), jnp.asarray(sc.eta0 or start, float)
 
 
 def draw_vessels(file: dict, variation: VariationSpec, seed: int, size: int):
@@ -82,7 +87,7 @@ def path_loss(file: dict, kind: str, batch, tuned: tuple[str, ...], effort_weigh
         tuned: the fields of :data:`TUNABLE` tuned.
         effort_weight: w, >= 0.
     """
-    sc, path, n_steps, _ = _mission(file)
+    sc, path, (n_steps, mode), _ = _mission(file)
     specs = {g.kind: g for g in sc.guidance}
     if kind not in specs:
         raise ValueError(f"guidance law {kind!r} is not in the file's [guidance] {list(specs)}")
@@ -94,6 +99,7 @@ def path_loss(file: dict, kind: str, batch, tuned: tuple[str, ...], effort_weigh
         polar = (jnp.hypot(current[0], current[1]), jnp.arctan2(current[1], current[0]))
         m = follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=polar,
                         ds_scale=ds_scale * ds, eta0=e0, model=sc.plant, dist=sc.dist,
+                        mode=mode,
                         tuned=dict(zip(tuned, values, strict=True)))  # fmt: skip
         return jnp.stack([m.mean_abs_cross_track, m.mean_abs_tau[0], m.mean_abs_tau[2]])
 
@@ -140,9 +146,11 @@ def tune_guidance(
     seed: int = 0,
     effort_weight: float = 0.1,
     progress: bool = True,
+    figures: bool = True,
 ) -> dict:
     """Tune the guidance law ``kind`` of ``file`` by Adam; write ``guidance.json`` (the
-    tuned ``[guidance]`` values), ``summary.json`` and the resumable state to ``out``.
+    tuned ``[guidance]`` values), ``summary.json``, ``loss.png`` and the resumable state to
+    ``out``.
 
     Args:
         file: the scenario's tables (with ``[guidance]``).
@@ -155,6 +163,7 @@ def tune_guidance(
         seed: the training batch's seed (held-out: ``seed + 1000``).
         effort_weight: w of the module docstring.
         progress: a progress bar on stderr.
+        figures: write ``loss.png``.
 
     Returns:
         The summary: held-out loss, mean cross-track and effort before and after, the
@@ -214,4 +223,29 @@ def tune_guidance(
     }
     write_json(folder / "guidance.json", {"guidance": {"kind": kind, **values}})
     write_json(folder / "summary.json", summary)
+    if figures:
+        _loss_figure(history, summary, folder / "loss.png")
     return summary
+
+
+def _loss_figure(history, summary: dict, path: Path) -> None:
+    """``loss.png``: the training loss per iteration, and the held-out mean cross-track
+    error before and after."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 3.8))
+    ax.plot(history.loss, label="loss")
+    ax.plot(history.best_loss, label="best so far")
+    ax.set(xlabel="Adam iteration", ylabel="training loss", title=f"{summary['kind']} tuning")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    before = summary["heldout_before"]["mean_abs_cross_track"]
+    after = summary["heldout_after"]["mean_abs_cross_track"]
+    bx.bar(["before", "after"], [before, after], color=["tab:gray", "tab:red"])
+    bx.set(ylabel="held-out mean |y_e| [m]", title="held-out vessels")
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)

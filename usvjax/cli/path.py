@@ -76,7 +76,8 @@ def path_tune_command(args: argparse.Namespace, file: dict, spec) -> int:
     summary = tune_guidance(file, args.out, kind=kind, tuned=tuned, variation=spec,
                             iters=args.iters, lr=args.lr, batch=args.batch,
                             heldout=args.heldout, seed=args.seed,
-                            effort_weight=args.effort_weight)  # fmt: skip
+                            effort_weight=args.effort_weight,
+                            figures=not args.no_figures)  # fmt: skip
     if args.json:
         print(dumps(summary))
     else:

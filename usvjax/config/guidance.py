@@ -10,9 +10,13 @@ tracking the time-parametrised reference with C1-C4. Keys::
     [environment.current] speed [m/s], direction_deg (the direction it flows towards;
                           with or without [guidance]); sigma [m/s], time_constant [s]
                           (60), seed, n (50): a Gauss-Markov fluctuation of the speed
-                          (:mod:`usvjax.elements.current`), trajectory tracking only
+                          (:mod:`usvjax.elements.current`)
     [environment.waves]   hs, tp, direction_deg, seed, gamma (3.3), n (100): a JONSWAP sea
-                          (:mod:`usvjax.elements.waves`), trajectory tracking only
+                          (:mod:`usvjax.elements.waves`)
+
+Every element, actuator and sensor table applies with ``[guidance]`` as without (the
+autopilot's command goes through the actuators, its measurement through the sensors),
+in continuous and sampled mode.
 
 The run's metrics per guidance law: mean, max and final |cross-track error|, mean |tau|
 and divergence (``metrics.json``, ``metrics.csv``) and the figures ``path.png`` (the
@@ -86,9 +90,6 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
         if name in data:
             raise ValueError(f"[{name}] does not apply with [guidance]: path following runs "
                              "the LOS autopilot, not C1-C4")  # fmt: skip
-    if mode != "continuous":
-        raise ValueError("[guidance] runs in mode = 'continuous' only (its autopilot is "
-                         "not sampled yet; a [sensors] delay needs sampled mode)")  # fmt: skip
     if data.get("disturbance", {}).get("dm", True) is not False:
         raise ValueError("[guidance] needs [disturbance] dm = false: d_m (44)-(46) is a "
                          "function of tracking errors, which path following has not")  # fmt: skip
@@ -209,6 +210,26 @@ def path_entry(metrics) -> dict:
     }
 
 
+def path_grid(scenario, path) -> tuple[int, object]:
+    """``(n_steps, mode)`` of a path-following scenario: its horizon (``t_final``, or the
+    path's length at the guidance speed) in RK4 steps, a whole number of samples in
+    sampled mode, and None or the :class:`~usvjax.simulation.modes.Sampled` mode.
+
+    Args:
+        scenario: a validated :class:`~usvjax.config.scenario.Scenario` with ``guidance``.
+        path: its legs (:func:`~usvjax.guidance.path_following.path_of`).
+    """
+    from usvjax.simulation.modes import Sampled
+
+    t_final = scenario.t_final or float(np.sum(np.asarray(path.length))) / scenario.guidance[
+        0].speed  # fmt: skip
+    if scenario.mode != "sampled":
+        return math.ceil(t_final / scenario.dt - 1e-9), None
+    substeps = int(round(scenario.ts / scenario.dt))
+    samples = math.ceil(t_final / scenario.ts - 1e-9)
+    return samples * substeps, Sampled(scenario.ts, scenario.delay)
+
+
 def run_path_following(scenario, quiet: bool = False):
     """Every guidance law of ``scenario``: ``({kind: entry}, {kind: history})``.
 
@@ -218,16 +239,14 @@ def run_path_following(scenario, quiet: bool = False):
     """
     traj = scenario.source["trajectory"]
     path = path_of(traj["points"], closed=traj.get("closed", False))
-    speed = scenario.guidance[0].speed
-    t_final = scenario.t_final or float(np.sum(np.asarray(path.length))) / speed
-    n_steps = math.ceil(t_final / scenario.dt - 1e-9)
+    n_steps, mode = path_grid(scenario, path)
     entries, histories = {}, {}
     for i, spec in enumerate(scenario.guidance, 1):
         t0 = time.perf_counter()
         metrics, history = follow_path(
             scenario.plant, path, spec, dt=scenario.dt, n_steps=n_steps,
             current=scenario.current, ds_scale=scenario.dist.ds_scale, eta0=scenario.eta0,
-            history=True, model=scenario.model, dist=scenario.dist,
+            history=True, model=scenario.model, dist=scenario.dist, mode=mode,
         )  # fmt: skip
         entries[spec.kind], histories[spec.kind] = path_entry(metrics), history
         if not quiet:

@@ -30,6 +30,7 @@ import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
 
 from usvjax._version import __version__
+from usvjax.config.guidance import path_grid
 from usvjax.config.scenario import parse_scenario
 from usvjax.elements.current import current_velocity
 from usvjax.experiments import sweep_store
@@ -132,9 +133,7 @@ def _program(cfg: PathSweepConfig):
     sc = parse_scenario(cfg.file)
     traj = cfg.file["trajectory"]
     path = path_of(traj["points"], closed=traj.get("closed", False))
-    speed = sc.guidance[0].speed
-    t_final = sc.t_final or float(np.sum(np.asarray(path.length))) / speed
-    n_steps = math.ceil(t_final / sc.dt - 1e-9)
+    n_steps, mode = path_grid(sc, path)
     start = (float(path.start[0, 0]), float(path.start[0, 1]), float(path.course[0]))
     eta0 = jnp.asarray(sc.eta0 or start, dtype=float)
     file_current = jnp.asarray(current_velocity(*sc.current), dtype=float)
@@ -152,7 +151,7 @@ def _program(cfg: PathSweepConfig):
         current = (jnp.hypot(v_c[0], v_c[1]), jnp.arctan2(v_c[1], v_c[0]))
         return follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=current,
                            ds_scale=ds_scale * ds, eta0=e0, model=sc.plant,
-                           dist=sc.dist)  # fmt: skip
+                           dist=sc.dist, mode=mode)  # fmt: skip
 
     # the batch split over the devices as every batched program is (usvjax.simulation.batching)
     mesh, axes = batch_mesh(), (0, 0, 0, 0)

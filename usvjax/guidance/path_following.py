@@ -56,7 +56,7 @@ from usvjax.vessels.hull import Heading, VesselParams, body_acceleration
 
 __all__ = [
     "Path", "GuidanceSpec", "PathState", "PathMetrics", "path_of", "follow_path",
-    "GUIDANCE_KINDS",
+    "GUIDANCE_KINDS", "GUIDANCE_NUMBERS",
 ]  # fmt: skip
 
 GUIDANCE_KINDS = ("los", "ilos")
@@ -146,8 +146,8 @@ def _ssa(angle):
 
 
 def _autopilot(y: PathState, leg, model, path: Path, g: GuidanceSpec, seen):
-    """``(tau, cross-track error, y_int_dot, e_psi)``: guidance and autopilot (module
-    docstring) on the measured pose and relative velocity ``seen``."""
+    """``(tau, y_int_dot, e_psi)``: guidance and autopilot (module docstring) on the
+    measured pose and relative velocity ``seen``."""
     (x, y_pos, psi), V_r = seen
     p0, pi_p = path.start[leg], path.course[leg]
     cross = track_errors(x, y_pos, p0[0], p0[1], pi_p).cross
@@ -160,36 +160,59 @@ def _autopilot(y: PathState, leg, model, path: Path, g: GuidanceSpec, seen):
     tau_N = -k_p * e_psi - (2 * g.zeta * g.wn * m33 - d33) * V_r.r - k_p * g.wn / 10 * y.z_psi
     tau_X = d11 * g.speed + m11 * g.wu * (g.speed - V_r.u)
     y_int_dot = y_int_dot if g.kind == "ilos" else jnp.zeros_like(y_int_dot)
-    return Vec3(tau_X, jnp.zeros_like(tau_X), tau_N), cross, y_int_dot, e_psi
+    return Vec3(tau_X, jnp.zeros_like(tau_X), tau_N), y_int_dot, e_psi
 
 
-def _rhs(t, y: PathState, leg, plant, model, path: Path, g: GuidanceSpec, v_c, ds_scale,
-         dist, noise):  # fmt: skip
-    """``(PathState_dot, (cross-track error, tau))`` with the active leg held; the
-    autopilot's pole placement uses ``model``, the hull moves as ``plant``; every element
-    of ``dist`` acts as in the tracking loop (:mod:`usvjax.elements`), the path's pose
-    and ground velocity standing where the tracking errors do (the reference is zero)."""
+def _cross(y: PathState, leg, path: Path):
+    """The true cross-track error of the active leg (what the metrics score)."""
+    return track_errors(y.eta.x, y.eta.y, *path.start[leg], path.course[leg]).cross
+
+
+def _measured(y: PathState, noise):
+    """What the autopilot measures: the pose and relative velocity with each
+    measurement element's noise (the velocity's earth-frame noise turned to the body)."""
     heading = Heading.of(y.eta.psi)
-    water = Current(v_c, None if dist is None else dist.current_variation)
-    eta_dot = heading.to_earth(y.V_r) + water.earth_velocity(t)
     seen = (y.eta, y.V_r)
     for n_eta, n_eta_dot in noise:
         seen = (seen[0] + n_eta, seen[1] + heading.to_body(n_eta_dot))
-    tau, cross, y_int_dot, e_psi = _autopilot(y, leg, model, path, g, seen)
+    return seen
+
+
+def _delivered(tau, dist):
+    """The command through the command elements (allocation, limits), if any."""
+    for element in () if dist is None else command_elements(dist):
+        tau = element.deliver(tau)
+    return tau
+
+
+def _plant_rhs(t, y: PathState, tau, plant, v_c, ds_scale, dist):
+    """``(eta_dot, V_r_dot, act_dot, tau delivered)`` of the plant under the command
+    ``tau`` (after the command chain); every element of ``dist`` acts as in the tracking
+    loop (:mod:`usvjax.elements`), the path's pose and ground velocity standing where the
+    tracking errors do (the reference is zero)."""
+    heading = Heading.of(y.eta.psi)
+    water = Current(v_c, None if dist is None else dist.current_variation)
+    eta_dot = heading.to_earth(y.V_r) + water.earth_velocity(t)
     d = environmental_force(t, ds_scale, jnp.zeros((3, 2)))
     act_dot = ()
     if dist is not None:
         x = PlantInputs(t, y.eta, eta_dot, _AT_REST, PLAIN, dist)
         for element in plant_force_elements(dist):
             d = d + element.earth_force(x)
-        commanded = tau
-        for element in command_elements(dist):
-            commanded = element.deliver(commanded)
         lag = state_element(dist)
-        tau = commanded if lag is None else y.act
-        act_dot = () if lag is None else lag.rate(commanded, y.act)
-    V_r_dot = body_acceleration(plant, heading, y.V_r, tau, d)
-    return PathState(eta_dot, V_r_dot, y_int_dot, e_psi, act_dot), (cross, tau)
+        if lag is not None:
+            tau, act_dot = y.act, lag.rate(tau, y.act)
+    return eta_dot, body_acceleration(plant, heading, y.V_r, tau, d), act_dot, tau
+
+
+def _rhs(t, y: PathState, leg, plant, model, path: Path, g: GuidanceSpec, v_c, ds_scale,
+         dist, noise):  # fmt: skip
+    """Continuous mode: ``(PathState_dot, (cross-track error, tau))`` with the active
+    leg held; the autopilot's pole placement uses ``model``, the hull moves as ``plant``."""
+    tau, y_int_dot, e_psi = _autopilot(y, leg, model, path, g, _measured(y, noise))
+    eta_dot, V_r_dot, act_dot, tau = _plant_rhs(t, y, _delivered(tau, dist), plant, v_c,
+                                                ds_scale, dist)  # fmt: skip
+    return PathState(eta_dot, V_r_dot, y_int_dot, e_psi, act_dot), (_cross(y, leg, path), tau)
 
 
 _ZERO3 = Vec3(0.0, 0.0, 0.0)
@@ -198,13 +221,16 @@ _ZERO3 = Vec3(0.0, 0.0, 0.0)
 _AT_REST = Reference(_ZERO3, _ZERO3, _ZERO3, 0.0)
 
 
-def _next_leg(y: PathState, leg, path: Path, acceptance: float):
+def _next_leg(y: PathState, leg, path: Path, acceptance):
     along = track_errors(y.eta.x, y.eta.y, *path.start[leg], path.course[leg]).along
     done = along >= path.length[leg] - acceptance
     return jnp.minimum(leg + done.astype(leg.dtype), path.length.shape[0] - 1)
 
 
-@functools.partial(jax.jit, static_argnames=("guidance", "dt", "n_steps", "history"))
+#: The numeric fields of :class:`GuidanceSpec`: traced values of the compiled run.
+GUIDANCE_NUMBERS = ("lookahead", "kappa", "speed", "acceptance", "wn", "zeta", "wu")
+
+
 def follow_path(
     plant: VesselParams,
     path: Path,
@@ -220,13 +246,15 @@ def follow_path(
     model: VesselParams | None = None,
     tuned: dict | None = None,
     dist=None,
+    mode=None,
 ):
     """One path-following run of ``n_steps`` RK4 steps of ``dt``.
 
     Args:
         plant: the vessel (7); the autopilot uses its M' and D' too unless ``model``.
         path: the legs (:func:`path_of`).
-        guidance: a validated :class:`GuidanceSpec` (static).
+        guidance: a validated :class:`GuidanceSpec`: its ``kind`` is structure, its
+            numbers are traced values (another lookahead compiles nothing).
         dt, n_steps: the grid (static).
         current: ``(V_c [m/s], beta_c [rad])`` (:mod:`usvjax.elements.current`).
         ds_scale: scale of the paper's d_s (47), per axis or one number (0: off).
@@ -237,22 +265,35 @@ def follow_path(
         model: the vessel the autopilot's pole placement assumes (None: ``plant``), as
             in a sweep where the true plant varies around it.
         tuned: None, or ``{field: value}`` of numeric :class:`GuidanceSpec` fields that
-            replace the static spec's, traced: what a gradient tunes
-            (:mod:`tuning.path_tune`).
+            replace the spec's: what a gradient tunes (:mod:`tuning.path_tune`).
         dist: None, or a :class:`~usvjax.elements.disturbances.DisturbanceParams` whose
             elements act on the plant as in trajectory tracking: the sea, its drift, the
             wind, registered force elements, the current's Gauss-Markov part (about
             ``current``), the thrusters' allocation, limits and lag, and the sensors'
-            noise on what the autopilot measures (one draw per step). Its ``dm_scale``,
-            ``ds_scale`` and ``current`` are not read (``ds_scale``, ``current`` above).
+            noise on what the autopilot measures (one draw per step, or per sample).
+            Its ``dm_scale``, ``ds_scale`` and ``current`` are not read (``ds_scale``,
+            ``current`` above).
+        mode: None (continuous: the autopilot at every RK4 stage), or a
+            :class:`~usvjax.simulation.modes.Sampled` (the autopilot at ``t_k = k ts``
+            with its command held, its integral states stepped by Euler at ts, and the
+            measurement ``delay`` samples old); ``n_steps`` a whole number of samples.
 
     Returns:
         :class:`PathMetrics`, or ``(PathMetrics, history)``.
     """
+    numbers = {f: jnp.asarray(getattr(guidance, f), dtype=float) for f in GUIDANCE_NUMBERS}
+    numbers.update(tuned or {})
+    return _follow(plant, path, guidance.kind, numbers, dt=dt, n_steps=n_steps,
+                   current=current, ds_scale=ds_scale, eta0=eta0, history=history,
+                   threshold=threshold, model=model, dist=dist, mode=mode)  # fmt: skip
+
+
+@functools.partial(jax.jit, static_argnames=("kind", "dt", "n_steps", "history", "mode"))
+def _follow(plant, path, kind, numbers, *, dt, n_steps, current, ds_scale, eta0, history,
+            threshold, model, dist, mode):  # fmt: skip
+    guidance = GuidanceSpec(kind, **numbers)
     v_c = current_velocity(*current)
     model = plant if model is None else model
-    if tuned:
-        guidance = guidance._replace(**tuned)
     ds_scale = jnp.broadcast_to(jnp.asarray(ds_scale, dtype=float), (3,))
     if eta0 is None:
         eta0 = jnp.stack([path.start[0, 0], path.start[0, 1], path.course[0]])
@@ -263,9 +304,15 @@ def follow_path(
     if dist is not None and state_element(dist) is not None:
         # the thrusters were delivering the autopilot's first command, as in tracking
         tau0 = _autopilot(y0, 0, model, path, guidance, (y0.eta, y0.V_r))[0]
-        for element in command_elements(dist):
-            tau0 = element.deliver(tau0)
-        y0 = y0._replace(act=tau0)
+        y0 = y0._replace(act=_delivered(tau0, dist))
+    if mode is not None:
+        from usvjax.guidance.path_sampled import follow_sampled
+
+        t, eta, cross, tau = follow_sampled(
+            y0, plant, model, path, guidance, v_c, ds_scale, dist, noisy, mode, dt, n_steps
+        )  # fmt: skip
+        metrics = _metrics(t, cross, tau, threshold, n_steps)
+        return (metrics, (t, eta, cross, tau)) if history else metrics
 
     def step(carry, k):
         y, leg = carry

@@ -55,7 +55,7 @@ C4_NETWORK = (*C4_GAINS, "centres", "width")
 
 @dataclass(frozen=True)
 class StudyConfig:
-    """What the study runs (the defaults are the study of README's reproduction section).
+    """What the study runs (the defaults are the study of docs/results.md).
 
     Attributes:
         trajectories: "SET1", "SET2".

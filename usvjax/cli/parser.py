@@ -43,7 +43,7 @@ def _dtype_arg(p):
         default="float64",
         choices=["float64", "float32"],
         help="floating type of every rollout (default float64; float32 MIAC is within "
-        "1 %% of it for C1-C4, README)",
+        "1 %% of it for C1-C4, docs/reliability.md)",
     )
 
 
@@ -112,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--json", action="store_true", help="print miac.json to stdout")
 
     run = sub.add_parser("run", help="run a scenario file (TOML): metrics and figures")
-    run.add_argument("scenario", help="the scenario file (README, Scenario files)")
+    run.add_argument("scenario", help="the scenario file (docs/reference/scenario-format.md)")
     _allow_import_arg(run)
     run.add_argument("--out", default=None, help="output folder (default: results/<name>)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")

@@ -18,7 +18,7 @@ def add_sea_arguments(p: argparse.ArgumentParser) -> None:
     Args:
         p: the sub-command's parser.
     """
-    g = p.add_argument_group("sea (README, Robustness at sea)")
+    g = p.add_argument_group("sea (docs/guides/sweeps.md, At sea)")
     g.add_argument("--sea-states", default=None,
                    help="JONSWAP sea states HS:TP[,HS:TP...] [m:s]; sample i meets state "
                         "i mod K, e.g. 0:1,0.05:1.2,0.1:1.5")  # fmt: skip

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+from usvjax.config.schema import keys_of
 from usvjax.elements.allocation import Thrusters, thrusters
 from usvjax.validation import real
 
@@ -66,7 +67,7 @@ def thrusters_of(act: dict) -> Thrusters | None:
     layout = []
     for i, t in enumerate(table):
         where = f"[[actuators.thrusters]] {i}"
-        if set(t) != {"x", "y", "angle_deg", "max"}:
+        if set(t) != keys_of("actuators.thrusters"):
             raise ValueError(f"{where} needs exactly x, y, angle_deg and max, got {sorted(t)}")
         layout.append((real(t["x"], f"{where} x"), real(t["y"], f"{where} y"),
                        math.radians(real(t["angle_deg"], f"{where} angle_deg")),

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from usvjax.config.schema import keys_of
 from usvjax.elements import element_tables
 from usvjax.elements.current import check_current
 from usvjax.guidance.path_following import GUIDANCE_KINDS, GuidanceSpec, follow_path, path_of
@@ -39,7 +40,7 @@ from usvjax.validation import integer, real
 
 __all__ = ["parse_guidance", "parse_wind", "run_path_following", "path_entry"]
 
-_GUIDANCE_KEYS = {"kind", "lookahead", "kappa", "speed", "acceptance", "wn", "zeta", "wu"}
+_GUIDANCE_KEYS = keys_of("guidance")
 
 
 def parse_guidance(data: dict, trajectory: dict, mode: str):
@@ -56,10 +57,10 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
     if not isinstance(env, dict):
         raise ValueError(f"[environment] must hold tables [environment.<name>], got {env!r}")
     element_tables(env)  # refuses a table that is neither built in nor registered
-    cur = _subtable(env, "current", {"speed", "direction_deg"} | _VARYING)
+    cur = _subtable(env, "current", keys_of("environment.current"))
     current = check_current(cur.get("speed", 0.0), cur.get("direction_deg", 0.0),
                             "[environment.current]") if cur else (0.0, 0.0)  # fmt: skip
-    sea = _subtable(env, "waves", {"hs", "tp", "direction_deg", "seed", "gamma", "n"})
+    sea = _subtable(env, "waves", keys_of("environment.waves"))
     waves = None
     if sea:
         for key in ("hs", "tp"):
@@ -139,8 +140,7 @@ def parse_current_variation(data: dict, direction: float):
     )
 
 
-_WIND_KEYS = {"speed", "direction_deg", "gusts", "seed", "n", "length", "area_front",
-              "area_lateral"}  # fmt: skip
+_WIND_KEYS = keys_of("environment.wind")
 
 
 def parse_wind(data: dict):

@@ -3,7 +3,7 @@ disturbances, controllers and their gains, initial state), read with ``tomllib``
 
 Every key is checked before anything is built: an unknown table or key, a wrong type,
 a non-finite number or a bad value is a ``ValueError`` naming it (``usvjax run`` turns
-it into one line and exit code 2). The keys (README, "Scenario files")::
+it into one line and exit code 2). The keys (docs/reference/scenario-format.md)::
 
     [simulation]  dt, t_final, mode ("continuous" | "sampled"), ts, dtype
     [vessel]      preset, and any VesselParams field as an override
@@ -39,6 +39,7 @@ from typing import NamedTuple
 from usvjax.config.actuators import limits_of, smoothing_of, thrusters_of
 from usvjax.config.gains import validate_gain_overrides
 from usvjax.config.guidance import parse_current_variation, parse_guidance, parse_wind
+from usvjax.config.schema import keys_of
 from usvjax.config.sensors import delay_of, sensor_noise_of
 from usvjax.config.trajectory import number, trajectory_of
 from usvjax.controllers import get_controller
@@ -54,17 +55,9 @@ __all__ = [
     "apply_file",
 ]  # fmt: skip
 
-_KEYS = {
-    "simulation": {"dt", "t_final", "mode", "ts", "dtype"},
-    "vessel": {"preset"} | set(VesselParams._fields),
-    "model": {"preset"} | set(VesselParams._fields),
-    "trajectory": {"kind", "points", "speed", "turn_radius", "closed", "function", "name"},
-    "disturbance": {"dm", "ds", "ds_phase"},
-    "controllers": {"list"},
-    "initial": {"eta", "eta_dot"},
-    "actuators": {"max_tau", "smoothing", "time_constant", "rate_limit", "thrusters"},
-    "sensors": {"eta_std", "eta_dot_std", "seed", "delay"},
-}
+_KEYS = {t: keys_of(t) for t in ("simulation", "trajectory", "disturbance", "controllers",
+                                  "initial", "actuators", "sensors")}  # fmt: skip
+_KEYS |= {t: keys_of(t) | set(VesselParams._fields) for t in ("vessel", "model")}
 _TABLES = set(_KEYS) | {"gains", "guidance", "environment"}
 
 

@@ -21,7 +21,7 @@ user through the entry-point group ``usvjax.elements``::
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 from usvjax.registry import Registry
@@ -90,12 +90,14 @@ class ElementKind:
             holding only ``keys``) and returns the element's parameters; a bad value is
             a ``ValueError`` naming the key.
         summary: one line for listings.
+        keys_doc: ``{key: meaning, unit, default, range}`` for the format page.
     """
 
     name: str
     keys: frozenset
     build: Callable[[dict, ElementContext], Any]
     summary: str = ""
+    keys_doc: dict = field(default_factory=dict)
 
     def from_table(self, table, context: ElementContext):
         """The element of the scenario table ``table``, every key checked."""

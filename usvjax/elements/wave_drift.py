@@ -181,5 +181,14 @@ WAVE_DRIFT = ElementKind(
     name="wave_drift",
     keys=frozenset({"reflection", "draft", "length", "beam", "rho"}),
     build=_build,
-    summary="mean second-order wave drift of the sea's components (Faltinsen 1990 ch. 5)",
+    summary="mean second-order wave drift of the sea's components (Faltinsen 1990 ch. 5); "
+    "needs [environment.waves]",
+    keys_doc={
+        "reflection": "reflection coefficient R, in [0, 1] (or draft)",
+        "draft": "the hull's draft T [m], in (0, 50]: R per component by Ursell's R(kT) "
+        "(or reflection)",
+        "length": "waterline length [m], in (0, 500] (the preset's)",
+        "beam": "beam [m], in (0, 100] (the preset's)",
+        "rho": "water density [kg/m^3], in (0, 2000] (1025)",
+    },
 )

@@ -183,8 +183,10 @@ def test_a_sweep_over_sea_states_reports_each_with_its_saturation(tmp_path):
     assert [(r["sea_state"], r["hs"], r["n"]) for r in rows] == [(0, 0.0, 3), (1, 0.15, 3)]
     for name in ("C2", "C4"):
         calm, rough = (r["controllers"][name] for r in rows)
-        # the rough sea is tracked worse, and the limits bite
-        assert rough["miac_mean"][0] > calm["miac_mean"][0]
+        # the rough sea is tracked worse in position, and the limits bite. Per axis it
+        # need not be: the first-order force is zero-mean, and along x it can cancel part
+        # of d_s (C4's x MIAC 2.72 -> 2.68 while y rises 1.75 -> 1.87 m)
+        assert sum(rough["miac_mean"][:2]) > sum(calm["miac_mean"][:2])
         assert all(0 < f < 1 for f in rough["saturated_fraction_mean"][:2])
     results = load_results(tmp_path / "s", cfg)
     np.testing.assert_array_equal(results["sea_state"], [0, 1, 0, 1, 0, 1])

@@ -341,6 +341,8 @@ def apply_file(config, file_fields: tuple[str, ...]):
         # a field the file leaves out is the config's (the flag's, given or default)
         where, key = _FILE_KEYS[name]
         given = where in config.file and (key is None or key in config.file[where])
+        if name == "ts" and "mode" in config.file.get("simulation", {}):
+            given = True  # a sample time belongs to its mode: the file's mode brings its ts
         value = getattr(config, name)
         if not given:
             continue

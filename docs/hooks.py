@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib
 import io
 import pkgutil
@@ -47,6 +48,7 @@ FIRST = {"simulation": "usvjax.simulation.simulate", "config": "usvjax.config.sc
          "experiments": "usvjax.experiments.reproduce"}  # fmt: skip
 
 
+@functools.cache
 def public_modules() -> dict[str, list[str]]:
     """``{wing: [module, ...]}``: every module of ``usvjax`` with an ``__all__`` (a
     package that only gathers its modules' names is left to them); the CLI, whose

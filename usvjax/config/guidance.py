@@ -33,7 +33,6 @@ from pathlib import Path
 import numpy as np
 
 from usvjax.config.schema import keys_of
-from usvjax.elements import element_tables
 from usvjax.elements.current import check_current
 from usvjax.guidance.path_following import GUIDANCE_KINDS, GuidanceSpec, follow_path, path_of
 from usvjax.validation import integer, real
@@ -56,7 +55,6 @@ def parse_guidance(data: dict, trajectory: dict, mode: str):
     env = data.get("environment", {})
     if not isinstance(env, dict):
         raise ValueError(f"[environment] must hold tables [environment.<name>], got {env!r}")
-    element_tables(env)  # refuses a table that is neither built in nor registered
     cur = _subtable(env, "current", keys_of("environment.current"))
     current = check_current(cur.get("speed", 0.0), cur.get("direction_deg", 0.0),
                             "[environment.current]") if cur else (0.0, 0.0)  # fmt: skip

@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
+from usvjax.config.schema import TABLES
 from usvjax.registry import Registry
 from usvjax.vec3 import Vec3
 
@@ -150,9 +151,9 @@ def plant_force_elements(dist) -> tuple:
     return built_in + tuple(dist.elements)
 
 
-#: The ``[environment.*]`` tables that are not registered elements (their own parsers:
-#: :mod:`usvjax.config.guidance`).
-BUILT_IN_TABLES = ("current", "waves", "wind")
+#: The ``[environment.*]`` tables that are not registered elements: those of the schema
+#: (:mod:`usvjax.config.schema`; their parsers are :mod:`usvjax.config.guidance`'s).
+BUILT_IN_TABLES = tuple(t.split(".", 1)[1] for t in TABLES if t.startswith("environment."))
 
 
 def element_tables(env: dict) -> list[str]:
@@ -164,8 +165,9 @@ def element_tables(env: dict) -> list[str]:
     """
     names = [name for name in env if name not in BUILT_IN_TABLES]
     known = sorted(BUILT_IN_TABLES) + sorted(ELEMENTS)
+    registered = {k.casefold() for k in ELEMENTS}
     for name in names:
-        if name.casefold() not in {k.casefold() for k in ELEMENTS}:
+        if name.casefold() not in registered:
             raise ValueError(f"[environment] has no table [environment.{name}]; known: "
                              f"{[f'[environment.{k}]' for k in known]}")  # fmt: skip
     return names

@@ -171,8 +171,10 @@ def _cross(y: PathState, leg, path: Path):
 def _measured(y: PathState, noise):
     """What the autopilot measures: the pose and relative velocity with each
     measurement element's noise (the velocity's earth-frame noise turned to the body)."""
-    heading = Heading.of(y.eta.psi)
     seen = (y.eta, y.V_r)
+    if not noise:
+        return seen
+    heading = Heading.of(y.eta.psi)
     for n_eta, n_eta_dot in noise:
         seen = (seen[0] + n_eta, seen[1] + heading.to_body(n_eta_dot))
     return seen

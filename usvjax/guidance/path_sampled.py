@@ -49,8 +49,10 @@ def follow_sampled(y0, plant, model, path, guidance, v_c, ds_scale, dist, noisy,
         raise ValueError(f"{n_steps} steps of dt = {dt} s are not a whole number of samples "
                          f"of ts = {mode.ts} s")  # fmt: skip
     d = mode.delay
-    meas0 = _measured(y0, tuple(el.sample(0) for el in noisy))
-    ring0 = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (d, *jnp.shape(x))), meas0)
+    ring0 = ()
+    if d:  # d slots, each the measurement at t = 0
+        meas0 = _measured(y0, tuple(el.sample(0) for el in noisy))
+        ring0 = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (d, *jnp.shape(x))), meas0)
 
     def sample(carry, k):
         y, leg, ring = carry
@@ -83,6 +85,6 @@ def follow_sampled(y0, plant, model, path, guidance, v_c, ds_scale, dist, noisy,
         leg = _next_leg(y_n, leg, path, guidance.acceptance)
         return (y_n, leg, ring), recs
 
-    carry0 = (y0, jnp.zeros((), jnp.int32), ring0 if d else ())
+    carry0 = (y0, jnp.zeros((), jnp.int32), ring0)
     _, recs = jax.lax.scan(sample, carry0, jnp.arange(n_steps // substeps))
     return jax.tree_util.tree_map(lambda r: r.reshape(-1, *r.shape[2:]), recs)

@@ -23,12 +23,15 @@ def _metrics(noise=None):
 
 
 def test_zero_noise_gives_the_numbers_without_noise():
+    # Two programs (with and without the noise element): XLA:CPU may contract their
+    # arithmetic into FMAs differently, so they agree to rounding, not bitwise.
     plain, zero = _metrics(), _metrics(sensor_noise(0.0, 0.0, seed=5))
     for a, b in zip(plain, zero, strict=True):
-        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    # the control: a noise of 1e-9 (m, m/s) already shows
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=0)
+    # the control: a noise of 1e-9 (m, m/s) already shows, far above that rounding
     tiny = _metrics(sensor_noise(1e-9, 1e-9, seed=5))
-    assert np.all(np.asarray(tiny.mean_abs_tau) != np.asarray(plain.mean_abs_tau))
+    plain_tau = np.asarray(plain.mean_abs_tau)
+    assert np.all(np.abs(np.asarray(tiny.mean_abs_tau) - plain_tau) > 1e-12 * plain_tau)
 
 
 def test_reproducible_from_the_seed_and_different_across_seeds():

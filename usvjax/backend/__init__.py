@@ -8,7 +8,9 @@ readably; how they run fast lives here and only here:
 - :mod:`usvjax.backend.fusion`: ``lax.cond`` fusion boundaries for XLA:CPU;
 - :mod:`usvjax.backend.trig`: float64 sin/cos as vectorisable polynomials;
 - :mod:`usvjax.backend.compile`: ``jit`` with the backend's compiler options;
-- :func:`loops_stages`: RK4's stages as a loop over one compiled right-hand side.
+- :func:`loops_stages`: RK4's stages as a loop over one compiled right-hand side;
+- :mod:`usvjax.backend.runtime`: the XLA:CPU option that compiles a small loop as one
+  kernel, set in ``XLA_FLAGS`` when usvjax is imported, before JAX's CPU client starts.
 
 The CPU devices apply only on XLA:CPU (:func:`devices_for`): on a GPU or TPU a rollout
 gets :data:`GENERIC`, the plain formulation (``jnp`` trig, no boundaries), and ``jit``
@@ -18,8 +20,12 @@ The structure-of-arrays :class:`~usvjax.vec3.Vec3` is the one device the equatio
 as their vector type (with frame-named accessors).
 """
 
-from usvjax.backend.compile import compiler_options, jit
-from usvjax.backend.context import (
+from usvjax.backend.runtime import configure_xla_cpu
+
+configure_xla_cpu()  # first: the CPU client reads XLA_FLAGS once, when it starts
+
+from usvjax.backend.compile import compiler_options, jit  # noqa: E402
+from usvjax.backend.context import (  # noqa: E402
     GENERIC,
     PLAIN,
     GenericContext,

@@ -89,6 +89,9 @@ def _kernels_f32(r):
     return sin_r, cos_r
 
 
+# Traced once per shape and dtype, then inlined (as jnp's own functions are): a rollout
+# calls sin_cos dozens of times per step, and each call re-traced the polynomial.
+@functools.partial(jax.jit, inline=True)
 def _sin_cos_poly(x):
     if x.dtype == jnp.float32:
         k = jnp.round(x * jnp.float32(_TWO_OVER_PI))

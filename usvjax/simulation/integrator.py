@@ -19,7 +19,7 @@ _C = (0.0, 0.5, 0.5, 1.0)
 _B6 = (1.0, 2.0, 2.0, 1.0)
 
 
-def rk4_step(f, t, y, dt, loop_stages: bool = False):
+def rk4_step(f, t, y, dt, loop_stages: bool = False, aux_shape=None):
     """One classical RK4 step of ``dy/dt = f(t, y)[0]``.
 
     ``k_i = f(t + c_i dt, y + a_i dt k_{i-1})`` with ``c = a = (0, 1/2, 1/2, 1)`` and
@@ -33,6 +33,8 @@ def rk4_step(f, t, y, dt, loop_stages: bool = False):
         loop_stages: evaluate the four stages as a ``lax.scan`` over one copy of ``f``
             instead of four inlined copies (the same arithmetic; a performance device,
             chosen by :func:`usvjax.backend.loops_stages`).
+        aux_shape: ``jax.eval_shape`` of ``f``'s aux, where the caller has it (the looped
+            stages carry the aux; without it ``f`` is traced once more for its shape).
 
     Returns:
         ``(y at t + dt, aux of f at (t, y))``.
@@ -50,8 +52,7 @@ def rk4_step(f, t, y, dt, loop_stages: bool = False):
     dtype = jnp.result_type(t, float)
     c, b6 = jnp.asarray(_C, dtype), jnp.asarray(_B6, dtype)
     c_next = jnp.asarray(_C[1:] + (0.0,), dtype)
-    _, aux_shape = jax.eval_shape(f, t, y)
-    aux0 = tree_map(lambda s: jnp.zeros(s.shape, s.dtype), aux_shape)
+    aux0 = _zeros(jax.eval_shape(f, t, y)[1] if aux_shape is None else aux_shape)
 
     def stage(carry, i):
         y_i, acc, aux = carry
@@ -65,6 +66,10 @@ def rk4_step(f, t, y, dt, loop_stages: bool = False):
     acc0 = tree_map(jnp.zeros_like, y)
     (_, acc, aux), _ = jax.lax.scan(stage, (y, acc0, aux0), jnp.arange(4))
     return tree_map(lambda y0, a: y0 + (dt / 6.0) * a, y, acc), aux
+
+
+def _zeros(shapes):
+    return jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)
 
 
 def rk4_step_with_breaks(
@@ -110,16 +115,15 @@ def rk4_step_with_breaks(
     # trip counts.
     starts = jnp.stack([t0, jnp.where(split, b_right, t + dt)])
     ends = jnp.stack([jnp.where(split, b, t + dt), t + dt])
-    _, aux0 = jax.eval_shape(f, t, y)
-    aux0 = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), aux0)
+    aux_shape = jax.eval_shape(f, t, y)[1]
 
     def part(carry, i):
         def run(carry):
             y, aux = carry
-            y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i], loop_stages)
+            y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i], loop_stages, aux_shape)
             aux = jax.tree_util.tree_map(lambda a, b: jnp.where(i == 0, b, a), aux, aux_i)
             return y_next, aux
 
         return jax.lax.cond((i == 0) | split, run, lambda carry: carry, carry), None
 
-    return jax.lax.scan(part, (y, aux0), jnp.arange(2))[0]
+    return jax.lax.scan(part, (y, _zeros(aux_shape)), jnp.arange(2))[0]

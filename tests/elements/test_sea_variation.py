@@ -119,11 +119,11 @@ def jax_take(tree, rows):
 
 
 @pytest.mark.slow  # six rollout programs: ~30 s cold
-def test_silent_sensors_change_no_bit_and_a_calm_sea_only_the_last():
-    """Noise at level 0 enters the loop as exact zeros: the same MIAC, bit for bit, as
-    no noise. H_s = 0 waves add exact zeros too, but the longer expression lets XLA
-    contract the plant's arithmetic differently (fused multiply-adds): equal to a few
-    units in the last place."""
+def test_silent_sensors_and_a_calm_sea_change_only_the_last_place():
+    """Noise at level 0 and H_s = 0 waves enter the loop as exact zeros, but each is
+    another program, whose longer expression lets XLA contract the arithmetic
+    differently (fused multiply-adds): the same MIAC to a few units in the last place,
+    while a real noise and a real sea move it by far more."""
     rollout = usvjax.make_rollout("C4", "SET1", dt=5e-3, t_final=4.0)
     gains = resolve_gains("C4", None)
 
@@ -133,9 +133,12 @@ def test_silent_sensors_change_no_bit_and_a_calm_sea_only_the_last():
                                   one.eta0, one.eta_dot0).miac)  # fmt: skip
 
     clean = miac(None)
-    np.testing.assert_array_equal(miac(SeaVariation(eta_std=0.01, noise_level=0.0)), clean)
+    silent = miac(SeaVariation(eta_std=0.01, noise_level=0.0))
+    np.testing.assert_allclose(silent, clean, rtol=1e-14, atol=0)
     np.testing.assert_allclose(miac(SeaVariation(sea_states=[(0.0, 1.0)])), clean, rtol=1e-12)
-    # and a real sea does change the numbers
+    # and a real noise and a real sea do change the numbers
+    noisy = miac(SeaVariation(eta_std=0.01, noise_level=1.0))
+    assert np.all(np.abs(noisy / clean - 1) > 1e-6)
     assert np.all(np.abs(miac(SeaVariation(sea_states=[(0.1, 1.5)])) / clean - 1) > 1e-3)
 
 

@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from usvjax.backend.runtime import SMALL_LOOP_BYTES, configure_xla_cpu, small_loop_flag
 
@@ -31,6 +32,10 @@ def test_the_users_choice_stands():
     assert not configure_xla_cpu(off := {"USVJAX_XLA_DEFAULTS": "0"}) and "XLA_FLAGS" not in off
 
 
+@pytest.mark.skipif(
+    os.environ.get("USVJAX_XLA_DEFAULTS", "").strip() == "0",
+    reason="the suite runs with the option switched off",
+)
 def test_importing_usvjax_sets_it_in_this_process():
     # the suite imported usvjax before any test ran, before JAX's client started
     assert small_loop_flag() in os.environ.get("XLA_FLAGS", "")

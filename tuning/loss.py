@@ -31,7 +31,7 @@ from usvjax import jit
 from usvjax.config.scenario import Scenario, Setting, apply_file, setting_of, tables_of
 from usvjax.experiments.variation import Samples, VariationSpec, sample
 from usvjax.simulation.batching import batch_mesh, shard_batch, shared_wave_frequencies
-from usvjax.simulation.modes import check_grid
+from usvjax.simulation.modes import Continuous, Mode, Sampled, as_mode, check_grid, mode_record
 from usvjax.simulation.rollout import Rollout, make_rollout
 from usvjax.validation import real
 from usvjax.vessels.hull import PRESETS
@@ -49,8 +49,7 @@ class TuningSetup:
     """
 
     trajectory: str = "SET1"
-    mode: str = "sampled"
-    ts: float | None = 0.01
+    mode: Mode = Sampled(0.01)
     dt: float = 2e-3
     t_final: float | None = None
     preset: str = "cybership2"
@@ -63,19 +62,22 @@ class TuningSetup:
 
     def validate(self) -> TuningSetup:
         """Check every field; return the scenario with its canonical trajectory name."""
-        self = apply_file(self, ("trajectory", "dt", "mode", "ts", "t_final", "preset"))
+        self = apply_file(self, ("trajectory", "dt", "mode", "t_final", "preset"))
         traj = self.setting().trajectory
         t_final = traj.t_final if self.t_final is None else self.t_final
-        check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+        mode = check_grid(self.dt, t_final, as_mode(self.mode),
+                          explicit_horizon=self.t_final is not None)  # fmt: skip
         if self.preset not in PRESETS:
             raise ValueError(f"unknown preset {self.preset!r}; choose one of {sorted(PRESETS)}")
         if not isinstance(self.variation, VariationSpec):
             raise ValueError(f"variation must be a VariationSpec, got {self.variation!r}")
-        return replace(self, trajectory=traj.name)
+        return replace(self, trajectory=traj.name, mode=mode)
 
     def to_dict(self) -> dict:
-        d = asdict(replace(self, file=None)) | {"file": tables_of(self.file)}
-        return {k: (v.to_dict() if hasattr(v, "to_dict") else v) for k, v in d.items()}
+        d = asdict(replace(self, file=None, mode=Continuous())) | {"file": tables_of(self.file)}
+        del d["mode"]
+        d = {k: (v.to_dict() if hasattr(v, "to_dict") else v) for k, v in d.items()}
+        return d | mode_record(self.mode)
 
 
 class LossParts(NamedTuple):
@@ -107,7 +109,6 @@ def _scenario_rollout(space: GainSpace, scenario: TuningSetup, eps, checkpoint: 
         dt=scenario.dt,
         t_final=scenario.t_final,
         mode=scenario.mode,
-        ts=scenario.ts,
         abs_smoothing=eps,
         checkpoint=checkpoint,
     )

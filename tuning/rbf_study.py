@@ -36,6 +36,7 @@ from usvjax.config.gains import resolve_gains
 from usvjax.controllers.rbf import INPUT_MAPS
 from usvjax.experiments.runfiles import check_manifest, dumps, prepare_output_folder, write_json
 from usvjax.experiments.variation import VariationSpec
+from usvjax.simulation.modes import Sampled, as_mode
 from usvjax.validation import dtype_name, integer, real
 from usvjax.validation import seed as check_seed
 
@@ -151,7 +152,7 @@ def _tuned_gains(cfg, run_dir, traj, horizon, cond, controller, input_map, tuned
     base = resolve_gains(controller, {"input_map": input_map} if controller == "C4" else None)
     if tuned is None:
         return base
-    scenario = TuningSetup(trajectory=traj, mode="sampled", ts=cfg.ts, dt=cfg.dt,
+    scenario = TuningSetup(trajectory=traj, mode=Sampled(cfg.ts), dt=cfg.dt,
                         t_final=horizon, variation=CONDITIONS[cond])  # fmt: skip
     summary = tune(
         controller, scenario=scenario, iters=cfg.iters, batch=cfg.batch, heldout=1,
@@ -222,7 +223,7 @@ def run_study(cfg: StudyConfig = StudyConfig(), out=None) -> dict:
 
 def _evaluate(cfg, traj, cond, mode, variants, gains) -> dict:
     scenario = TuningSetup(
-        trajectory=traj, mode=mode, ts=cfg.ts if mode == "sampled" else None, dt=cfg.dt,
+        trajectory=traj, mode=as_mode(mode, cfg.ts if mode == "sampled" else None), dt=cfg.dt,
         t_final=cfg.eval_t_final, variation=CONDITIONS[cond],
     ).validate()  # fmt: skip
     batch = draw_batch(scenario, cfg.seed + HELDOUT_SEED_OFFSET, cfg.heldout)

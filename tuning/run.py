@@ -125,7 +125,7 @@ def tune(
     setting = scenario.setting()
     check_step_size(
         space.controller, setting.trajectory, space.base, setting.nominal, scenario.dt,
-        scenario.mode, scenario.ts,
+        scenario.mode,
     )  # fmt: skip
     manifest = json.loads(
         dumps(

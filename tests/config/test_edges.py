@@ -153,7 +153,7 @@ def test_a_flag_the_file_leaves_out_is_the_flags(tmp_path):
     from tuning.loss import TuningSetup
 
     cfg = apply_file(TuningSetup(trajectory="SET2", file=file), ("trajectory", "dt", "mode"))
-    assert cfg.trajectory == "SET2" and cfg.dt == 0.002 and cfg.mode == "sampled"
+    assert cfg.trajectory == "SET2" and cfg.dt == 0.002 and cfg.mode == Sampled(0.01)
 
 
 @pytest.mark.parametrize(

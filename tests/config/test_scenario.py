@@ -10,6 +10,7 @@ import pytest
 
 from usvjax.cli import main
 from usvjax.config.scenario import load_scenario
+from usvjax.simulation.modes import Continuous
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = """
@@ -43,7 +44,7 @@ def _write(tmp_path, text, name="s.toml"):
 def test_shipped_scenarios_parse():
     s1 = load_scenario(ROOT / "scenarios" / "set1.toml")
     assert s1.trajectory.name == "SET1" and s1.controllers == ("C1", "C2", "C3", "C4")
-    assert s1.t_final is None and s1.dt == 1e-3 and s1.mode == "continuous"
+    assert s1.t_final is None and s1.dt == 1e-3 and s1.mode == Continuous()
     assert load_scenario(ROOT / "scenarios" / "set2.toml").trajectory.name == "SET2"
     mission = load_scenario(ROOT / "scenarios" / "waypoints.toml")
     assert mission.trajectory.name == "mission" and len(mission.trajectory.breakpoints) == 6

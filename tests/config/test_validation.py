@@ -160,3 +160,30 @@ def test_float32_miac_within_one_percent_of_float64(tmp_path, mode, capsys):
         for c, axes in f64[traj].items():
             for axis, ref in axes.items():
                 assert f32[traj][c][axis] == pytest.approx(ref, rel=1e-2), (traj, c, axis)
+
+
+def test_a_configuration_holds_the_mode_object_and_records_its_keys():
+    """SweepConfig, TuningSetup and ReproduceConfig take the mode object (no ``ts`` of
+    their own beside it), and their records keep the ``mode``/``ts`` keys that a resumed
+    run is compared on."""
+    from tuning.loss import TuningSetup
+    from usvjax.experiments.reproduce import ReproduceConfig
+    from usvjax.experiments.sweep import SweepConfig
+    from usvjax.simulation.modes import mode_record
+
+    sampled = usvjax.Sampled(0.02)
+    for cls in (SweepConfig, TuningSetup, ReproduceConfig):
+        with pytest.raises(TypeError, match="ts"):
+            cls(mode="sampled", ts=0.02)
+        with pytest.raises(ValueError, match=r"Sampled\(ts\)"):
+            cls(mode="sampled", t_final=1.0).validate()
+    tune = TuningSetup(mode=sampled, dt=2e-3, t_final=1.0).validate()
+    assert tune.mode == sampled and tune.to_dict()["mode"] == "sampled"
+    assert tune.to_dict()["ts"] == 0.02
+    sweep = SweepConfig(controllers=("C2",), n=2, mode="continuous", dt=2e-3, t_final=1.0)
+    sweep = sweep.validate()
+    assert sweep.mode == usvjax.Continuous()
+    assert {k: sweep.to_dict()[k] for k in ("mode", "ts")} == {"mode": "continuous", "ts": None}
+    repro = ReproduceConfig(mode=sampled, t_final=1.0, controllers=("C2",)).validate()
+    assert repro.to_dict()["mode"] == "sampled" and repro.to_dict()["ts"] == 0.02
+    assert mode_record(usvjax.Sampled(0.01, 3)) == {"mode": "sampled", "ts": 0.01, "delay": 3}

@@ -240,7 +240,7 @@ def test_an_environment_table_in_a_sweep_points_to_the_flags():
 def test_robust_tuning_over_sea_states_lowers_the_loss():
     sea = SeaVariation(sea_states=[(0.05, 1.2), (0.1, 1.5)], current_speed=[0.0, 0.05],
                        eta_std=0.001, noise_level=[0.0, 1.0])  # fmt: skip
-    scenario = TuningSetup(trajectory="SET1", mode="continuous", ts=None, dt=0.01, t_final=4.0,
+    scenario = TuningSetup(trajectory="SET1", mode=usvjax.Continuous(), dt=0.01, t_final=4.0,
                         variation=VariationSpec(0.1, sea=sea)).validate()  # fmt: skip
     batch = draw_batch(scenario, 0, 4)
     assert batch.dist.waves is not None and batch.dist.noise is not None

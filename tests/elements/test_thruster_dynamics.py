@@ -111,7 +111,7 @@ def test_scenario_keys(tmp_path, capsys):
 
     shipped = load_scenario(Path(__file__).resolve().parents[2] / "scenarios" / "thruster_lag.toml")
     np.testing.assert_array_equal(shipped.dist.tau_time_constant, [0.05, 0.05, 0.1])
-    assert shipped.mode == "sampled" and shipped.trajectory.name == "SET2"
+    assert shipped.mode.name == "sampled" and shipped.trajectory.name == "SET2"
     base = {"trajectory": {"kind": "SET1"}, "simulation": {"dt": 0.002, "t_final": 1.0}}
     s = parse_scenario({**base, "actuators": {"max_tau": 40.0, "time_constant": [0.1, 0.1, 0.2],
                                               "rate_limit": 200.0}})  # fmt: skip

@@ -23,6 +23,7 @@ from usvjax.cli import main
 from usvjax.config.gains import load_gain_overrides, validate_gain_overrides
 from usvjax.experiments.runfiles import atomic_write, dumps, json_safe, read_npz
 from usvjax.experiments.sweep import SweepConfig, run_sweep
+from usvjax.simulation.modes import as_mode
 
 # the programs of tests/experiments/test_sweep.py and tests/tuning/test_tuning.py (the
 # compilation cache then shares them): C2 on SET1, dt = 2e-3, 1 s, chunks of 8
@@ -376,10 +377,13 @@ def test_tune_options_checked_before_work(tmp_path, kwargs, match):
 def test_horizon_and_step_count_checked(kwargs, match):
     with pytest.raises(ValueError, match=match):
         usvjax.make_rollout("C2", "SET1", **kwargs)
+    # a configuration holds the mode object
+    grid = {k: v for k, v in kwargs.items() if k not in ("mode", "ts")}
+    grid["mode"] = as_mode(kwargs.get("mode", "continuous"), kwargs.get("ts"))
     with pytest.raises(ValueError, match=match):
-        SweepConfig(controllers=("C2",), n=1, **kwargs).validate()
+        SweepConfig(controllers=("C2",), n=1, **grid).validate()
     with pytest.raises(ValueError, match=match):
-        TuningSetup(**({"mode": "continuous", "ts": None} | kwargs)).validate()
+        TuningSetup(**grid).validate()
 
 
 def test_trajectory_horizon_is_rounded_to_the_grid_as_designed():

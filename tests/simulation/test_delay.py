@@ -98,7 +98,7 @@ def test_scenario_key():
     base = {"trajectory": {"kind": "SET1"}}
     s = parse_scenario({**base, "simulation": {"mode": "sampled", "ts": 0.01},
                         "sensors": {"delay": 0.03}})  # fmt: skip
-    assert s.delay == 3 and s.dist.noise is None
+    assert s.mode == usvjax.Sampled(0.01, 3) and s.dist.noise is None
     for sim, sensors, match in (
         ({}, {"delay": 0.02}, "needs mode = 'sampled'"),
         ({"mode": "sampled", "ts": 0.01}, {"delay": 0.015}, "whole multiple of ts"),

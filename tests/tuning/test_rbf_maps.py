@@ -108,7 +108,7 @@ def test_centres_are_tuned_as_themselves_and_width_positive():
 
 
 SMALL = TuningSetup(
-    trajectory="SET1", mode="continuous", ts=None, dt=2e-3, t_final=0.6,
+    trajectory="SET1", mode=usvjax.Continuous(), dt=2e-3, t_final=0.6,
     variation=VariationSpec(0.2),
 )  # fmt: skip
 

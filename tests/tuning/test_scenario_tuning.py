@@ -16,6 +16,7 @@ from usvjax.cli import main
 from usvjax.config.scenario import parse_scenario
 from usvjax.experiments.sweep import SweepConfig
 from usvjax.experiments.variation import VariationSpec
+from usvjax.simulation.modes import Continuous
 
 #: A short mission: two legs joined by a 1 m turn, its joints at 2.21 s and 3.78 s.
 FILE = {
@@ -53,8 +54,8 @@ list = ["C2"]
 @pytest.fixture(scope="module")
 def waypoint_loss():
     scenario = TuningSetup(file=FILE, variation=VariationSpec(0.1)).validate()
-    assert scenario.trajectory == "short" and scenario.mode == "continuous"
-    assert scenario.dt == 0.01 and scenario.ts is None
+    assert scenario.trajectory == "short" and scenario.mode == Continuous()
+    assert scenario.dt == 0.01
     joints = scenario.setting().trajectory.breakpoints
     assert any(0 < b < 5.0 and b / 0.01 % 1 > 1e-6 for b in joints)  # steps split there
     base = parse_scenario(FILE).gains["C2"]

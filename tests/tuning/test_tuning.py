@@ -10,9 +10,10 @@ from tuning.loss import TuningSetup, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, adam_tune
 from tuning.space import GainSpace
 from usvjax.experiments.variation import VariationSpec
+from usvjax.simulation.modes import Sampled
 
 SMALL = TuningSetup(
-    trajectory="SET1", mode="sampled", ts=0.01, dt=2e-3, t_final=1.5, variation=VariationSpec(0.2)
+    trajectory="SET1", mode=Sampled(0.01), dt=2e-3, t_final=1.5, variation=VariationSpec(0.2)
 )
 
 
@@ -203,7 +204,8 @@ jax.config.update("jax_enable_x64", True)
 from tuning.loss import TuningSetup, draw_batch, make_loss
 from tuning.space import GainSpace
 from usvjax.experiments.variation import VariationSpec
-scenario = TuningSetup(trajectory="SET1", mode="sampled", ts=0.01, dt=2e-3, t_final=0.2,
+from usvjax.simulation.modes import Sampled
+scenario = TuningSetup(trajectory="SET1", mode=Sampled(0.01), dt=2e-3, t_final=0.2,
                     variation=VariationSpec(0.2))
 space = GainSpace.create("C2")
 loss_fn, _ = make_loss(space, scenario, draw_batch(scenario, 0, 4))

@@ -140,8 +140,9 @@ def grad_cost(batch: int = 64, repeats: int = 3):
     from tuning.loss import TuningSetup, draw_batch, make_loss
     from tuning.space import GainSpace
     from usvjax.backend import jit
+    from usvjax.simulation.modes import Continuous
 
-    sc = TuningSetup(trajectory="SET1", mode="continuous", ts=None, dt=2e-3)
+    sc = TuningSetup(trajectory="SET1", mode=Continuous(), dt=2e-3)
     space = GainSpace.create("C4")
     samples = draw_batch(sc, 0, batch)
     rows = []

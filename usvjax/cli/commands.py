@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 
 from usvjax.cli.cache import cache_command
-from usvjax.cli.flags import labels, refuse_file_conflicts, sample_time, scenario_file
+from usvjax.cli.flags import labels, mode_of, refuse_file_conflicts, scenario_file
 
 __all__ = ["COMMANDS"]
 
@@ -39,8 +39,7 @@ def reproduce_command(args, parser) -> int:
         out=str(args.out),
         dt=args.dt,
         preset=args.preset,
-        mode=args.mode,
-        ts=sample_time(args, parser),
+        mode=mode_of(args, parser),
         t_final=args.t_final,
         figures=not args.no_figures,
         gains=load_gain_overrides(args.gains),
@@ -61,7 +60,7 @@ def sweep_command(args, parser) -> int:
     from usvjax.experiments.sweep import SweepConfig, run_sweep
     from usvjax.experiments.variation import VariationSpec
 
-    ts = sample_time(args, parser)
+    mode = mode_of(args, parser)
     if args.coordinator:
         check_processes(args)
         # before anything touches JAX: the config's checks start its backend
@@ -89,8 +88,7 @@ def sweep_command(args, parser) -> int:
         seed=args.seed,
         chunk=args.chunk,
         dt=args.dt,
-        mode=args.mode,
-        ts=ts,
+        mode=mode,
         t_final=args.t_final,
         gains=load_gain_overrides(args.gains),
         file=file,
@@ -145,8 +143,7 @@ def tune_command(args, parser) -> int:
         refuse_file_conflicts(args, file)
     scenario = TuningSetup(
         trajectory=args.trajectory.upper(),
-        mode=args.mode,
-        ts=sample_time(args, parser),
+        mode=mode_of(args, parser),
         dt=args.dt,
         t_final=args.t_final,
         variation=VariationSpec(args.variation, sea=sea_of(args)),

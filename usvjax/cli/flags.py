@@ -7,16 +7,19 @@ import argparse
 
 from usvjax.cli.parser import build_parser
 
-__all__ = ["sample_time", "scenario_file", "labels", "explicit_flags", "refuse_file_conflicts"]
+__all__ = ["mode_of", "scenario_file", "labels", "explicit_flags", "refuse_file_conflicts"]
 
 
-def sample_time(args, parser) -> float | None:
-    """--ts, defaulting to the paper's 0.01 s in sampled mode; refused in continuous mode."""
+def mode_of(args, parser):
+    """The mode object of --mode and --ts (the paper's Ts = 0.01 s when sampled without
+    --ts); --ts is refused in continuous mode."""
+    from usvjax.simulation.modes import as_mode
+
     if args.mode == "continuous" and args.ts is not None:
         parser.error("--ts needs --mode sampled")
     if args.mode == "sampled" and args.ts is None:
-        return 0.01
-    return args.ts
+        return as_mode("sampled", 0.01)
+    return as_mode(args.mode, args.ts)
 
 
 def scenario_file(args):
@@ -58,7 +61,8 @@ def refuse_file_conflicts(args, sc) -> None:
     :class:`~usvjax.config.scenario.Scenario`) that sets the same thing otherwise is
     refused, naming both values (the file's value would win silently)."""
     file = sc.source  # which tables and keys the file gives
-    ours = {"trajectory": sc.trajectory.name, "dt": sc.dt, "mode": sc.mode, "ts": sc.ts,
+    ours = {"trajectory": sc.trajectory.name, "dt": sc.dt, "mode": sc.mode.name,
+            "ts": getattr(sc.mode, "ts", None),
             "t_final": sc.t_final, "controllers": ",".join(sc.controllers)}  # fmt: skip
     for name, (table, key) in _FILE_FLAGS.items():
         if name not in args.explicit or name == "controller":

@@ -225,11 +225,12 @@ def path_grid(scenario, path) -> tuple[int, object]:
 
     t_final = scenario.t_final or float(np.sum(np.asarray(path.length))) / scenario.guidance[
         0].speed  # fmt: skip
-    if scenario.mode != "sampled":
+    mode = scenario.mode
+    if not isinstance(mode, Sampled):
         return math.ceil(t_final / scenario.dt - 1e-9), None
-    substeps = int(round(scenario.ts / scenario.dt))
-    samples = math.ceil(t_final / scenario.ts - 1e-9)
-    return samples * substeps, Sampled(scenario.ts, scenario.delay)
+    substeps = int(round(mode.ts / scenario.dt))
+    samples = math.ceil(t_final / mode.ts - 1e-9)
+    return samples * substeps, mode
 
 
 def run_path_following(scenario, quiet: bool = False):

@@ -50,7 +50,7 @@ from usvjax.elements.base import section_kinds
 from usvjax.elements.disturbances import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.elements.waves import wave_components
 from usvjax.guidance.trajectories import Trajectory, get_trajectory
-from usvjax.simulation.modes import MODES, Sampled, check_grid
+from usvjax.simulation.modes import MODES, Continuous, Mode, Sampled, as_mode, check_grid
 from usvjax.vessels.hull import VesselParams, make_vessel
 
 __all__ = [
@@ -75,8 +75,9 @@ class Scenario:
         gains: ``{controller: {gain: value}}`` overrides.
         plant, model: the true vessel and the controller's nominal one.
         dist: the disturbances.
-        dt, t_final, mode, ts: the grid (``t_final`` None: the trajectory's); delay:
-            the measurement delay in samples (sampled mode).
+        dt, t_final, mode: the grid (``t_final`` None: the trajectory's); ``mode`` a mode
+            object, :class:`~usvjax.simulation.modes.Continuous` or ``Sampled(ts, delay)``
+            (``delay``: the measurement delay in samples).
         dtype: "float64" or "float32".
         eta0, eta_dot0: the initial state, or None for the trajectory's.
         guidance: path following's :class:`~usvjax.guidance.path_following.GuidanceSpec` per
@@ -95,9 +96,7 @@ class Scenario:
     dist: DisturbanceParams
     dt: float = 1e-3
     t_final: float | None = None
-    mode: str = "continuous"
-    ts: float | None = None
-    delay: int = 0
+    mode: Mode = Continuous()
     dtype: str = "float64"
     eta0: tuple | None = None
     eta_dot0: tuple | None = None
@@ -217,9 +216,9 @@ def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = Fal
     trajectory = trajectory_of(_table(data, "trajectory"), allow_import)
     sensors = _table(data, "sensors")
     delay = delay_of(sensors, mode, ts)
-    check_grid(dt, trajectory.t_final if t_final is None else t_final,
-               Sampled(ts, delay) if mode == "sampled" else mode,
-               explicit_horizon=t_final is not None)  # fmt: skip
+    grid = check_grid(dt, trajectory.t_final if t_final is None else t_final,
+                      Sampled(ts, delay) if mode == "sampled" else as_mode(mode),
+                      explicit_horizon=t_final is not None)  # fmt: skip
     dist_table = _table(data, "disturbance")
     act = _table(data, "actuators")
     guidance, current, sea = parse_guidance(data, data.get("trajectory", {}), mode)
@@ -270,8 +269,7 @@ def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = Fal
     eta_dot0 = _triple(init["eta_dot"], "[initial] eta_dot") if "eta_dot" in init else None
     return Scenario(
         trajectory=trajectory, controllers=controllers, gains=gains, plant=plant, model=model,
-        dist=dist, dt=dt, t_final=t_final, mode=mode, ts=ts,
-        delay=delay, dtype=dtype, eta0=eta0,
+        dist=dist, dt=dt, t_final=t_final, mode=grid, dtype=dtype, eta0=eta0,
         eta_dot0=eta_dot0, guidance=guidance, current=current, source=data,
     )  # fmt: skip
 
@@ -341,7 +339,7 @@ def setting_of(trajectory: str, preset: str, file: Scenario | dict | None) -> Se
 
 #: Where a scenario file sets each field of a sweep or tuning config.
 _FILE_KEYS = {"trajectory": ("trajectory", "kind"), "dt": ("simulation", "dt"),
-              "mode": ("simulation", "mode"), "ts": ("simulation", "ts"),
+              "mode": ("simulation", "mode"),
               "t_final": ("simulation", "t_final"), "gains": ("gains", None),
               "controllers": ("controllers", "list"), "preset": ("vessel", "preset")}  # fmt: skip
 
@@ -356,15 +354,15 @@ def apply_file(config, file_fields: tuple[str, ...]):
 
     Args:
         config: a :class:`~usvjax.experiments.sweep.SweepConfig` or a ``tuning.loss.TuningSetup``.
-        file_fields: the fields the file sets (of ``trajectory``, ``dt``, ``mode``,
-            ``ts``, ``t_final``, ``gains``, ``controllers``, ``preset``).
+        file_fields: the fields the file sets (of ``trajectory``, ``dt``, ``mode`` (its
+            sample time with it), ``t_final``, ``gains``, ``controllers``, ``preset``).
     """
     if config.file is None:
         return config
     sc = as_scenario(config.file)
     tables = sc.source
     from_file = {
-        "trajectory": sc.trajectory.name, "dt": sc.dt, "mode": sc.mode, "ts": sc.ts,
+        "trajectory": sc.trajectory.name, "dt": sc.dt, "mode": sc.mode,
         "t_final": sc.t_final, "gains": sc.gains or None, "controllers": sc.controllers,
         "preset": tables.get("vessel", {}).get("preset", "cybership2"),
     }  # fmt: skip
@@ -374,8 +372,8 @@ def apply_file(config, file_fields: tuple[str, ...]):
         # a field the file leaves out is the config's (the flag's, given or default)
         where, key = _FILE_KEYS[name]
         given = where in tables and (key is None or key in tables[where])
-        if name == "ts" and "mode" in tables.get("simulation", {}):
-            given = True  # a sample time belongs to its mode: the file's mode brings its ts
+        if name == "mode" and "ts" in tables.get("simulation", {}):
+            given = True  # a sample time belongs to its mode
         value = getattr(config, name)
         if not given:
             continue

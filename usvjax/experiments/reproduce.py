@@ -24,7 +24,7 @@ from usvjax.experiments.concurrent import run_concurrently
 from usvjax.experiments.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.guidance.trajectories import get_trajectory
 from usvjax.simulation.metrics import AXES, format_value, status_line
-from usvjax.simulation.modes import check_grid
+from usvjax.simulation.modes import Continuous, Mode, Sampled, as_mode, check_grid, mode_record
 from usvjax.simulation.simulate import simulate
 from usvjax.simulation.stability import check_step_size
 from usvjax.validation import dtype_name, float32_allowed
@@ -55,8 +55,7 @@ class ReproduceConfig:
     out: str = "results"
     dt: float = 1e-3
     preset: str = "cybership2"
-    mode: str = "continuous"
-    ts: float | None = None
+    mode: Mode = Continuous()  # or Sampled(ts)
     t_final: float | None = None  # truncate every trajectory (smoke tests)
     figures: bool = True
     #: default: the registered controllers with a row in the paper's tables
@@ -75,17 +74,23 @@ class ReproduceConfig:
         gains = validate_gain_overrides(self.gains or {})
         check_gains_run(gains, controllers, "gains")
         model = make_vessel(self.preset)
+        mode = as_mode(self.mode)
         for tr in map(get_trajectory, PAPER_TRAJECTORIES):
             t_final = tr.t_final if self.t_final is None else self.t_final
-            check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+            check_grid(self.dt, t_final, mode, explicit_horizon=self.t_final is not None)
             for c in controllers:
                 float32_allowed(get_controller(c))
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # run_all reports the chatter warnings
-                    check_step_size(
-                        c, tr, resolve_gains(c, gains.get(c)), model, self.dt, self.mode, self.ts
-                    )
-        return replace(self, controllers=controllers, gains=gains or None)
+                    check_step_size(c, tr, resolve_gains(c, gains.get(c)), model, self.dt, mode)
+        return replace(self, mode=mode, controllers=controllers, gains=gains or None)
+
+    def to_dict(self) -> dict:
+        """The fields as a run's record (``config.json``) gives them, the mode as
+        :func:`~usvjax.simulation.modes.mode_record`'s keys."""
+        d = asdict(replace(self, mode=Continuous()))
+        del d["mode"]
+        return d | mode_record(self.mode)
 
 
 def _progress(msg: str, quiet: bool = False) -> None:
@@ -108,14 +113,14 @@ def run_all(cfg: ReproduceConfig, quiet: bool = False):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             check_step_size(c_name, get_trajectory(tr_name), gains[c_name], plant, cfg.dt,
-                            cfg.mode, cfg.ts)  # fmt: skip
+                            cfg.mode)  # fmt: skip
         for w in caught:
             _progress(f"      warning ({tr_name} {c_name}): {w.message}", quiet)
 
     def call(tr_name, c_name):
         return lambda: simulate(
             c_name, tr_name, gains=gains[c_name], plant=plant, model=plant, dt=cfg.dt,
-            t_final=cfg.t_final, mode=cfg.mode, ts=cfg.ts, history=True,
+            t_final=cfg.t_final, mode=cfg.mode, history=True,
             check_dt=False,  # checked above
         )  # fmt: skip
 
@@ -221,8 +226,8 @@ def _write_table(path_stem: Path, header, rows, title: str, notes: list[str]) ->
 
 def write_tables(miac: dict, out: Path, cfg: ReproduceConfig) -> str:
     setup = (
-        f"Setup: preset `{cfg.preset}`, dt = {cfg.dt:g} s, mode `{cfg.mode}`"
-        + (f", Ts = {cfg.ts:g} s" if cfg.ts else "")
+        f"Setup: preset `{cfg.preset}`, dt = {cfg.dt:g} s, mode `{cfg.mode.name}`"
+        + (f", Ts = {cfg.mode.ts:g} s" if isinstance(cfg.mode, Sampled) else "")
         + (f", horizon truncated to {cfg.t_final:g} s" if cfg.t_final else "")
         + ("" if dtype_name() == "float64" else f", {dtype_name()}")
         + "; RBFNN n = 5, c_j = (-1 + 0.5 (j-1)) * ones(12), b = 10, W_hat(0) = 0; "
@@ -269,7 +274,7 @@ def reproduce(cfg: ReproduceConfig, quiet: bool = False, print_tables: bool = Tr
         paths = plots.paper_figures(results, out)
         _progress(f"wrote {len(paths)} figures to {out}", quiet)
     wall = time.perf_counter() - t0
-    meta = asdict(cfg) | {"dtype": dtype_name(), "wall_time_s": wall}
+    meta = cfg.to_dict() | {"dtype": dtype_name(), "wall_time_s": wall}
     write_json(out / "config.json", meta)
     if print_tables:
         print(tables)

@@ -22,7 +22,6 @@ from usvjax.config.scenario import Scenario
 from usvjax.experiments.concurrent import run_concurrently
 from usvjax.experiments.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.simulation.metrics import AXES, status_line
-from usvjax.simulation.modes import Sampled
 from usvjax.simulation.simulate import simulate
 from usvjax.simulation.stability import check_step_size
 from usvjax.validation import dtype_name
@@ -93,7 +92,7 @@ def run_scenario(
         with warnings.catch_warnings(record=True) as caught[name]:
             warnings.simplefilter("always")  # reported with the runs' lines below
             check_step_size(name, scenario.trajectory, gains[name], scenario.model, scenario.dt,
-                            scenario.mode, scenario.ts)  # fmt: skip
+                            scenario.mode)  # fmt: skip
     folder = None if out is None else prepare_output_folder(out)
     names = scenario.controllers
 
@@ -102,8 +101,7 @@ def run_scenario(
             name, scenario.trajectory, gains=gains[name], plant=scenario.plant,
             model=scenario.model, dist=scenario.dist, eta0=scenario.eta0,
             eta_dot0=scenario.eta_dot0, dt=scenario.dt, t_final=scenario.t_final,
-            mode=Sampled(scenario.ts, scenario.delay) if scenario.delay else scenario.mode,
-            ts=None if scenario.delay else scenario.ts,
+            mode=scenario.mode,
             history=True,  # the same program as `usvjax reproduce`: equal numbers
             check_dt=False,  # checked above
         )  # fmt: skip

@@ -65,7 +65,7 @@ from usvjax.simulation.batching import (
     shard_batch,
     shared_wave_frequencies,
 )
-from usvjax.simulation.modes import check_grid
+from usvjax.simulation.modes import Continuous, Mode, as_mode, check_grid, mode_record
 from usvjax.simulation.rollout import make_rollout
 from usvjax.simulation.stability import check_step_size
 from usvjax.validation import dtype_name, float32_allowed, integer
@@ -82,7 +82,7 @@ CONFIG_FILE = "sweep.json"
 #: Largest sweep and chunk accepted (a chunk's rollouts share one device's memory).
 MAX_SAMPLES = 10**9
 MAX_CHUNK = 2**16
-_FILE_FIELDS = ("trajectory", "dt", "mode", "ts", "t_final", "gains", "controllers", "preset")
+_FILE_FIELDS = ("trajectory", "dt", "mode", "t_final", "gains", "controllers", "preset")
 
 
 @dataclass(frozen=True)
@@ -97,7 +97,8 @@ class SweepConfig:
         seed: sample ``i`` is drawn from ``fold_in(PRNGKey(seed), i)``.
         chunk: rollouts per chunk file (at most ``n``: a larger value is cut to ``n``);
             None (default) fits the work: :func:`default_chunk` of ``n`` and the devices.
-        dt, mode, ts, t_final: the grid (:func:`usvjax.make_rollout`).
+        dt, mode, t_final: the grid (:func:`usvjax.make_rollout`); ``mode`` a mode object,
+            :class:`~usvjax.simulation.modes.Continuous` or ``Sampled(ts)``.
         preset: the nominal vessel, the controllers' model and the plants' centre.
         gains: per-controller overrides, ``{"C4": {"Kv": 50.0}}`` (:mod:`usvjax.config.gains`).
         file: a scenario (``usvjax sweep --scenario``; a file's tables are parsed once,
@@ -113,8 +114,7 @@ class SweepConfig:
     seed: int = 0
     chunk: int | None = None
     dt: float = 1e-3
-    mode: str = "continuous"
-    ts: float | None = None
+    mode: Mode = Continuous()
     preset: str = "cybership2"
     t_final: float | None = None
     gains: dict | None = None
@@ -152,23 +152,25 @@ class SweepConfig:
         gains = validate_gain_overrides(self.gains or {})
         check_gains_run(gains, controllers, "gains")
         t_final = traj.t_final if self.t_final is None else self.t_final
-        check_grid(self.dt, t_final, self.mode, self.ts, self.t_final is not None)
+        mode = check_grid(self.dt, t_final, as_mode(self.mode),
+                          explicit_horizon=self.t_final is not None)  # fmt: skip
         for name in controllers:
             controller = get_controller(name)
             float32_allowed(controller)
             check_step_size(
                 controller, traj, resolve_gains(controller, gains.get(name)), nominal,
-                self.dt, self.mode, self.ts,
+                self.dt, mode,
             )  # fmt: skip
         return replace(
-            self, trajectory=traj.name, controllers=controllers, n=n, chunk=chunk,
+            self, trajectory=traj.name, mode=mode, controllers=controllers, n=n, chunk=chunk,
             gains=gains or None,
         )  # fmt: skip
 
     def to_dict(self) -> dict:
-        d = asdict(replace(self, file=None)) | {"file": tables_of(self.file)}
+        d = asdict(replace(self, file=None, mode=Continuous())) | {"file": tables_of(self.file)}
         d["controllers"] = list(self.controllers)
-        return d
+        del d["mode"]
+        return d | mode_record(self.mode)
 
     def rollout_of(self, name: str):
         """(gains, metrics-only rollout, trajectory values) of controller ``name`` on this
@@ -182,7 +184,6 @@ class SweepConfig:
             structure = structure.with_horizon(self.t_final)
         rollout = make_rollout(
             controller, structure, dt=self.dt, t_final=self.t_final, mode=self.mode,
-            ts=self.ts,
         )  # fmt: skip
         gains = resolve_gains(controller, (self.gains or {}).get(name))
         return gains, rollout, trajectory.values()

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import jax
 import jax.flatten_util
@@ -33,7 +33,8 @@ from usvjax.simulation.integrator import rk4_step_with_breaks
 from usvjax.simulation.metrics import init_accumulator, update_accumulator
 from usvjax.validation import real
 
-__all__ = ["Continuous", "Sampled", "MODES", "MAX_STEPS", "as_mode", "check_grid"]
+__all__ = ["Continuous", "Sampled", "Mode", "MODES", "MAX_STEPS", "as_mode", "mode_record",
+           "check_grid"]  # fmt: skip
 
 MODES = ("continuous", "sampled")
 
@@ -55,6 +56,8 @@ class Options(NamedTuple):
 @dataclass(frozen=True)
 class Continuous:
     """The controller inside the right-hand side; one RK4 step of ``dt`` per period."""
+
+    name: ClassVar[str] = "continuous"
 
     def periods(self, t_final: float, dt: float) -> tuple[int, int]:
         """(number of periods, fine steps per period)."""
@@ -102,6 +105,7 @@ class Sampled:
 
     ts: float
     delay: int = 0
+    name: ClassVar[str] = "sampled"
 
     def __post_init__(self):
         if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
@@ -184,8 +188,16 @@ class Sampled:
         return loop.sample_record(t_n, y_n, out, ref, eta_dot)
 
 
-def as_mode(mode: str | Continuous | Sampled, ts: float | None = None) -> Continuous | Sampled:
-    """A mode object from ``"continuous"``, ``"sampled"`` (with ``ts``) or a mode object."""
+#: What a configuration's ``mode`` holds.
+Mode = Continuous | Sampled
+
+
+def as_mode(mode: str | Mode, ts: float | None = None) -> Mode:
+    """A mode object from ``"continuous"``, ``"sampled"`` (with ``ts``) or a mode object.
+
+    The strings are the Python API's shorthand (``simulate(..., mode="sampled", ts=0.01)``);
+    a configuration holds the object.
+    """
     if isinstance(mode, (Continuous, Sampled)):
         if ts is not None:
             raise ValueError("give the sample time in the mode object, Sampled(ts), not as ts")
@@ -197,8 +209,19 @@ def as_mode(mode: str | Continuous | Sampled, ts: float | None = None) -> Contin
             raise ValueError("ts is only meaningful with mode='sampled'")
         return Continuous()
     if ts is None:
-        raise ValueError("sampled mode needs a positive sample time ts, got None")
+        raise ValueError("sampled mode needs a positive sample time ts (Sampled(ts)), got None")
     return Sampled(real(ts, "ts (sample time)", positive=True))
+
+
+def mode_record(mode: Mode) -> dict:
+    """The keys a run's record gives a mode: ``{"mode": name, "ts": Ts or None}``, and
+    ``"delay"`` when there is one (what a resumed run's record is compared on).
+
+    Args:
+        mode: a mode object.
+    """
+    record = {"mode": mode.name, "ts": getattr(mode, "ts", None)}
+    return record | ({"delay": mode.delay} if getattr(mode, "delay", 0) else {})
 
 
 def check_grid(

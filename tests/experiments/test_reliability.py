@@ -296,16 +296,15 @@ def test_bench_json_prints_json_only(monkeypatch, capsys):
     monkeypatch.setattr(
         bench, "throughput", lambda *a, **k: [dict(row), dict(row, controller="C4")]
     )
-    monkeypatch.setattr(
-        bench, "numpy_baseline", lambda c, *a: {"controller": c, "rollout_steps_per_s": 1e3}
-    )
     cost = {"flops_per_step": 1.0, "transcendentals_per_step": 0.0}
     cost |= {"batched_flops_per_step": 1.0, "batched_transcendentals_per_step": 0.0}
     monkeypatch.setattr(bench, "cost_per_step", lambda c, dt: dict(cost, controller=c))
     monkeypatch.setattr(bench, "nominal_peak_flops", lambda: {"peak_flops": 1e9})
     bench.main(["--json", "--quick"])
     captured = capsys.readouterr()
-    assert _strict_loads(captured.out)["numpy"][0]["ratio"] == pytest.approx(1000.0)
+    report = _strict_loads(captured.out)
+    assert report["throughput"][0]["rollout_steps_per_s"] == 1e6
+    assert report["cost"][0]["fraction_of_peak"] == pytest.approx(1e-3)
     assert "| controller |" in captured.err
 
 

@@ -1,16 +1,16 @@
-"""The JAX rollouts against the independent NumPy loop in usvjax/numpy_loop.py.
+"""The JAX rollouts against the independent NumPy loop in benchmarks/numpy_loop.py.
 
 Tolerance: 1e-8 relative on MIAC per axis, at the same dt, against the NumPy loop in the
 same (error) coordinates (observed: ~1e-13). Against the pose-coordinates loop, a
 different RK4 discretisation of the same ODE, where the right-hand side is smooth:
-1e-10 (observed <= 3e-11); see usvjax/numpy_loop.py for where it is not.
+1e-10 (observed <= 3e-11); see benchmarks/numpy_loop.py for where it is not.
 """
 
 import numpy as np
 import pytest
 
 import usvjax
-from usvjax.numpy_loop import Sim
+from benchmarks.numpy_loop import Sim
 
 CASES = [(c, tr) for c in ("C2", "C3", "C4") for tr in ("SET1", "SET2")]
 

@@ -1,6 +1,6 @@
 """The rollouts against ``scipy.integrate.solve_ivp`` at rtol 1e-10 (slow set).
 
-The right-hand side is the independent NumPy loop's (``usvjax/numpy_loop.py``, no
+The right-hand side is the independent NumPy loop's (``benchmarks/numpy_loop.py``, no
 shared code), integrated by DOP853 piece by piece between SET2's joints, so neither the
 equations nor the integrator are usvjax's. MIAC (48) is then the trapezoid mean of |e|
 on the same grid t_k = k dt, from the dense output.
@@ -16,7 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import usvjax
-from usvjax.numpy_loop import Sim, T, trapezoid_miac
+from benchmarks.numpy_loop import Sim, T, trapezoid_miac
 
 DT = 1e-3
 

@@ -1,4 +1,4 @@
-"""usvjax benchmark: throughput, the NumPy baseline, XLA cost analysis, gradients, reproduce.
+"""usvjax benchmark: throughput, XLA cost analysis, gradients, reproduce.
 
     usvjax bench [--json] [--quick] [--devices N]     (or: python -m usvjax.cli.bench)
 
@@ -8,8 +8,6 @@ Reports, on the current machine, in one run:
   C4 in the same run), float64 and float32, on 1 forced host CPU device and on one per
   core (one child process per precision and device count, since both are fixed at JAX
   start-up), compile separately;
-- the same closed loop as a plain NumPy float64 loop (usvjax/numpy_loop.py, one
-  rollout) and the ratio, measured in the same run;
 - FLOPs and transcendentals per rollout-step from XLA's cost analysis of one compiled
   RK4 step of the closed loop, at batch 1 and 2: the difference is the work each extra
   rollout adds (the rest, the reference and time-only disturbance terms, is shared by
@@ -18,6 +16,9 @@ Reports, on the current machine, in one run:
 - value-and-grad time and temp memory of the tuning loss on 64 SET1 rollouts, with and
   without jax.checkpoint (best of 3, alternating with the forward pass);
 - the wall time of ``usvjax reproduce``.
+
+The hand-written NumPy loop it is compared with lives with the tests and the benchmarks,
+not in the package: ``python benchmarks/numpy_baseline.py`` (from a clone) times both.
 """
 
 from __future__ import annotations
@@ -54,24 +55,6 @@ def throughput(x64: bool, devices: int, controllers, batches, dt, t_final, repea
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr[-2000:])
     return json.loads(proc.stdout.strip().splitlines()[-1])
-
-
-def numpy_baseline(controller: str, dt: float, t_final: float, repeats: int = 3):
-    """The NumPy loop's rollout-steps/s, best of ``repeats`` (as the JAX figures are)."""
-    from usvjax.numpy_loop import Sim
-
-    walls = []
-    for _ in range(repeats):
-        sim = Sim(controller, "SET1")
-        t = time.perf_counter()
-        sim.run_continuous(dt, t_final)
-        walls.append(time.perf_counter() - t)
-    steps = round(t_final / dt)
-    return {
-        "controller": controller,
-        "rollout_steps_per_s": steps / min(walls),
-        "rollout_steps_per_s_all": [steps / w for w in walls],
-    }
 
 
 def _one_step_program(controller: str, dt: float, batch: int):
@@ -219,15 +202,6 @@ def main(argv=None):
             )  # fmt: skip
     report["throughput"] = thr
     report["sea_over_clean"] = _sea_ratios(thr)
-    report["numpy"] = [numpy_baseline(c, dt, 2.0) for c in ("C2", "C4")]
-    for c in report["numpy"]:
-        best = max(
-            r["rollout_steps_per_s"]
-            for r in thr
-            if r["controller"] == c["controller"] and r["dtype"] == "float64"
-        )
-        c["best_jax_float64_steps_per_s"] = best
-        c["ratio"] = best / c["rollout_steps_per_s"]
     report["cost"] = [cost_per_step(c, dt) for c in ("C2", "C4")]
     for c in report["cost"]:
         best = max(
@@ -254,11 +228,6 @@ def main(argv=None):
             print(
                 f"C4 at sea / clean C4, {r['dtype']}, {r['devices']} device(s), batch "
                 f"{r['batch']}: {r['ratio']:.2f} of the clean throughput"
-            )
-        for c in report["numpy"]:
-            print(
-                f"NumPy loop {c['controller']}: {c['rollout_steps_per_s']:.3g} steps/s; best JAX "
-                f"float64 {c['best_jax_float64_steps_per_s']:.3g} -> {c['ratio']:.0f}x"
             )
         for c in report["cost"]:
             print(

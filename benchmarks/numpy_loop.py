@@ -2,9 +2,10 @@
 
 Written from docs/design.md sections 2-7 without importing anything else of usvjax, with
 Python loops and explicit matrices, so that a shared mistake is unlikely. Used by
-``tests/simulation/test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative, and by
-:mod:`usvjax.cli.bench` as the hand-written-loop baseline (it ships in the package so
-that ``usvjax bench`` runs from an installed copy).
+``tests/simulation/test_numpy_reference.py`` to check the JAX rollouts to 1e-8 relative
+(and by ``tests/simulation/test_scipy_reference.py`` as solve_ivp's right-hand side), and
+by ``benchmarks/numpy_baseline.py`` as the hand-written-loop baseline. It is not part of
+the package: a reference written apart from the library stays apart from it.
 
 ``Sim(..., coordinates="error")`` integrates the same equations with the pose replaced by
 the tracking error e = eta - eta_d, as usvjax's loop does (usvjax/simulation/closed_loop.py): the

@@ -129,3 +129,59 @@ def test_an_element_plays_exactly_one_role():
         with pytest.raises(ValueError, match="one of earth_force"):
             check_elements((bad,))
     assert check_elements((HeadingBias(0.1), Deadband((1.0, 1.0, 1.0))))
+
+
+class MotorLag(NamedTuple):
+    """A state element written outside the package: first-order actuators, the state
+    the force they deliver (the built-in ThrusterLag without its rate limit)."""
+
+    time_constant: jnp.ndarray
+
+    def start(self, command):
+        return as_vec3(command)
+
+    def rate(self, command, state):
+        return (as_vec3(command) - state).map(lambda d, T: d / T, tuple(self.time_constant))
+
+    def output(self, state):
+        return state
+
+
+def _motor_lag(table, context):
+    return MotorLag(jnp.asarray([float(t) for t in table["time_constant"]]))
+
+
+@pytest.fixture
+def motor_lag():
+    kind = ElementKind("motor_lag", frozenset({"time_constant"}), _motor_lag, section="actuators")
+    register_element(kind)
+    yield
+    element_base.ELEMENTS.unregister(kind.name)
+
+
+@pytest.mark.parametrize("mode", [{}, {"mode": "sampled", "ts": 0.02}])
+def test_a_registered_state_element_is_carried_and_integrated_as_the_built_in_lag(motor_lag, mode):
+    """``[actuators.motor_lag]`` (registered here) against the built-in
+    ``[actuators] time_constant``: the same equations in the loop's state give the same
+    rollout to rounding; chained after the built-in lag, the hull gets the command later
+    still (a second-order response)."""
+    T = [0.3, 0.3, 0.5]
+    base = SCENARIO | {"simulation": SCENARIO["simulation"] | mode}
+    runs = {}
+    registered = {"motor_lag": {"time_constant": T}}
+    for name, act in (("built_in", {"time_constant": T}), ("registered", registered),
+                      ("chained", {"time_constant": T} | registered)):  # fmt: skip
+        sc = parse_scenario(base | {"actuators": act})
+        runs[name] = usvjax.simulate("C2", sc.trajectory, dist=sc.dist, dt=sc.dt,
+                                     t_final=sc.t_final, mode=sc.mode, history=True)  # fmt: skip
+    built_in, registered = runs["built_in"].history, runs["registered"].history
+    for field in ("e", "tau", "tau_delivered"):
+        np.testing.assert_allclose(np.asarray(getattr(registered, field)),
+                                   np.asarray(getattr(built_in, field)),
+                                   rtol=1e-13, atol=1e-15)  # fmt: skip
+    # how far the delivered force trails each run's own command
+    lag_of = {k: np.abs(np.asarray(r.history.tau_delivered) - np.asarray(r.history.tau)).sum()
+              for k, r in runs.items()}  # fmt: skip
+    assert lag_of["built_in"] > 0 and lag_of["chained"] > 2 * lag_of["built_in"]
+    chained = runs["chained"].history
+    np.testing.assert_array_equal(np.asarray(chained.tau_delivered)[0], np.asarray(chained.tau)[0])

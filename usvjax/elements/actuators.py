@@ -65,7 +65,8 @@ class ForceLimit(NamedTuple):
 
 
 class ThrusterLag(NamedTuple):
-    """A state element: first-order thrusters (module docstring); its state is tau_a.
+    """A state element (:class:`~usvjax.elements.StateElement`): first-order thrusters
+    (module docstring); its state is tau_a, started at the command.
 
     Attributes:
         time_constant: (3,) T [s].
@@ -75,9 +76,17 @@ class ThrusterLag(NamedTuple):
     time_constant: jnp.ndarray
     rate_limit: jnp.ndarray | None = None
 
+    def start(self, command) -> Vec3:
+        """tau_a at t = 0: the command then (the thrusters were already delivering it)."""
+        return as_vec3(command)
+
     def rate(self, command, delivered) -> Vec3:
         """tau_a_dot for the saturated ``command`` and the delivered ``tau_a``."""
         return actuator_rate(command, delivered, self.time_constant, self.rate_limit)
+
+    def output(self, delivered) -> Vec3:
+        """What reaches the hull: tau_a itself."""
+        return delivered
 
 
 def actuator_rate(command, delivered, time_constant, rate_limit=None) -> Vec3:

@@ -8,12 +8,15 @@ evaluation of the right-hand side, from the :class:`PlantInputs` ``x``. The clos
 folds every element's force into d_s (:func:`plant_force_elements`); it has no branch of
 its own for any of them.
 
-An element plays one of three roles, told by the method it has: a force element
+An element plays one of four roles, told by the methods it has: a force element
 ``earth_force(x)`` (:class:`ForceElement`), a command element ``deliver(tau)`` and
 ``shortfall(tau)`` (:class:`CommandElement`: it transforms the controller's command
-before the thruster allocation and the force limit), or a measurement element
-``sample(k) -> (n_eta, n_eta_dot)`` (:class:`MeasurementElement`: added to what the
-controller sees at period k, after the sensors' noise).
+before the thruster allocation and the force limit), a state element ``start(command)``,
+``rate(command, state)`` and ``output(state)`` (:class:`StateElement`: actuator dynamics
+after the command chain, its state carried by the loop and integrated with the plant),
+or a measurement element ``sample(k) -> (n_eta, n_eta_dot)``
+(:class:`MeasurementElement`: added to what the controller sees at period k, after the
+sensors' noise).
 
 A kind of element is an :class:`ElementKind` in :data:`ELEMENTS`: its name is its
 scenario table ``[<section>.<name>]`` (section ``environment``, ``actuators`` or
@@ -37,7 +40,8 @@ from usvjax.registry import Registry
 from usvjax.vec3 import Vec3
 
 __all__ = [
-    "PlantInputs", "ForceElement", "CommandElement", "MeasurementElement", "ElementContext",
+    "PlantInputs", "ForceElement", "CommandElement", "StateElement", "MeasurementElement",
+    "ElementContext", "registered_state_elements",
     "ElementKind", "ELEMENTS", "SECTIONS", "register_element", "get_element",
     "check_elements", "plant_force_elements", "registered_command_elements",
     "registered_measurement_elements", "BUILT_IN_TABLES", "element_tables",
@@ -88,6 +92,21 @@ class CommandElement(Protocol):
 
 
 @runtime_checkable
+class StateElement(Protocol):
+    """An element with a state of its own between the command chain and the hull (the
+    thrusters' lag, :class:`~usvjax.elements.actuators.ThrusterLag`): ``start(command)``
+    its state at t = 0 for the command then, ``rate(command, state)`` the state's rate
+    (integrated by RK4 with the plant), ``output(state) -> Vec3`` the body-frame force and
+    moment it passes on (to the next state element, or to the hull)."""
+
+    def start(self, command): ...
+
+    def rate(self, command, state): ...
+
+    def output(self, state) -> Vec3: ...
+
+
+@runtime_checkable
 class MeasurementElement(Protocol):
     """An element between the plant and the controller: ``sample(k) -> (n_eta,
     n_eta_dot)``, earth-frame Vec3s added to the pose and velocity the controller sees at
@@ -98,7 +117,7 @@ class MeasurementElement(Protocol):
 
 #: The scenario sections a registered kind's table may sit in.
 SECTIONS = ("environment", "actuators", "sensors")
-_ROLES = (ForceElement, CommandElement, MeasurementElement)
+_ROLES = (ForceElement, CommandElement, StateElement, MeasurementElement)
 
 
 class ElementContext(NamedTuple):
@@ -128,7 +147,8 @@ class ElementKind:
         summary: one line for listings.
         keys_doc: ``{key: meaning, unit, default, range}`` for the format page.
         section: ``"environment"`` (a force of the sea or the air), ``"actuators"`` (a
-            command element) or ``"sensors"`` (a measurement element): where its table is.
+            command or a state element) or ``"sensors"`` (a measurement element): where
+            its table is.
     """
 
     name: str
@@ -180,7 +200,8 @@ def check_elements(elements) -> tuple:
         roles = [r for r in _ROLES if isinstance(el, r)]
         if len(roles) != 1 or not isinstance(el, tuple):
             raise ValueError("an element must be a NamedTuple with one of earth_force(x), "
-                             "deliver(tau) and shortfall(tau), or sample(k); got "
+                             "deliver(tau) and shortfall(tau), start(command), "
+                             "rate(command, state) and output(state), or sample(k); got "
                              f"{type(el).__name__}")  # fmt: skip
     return elements
 
@@ -199,6 +220,11 @@ def plant_force_elements(dist) -> tuple:
 def registered_command_elements(dist) -> tuple:
     """The command elements of ``dist.elements``, in their order."""
     return tuple(el for el in dist.elements if isinstance(el, CommandElement))
+
+
+def registered_state_elements(dist) -> tuple:
+    """The state elements of ``dist.elements``, in their order."""
+    return tuple(el for el in dist.elements if isinstance(el, StateElement))
 
 
 def registered_measurement_elements(dist) -> tuple:

@@ -8,7 +8,9 @@ contributes to the closed loop (:mod:`usvjax.simulation.closed_loop` folds over 
 - command elements (``deliver(tau)``, ``shortfall(tau)``), in the order the command meets
   them: the registered ones of ``dist.elements`` (``[actuators.<name>]``), the thruster
   allocation, then the per-axis force limit;
-- state elements (``rate(command, state)``): the thrusters' lag;
+- state elements (``start(command)``, ``rate(command, state)``, ``output(state)``), in
+  the order the delivered command meets them after the command chain: the thrusters'
+  lag, then the registered ones of ``dist.elements``;
 - measurement elements (``sample(k)`` -> ``(n_eta, n_eta_dot)`` added to what the
   controller sees): the sensors' noise, then the registered ones (``[sensors.<name>]``).
 
@@ -23,11 +25,12 @@ from usvjax.elements.base import (
     plant_force_elements,
     registered_command_elements,
     registered_measurement_elements,
+    registered_state_elements,
 )
 from usvjax.elements.current import Current
 
 __all__ = [
-    "plant_force_elements", "velocity_elements", "command_elements", "state_element",
+    "plant_force_elements", "velocity_elements", "command_elements", "state_elements",
     "measurement_elements",
 ]  # fmt: skip
 
@@ -57,15 +60,15 @@ def command_elements(dist) -> tuple:
     return chain
 
 
-def state_element(dist) -> ThrusterLag | None:
-    """The thrusters' lag, or None.
+def state_elements(dist) -> tuple:
+    """The thrusters' lag, if set, then the registered state elements.
 
     Args:
         dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
     """
-    if dist.tau_time_constant is None:
-        return None
-    return ThrusterLag(dist.tau_time_constant, dist.tau_rate_limit)
+    lag = () if dist.tau_time_constant is None else (
+        ThrusterLag(dist.tau_time_constant, dist.tau_rate_limit),)  # fmt: skip
+    return lag + registered_state_elements(dist)
 
 
 def measurement_elements(dist) -> tuple:

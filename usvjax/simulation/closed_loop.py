@@ -46,7 +46,7 @@ from usvjax.elements.of_disturbance import (
     command_elements,
     measurement_elements,
     plant_force_elements,
-    state_element,
+    state_elements,
     velocity_elements,
 )
 from usvjax.guidance.trajectories import Trajectory
@@ -61,11 +61,12 @@ __all__ = [
 
 class LoopState(NamedTuple):
     """Closed-loop state: tracking error e = eta - eta_d (20), plant body velocity V
-    (Vec3s), controller state (module docstring: why the error and not the pose), and
-    the delivered force tau_a of thrusters with dynamics (:mod:`usvjax.elements.actuators`), or
-    ``()`` without; in sampled mode with a measurement delay of d samples, the d last
-    measurements ``(e, e_dot)``, each leaf with a leading axis of d slots (a ring,
-    :class:`~usvjax.simulation.modes.Sampled`), else ``()``."""
+    (Vec3s), controller state (module docstring: why the error and not the pose), the
+    states of the state elements, one per element (the thrusters' delivered force tau_a,
+    :mod:`usvjax.elements.actuators`), ``()`` without; in sampled mode with a
+    measurement delay of d samples, the d last measurements ``(e, e_dot)``, each leaf
+    with a leading axis of d slots (a ring, :class:`~usvjax.simulation.modes.Sampled`),
+    else ``()``."""
 
     e: Vec3
     V: Vec3
@@ -235,22 +236,34 @@ class ClosedLoop(NamedTuple):
         chain = command_elements(self.dist)
         return chain[-1].shortfall(as_vec3(tau)) if chain else None
 
-    @property
-    def lagged(self) -> bool:
-        """Whether the actuators have a state (tau_a, :mod:`usvjax.elements.actuators`)."""
-        return state_element(self.dist) is not None
-
     def with_actuator_state(self, y: LoopState) -> LoopState:
-        """``y`` with tau_a started at the saturated command at ``y``'s time 0."""
-        if not self.lagged:
+        """``y`` with each state element started (``start``) at the command it meets at
+        ``y``'s time 0 (the saturated command, then each one's output in turn)."""
+        chain = state_elements(self.dist)
+        if not chain:
             return y
-        out = self.at_period(0).sample(jnp.zeros_like(y.e.x), y)[0]
-        return y._replace(act=as_vec3(self.delivered(out.tau)))
+        command = self.delivered(self.at_period(0).sample(jnp.zeros_like(y.e.x), y)[0].tau)
+        states = []
+        for element in chain:
+            states.append(element.start(command))
+            command = element.output(states[-1])
+        return y._replace(act=tuple(states))
+
+    def on_hull(self, tau, act):
+        """The force and moment that reach the hull for the command ``tau`` and the
+        state elements' states ``act``: the command chain's output, or the last state
+        element's."""
+        chain = state_elements(self.dist)
+        return chain[-1].output(act[-1]) if chain else self.delivered(tau)
 
     def actuator_rate(self, tau, act):
-        """tau_a_dot for the command ``tau`` (``()`` without an actuator state)."""
-        lag = state_element(self.dist)
-        return () if lag is None else lag.rate(self.delivered(tau), act)
+        """The state elements' rates for the command ``tau`` (``()`` without): each
+        meets the output of the one before it, the first the command chain's."""
+        command, rates = self.delivered(tau), []
+        for element, state in zip(state_elements(self.dist), act, strict=True):
+            rates.append(element.rate(command, state))
+            command = element.output(state)
+        return tuple(rates)
 
     def rate_seen(self, heading, V, ref, e_dot):
         """The ``e_dot`` the law measures: the ground velocity's error, or with a
@@ -294,7 +307,7 @@ class ClosedLoop(NamedTuple):
         seen = self.measured(y.e, self.rate_seen(heading, y.V, ref, e_dot))
         out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, *seen)
         d_m, d_s = self.plant_forces(t, y.e, e_dot, ref, ctx)
-        tau_delivered = y.act if self.lagged else self.delivered(out.tau)
+        tau_delivered = self.on_hull(out.tau, y.act)
         V_dot = body_acceleration(self.plant, heading, y.V, tau_delivered, d_m + d_s)  # (7)
         act_dot = self.actuator_rate(out.tau, y.act)
         y_dot = ctx.share_cotangent(LoopState(e_dot, V_dot, ctrl_dot, act_dot))
@@ -307,7 +320,7 @@ class ClosedLoop(NamedTuple):
         e, V, act = ctx.share_cotangent(y)  # as in rhs
         heading, _, e_dot = self.kinematics(t, ref, e, V, ctx)
         d_m, d_s = self.plant_forces(t, e, e_dot, ref, ctx)
-        tau_delivered = act if self.lagged else self.delivered(tau)
+        tau_delivered = self.on_hull(tau, act)
         V_dot = body_acceleration(self.plant, heading, V, tau_delivered, d_m + d_s)
         return (e_dot, V_dot, self.actuator_rate(tau, act)), ref
 
@@ -331,7 +344,7 @@ class ClosedLoop(NamedTuple):
         """The record at a sample of sampled mode."""
         ctx = self.context(t)
         d_m, d_s = self.plant_forces(t, y.e, eta_dot - ref.eta_d_dot, ref, ctx)
-        delivered = y.act if self.lagged else self.delivered(out.tau)
+        delivered = self.on_hull(out.tau, y.act)
         return self.record(t, y, eta_dot, ref, out, d_m, d_s, delivered)
 
 

@@ -1,19 +1,25 @@
-"""A single rollout (no fusion boundaries, as ``usvjax.simulate`` runs it) with RK4's
-stages looped or inlined: compile time and best-of-3 run time, forward and gradient.
+"""A single rollout (no fusion boundaries, as ``usvjax.simulate`` runs it) under two
+settings: compile time and best-of-3 run time, forward and gradient.
 
-    python benchmarks/single_rollout.py [--cases C2:SET1,C4:SET1,C4:SET2] [--t-final 5]
+    python benchmarks/single_rollout.py [--vary stages|small-loop] [--cases C2:SET1,...]
+                                        [--t-final 5] [--dt 1e-3] [--rounds 1] [--json]
 
-Each case and variant runs in a fresh process (nothing cached), float64, dt = 1e-3.
-"forward" is the summed MIAC, "gradient" that of the summed smoothed MIAC with respect
-to the gains. The inlined variant is forced by replacing
-``ClosedLoop.loops_stages`` in the child (what ``usvjax.backend.loops_stages`` decides
-for a batch with boundaries).
+``--vary stages`` (default): RK4's stages looped or inlined, the inlined variant forced
+by replacing ``ClosedLoop.loops_stages`` in the child (what ``usvjax.backend.loops_stages``
+decides for a batch with boundaries). ``--vary small-loop``: XLA:CPU's small-loop option
+(:mod:`usvjax.backend.runtime`) on and off, "off" being ``USVJAX_XLA_DEFAULTS=0``; the
+latency issue's measure is ``--vary small-loop --cases C4:SET2 --dt 2e-3 --t-final 20``.
+
+Each case and setting runs in a fresh process (no compilation cache), float64,
+alternating the two settings in every round. "forward" is the rollout's MIAC, "gradient"
+that of the summed smoothed MIAC with respect to the gains.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from _fresh import fresh_row
@@ -23,50 +29,73 @@ import json, sys, time
 import jax
 jax.config.update("jax_enable_x64", True)
 import usvjax, usvjax.simulation.closed_loop as cl
-ctrl, traj, loop, t_final = sys.argv[1], sys.argv[2], sys.argv[3] == "1", float(sys.argv[4])
-cl.ClosedLoop.loops_stages = property(lambda self: loop)
+ctrl, traj, stages, t_final, dt = sys.argv[1:4] + [float(x) for x in sys.argv[4:6]]
+if stages != "default":
+    cl.ClosedLoop.loops_stages = property(lambda self: stages == "looped")
 g = usvjax.get_controller(ctrl).default_gains()
-r = usvjax.make_rollout(ctrl, traj, dt=1e-3, t_final=t_final, fusion_boundaries=False,
+r = usvjax.make_rollout(ctrl, traj, dt=dt, t_final=t_final, fusion_boundaries=False,
                         abs_smoothing=(1e-4,) * 3)
 v, d = usvjax.cybership2(), usvjax.disturbance()
 e0, ed0 = usvjax.initial_state(traj)
-row = {"controller": ctrl, "trajectory": traj, "stages": "looped" if loop else "inlined"}
-fns = (("forward", lambda g: r(g, v, v, d, e0, ed0).miac.sum()),
+row = {"controller": ctrl, "trajectory": traj}
+fns = (("forward", lambda g: r(g, v, v, d, e0, ed0).miac),
        ("gradient", jax.grad(lambda g: r(g, v, v, d, e0, ed0).smooth_miac.sum())))
 for name, f in fns:
     t0 = time.perf_counter()
     c = jax.jit(f).lower(g).compile()
     compile_s = time.perf_counter() - t0
-    jax.block_until_ready(c(g))
+    out = jax.block_until_ready(c(g))
     best = float("inf")
     for _ in range(3):
         t = time.perf_counter()
         jax.block_until_ready(c(g))
         best = min(best, time.perf_counter() - t)
-    row[name] = {"compile_s": compile_s, "run_s": best}
+    row[name] = {"compile_s": compile_s, "run_s": best,
+                 "steps_per_s": round(t_final / dt) / best}
+    if name == "forward":
+        row["miac"] = [float(x) for x in out]
 print(json.dumps(row))
 """
+
+#: ``--vary``: the two settings, each ``(label, stages argument, USVJAX_XLA_DEFAULTS)``.
+SETTINGS = {
+    "stages": (("inlined", "inlined", None), ("looped", "looped", None)),
+    "small-loop": (("on", "default", "1"), ("off", "default", "0")),
+}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vary", choices=sorted(SETTINGS), default="stages")
     ap.add_argument("--cases", default="C2:SET1,C4:SET1,C4:SET2")
     ap.add_argument("--t-final", type=float, default=5.0)
+    ap.add_argument("--dt", type=float, default=1e-3)
+    ap.add_argument("--rounds", type=int, default=1)
     ap.add_argument("--json", action="store_true", help="print the rows as JSON only")
     args = ap.parse_args(argv)
+    if not args.json:
+        print(f"| case | {args.vary} | forward compile | forward steps/s | gradient compile | "
+              "gradient run | MIAC x |")  # fmt: skip
+        print("|---|---|---|---|---|---|---|")
     rows = []
-    for case in args.cases.split(","):
-        ctrl, _, traj = case.partition(":")
-        for loop in ("0", "1"):
-            r = fresh_row(_CHILD, ctrl, traj, loop, str(args.t_final), label=case)
-            if r is None:
-                return 2
-            rows.append(r)
-            if not args.json:
-                f, g = r["forward"], r["gradient"]
-                print(f"{ctrl} {traj} {r['stages']}: forward compile {f['compile_s']:.2f} s, "
-                      f"run {f['run_s']:.4f} s; gradient compile {g['compile_s']:.2f} s, "
-                      f"run {g['run_s']:.4f} s", flush=True)  # fmt: skip
+    for _ in range(args.rounds):
+        for case in args.cases.split(","):
+            ctrl, _, traj = case.partition(":")
+            for label, stages, defaults in SETTINGS[args.vary]:
+                env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_COMP")}
+                if defaults is not None:
+                    env.pop("XLA_FLAGS", None)
+                    env["USVJAX_XLA_DEFAULTS"] = defaults
+                r = fresh_row(_CHILD, ctrl, traj, stages, str(args.t_final), str(args.dt),
+                              label=case, env=env)  # fmt: skip
+                if r is None:
+                    return 2
+                rows.append(r | {args.vary: label})
+                if not args.json:
+                    f, g = r["forward"], r["gradient"]
+                    print(f"| {ctrl} {traj} | {label} | {f['compile_s']:.2f} s | "
+                          f"{f['steps_per_s']:.3g} | {g['compile_s']:.2f} s | "
+                          f"{g['run_s']:.3f} s | {r['miac'][0]!r} |", flush=True)  # fmt: skip
     if args.json:
         print(json.dumps(rows))
     return 0

@@ -13,7 +13,8 @@ from __future__ import annotations
 import os
 
 import jax
-from jax._src import xla_bridge
+
+from usvjax.backend.runtime import backends_started
 
 __all__ = ["use_host_devices", "FORCE_FLAG"]
 
@@ -36,7 +37,7 @@ def use_host_devices(n: int | None = None) -> int | None:
     if n is None and FORCE_FLAG in flags:
         return None
     want = n if n is not None else max(1, os.cpu_count() or 1)
-    if xla_bridge.backends_are_initialized():
+    if backends_started():
         if n is not None and jax.local_device_count("cpu") != n:
             raise ValueError(
                 f"--devices {n}: JAX already runs with {jax.local_device_count('cpu')} CPU "

@@ -45,7 +45,9 @@ _CHILD = r"""
 import json, os, jax
 jax.config.update("jax_enable_x64", True)
 import usvjax
-m = usvjax.simulate("C4", "SET1", dt=1e-3, t_final=2.0, history=False).metrics
+# the rollout of tests/config/test_validation.py: with the option, a compiled program
+m = usvjax.simulate("C4", "SET1", dt=1e-2, t_final=5.0,
+                    gains=usvjax.smc_gains(Kv=10.0, xi=5.0)).metrics
 print(json.dumps({"miac": [float(x) for x in m.miac], "flags": os.environ.get("XLA_FLAGS", "")}))
 """
 

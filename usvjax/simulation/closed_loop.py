@@ -259,8 +259,11 @@ class ClosedLoop(NamedTuple):
     def actuator_rate(self, tau, act):
         """The state elements' rates for the command ``tau`` (``()`` without): each
         meets the output of the one before it, the first the command chain's."""
+        chain = state_elements(self.dist)
+        if not chain:
+            return ()
         command, rates = self.delivered(tau), []
-        for element, state in zip(state_elements(self.dist), act, strict=True):
+        for element, state in zip(chain, act, strict=True):
             rates.append(element.rate(command, state))
             command = element.output(state)
         return tuple(rates)

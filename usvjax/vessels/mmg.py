@@ -8,7 +8,8 @@ Motion at midship (their eq. 4), ``v`` the sway velocity at midship::
     (m + m_y) v_dot + (m + m_x) u r + x_G m r_dot         = Y_H + Y_R
     (I_zG + x_G^2 m + J_z) r_dot + x_G m (v_dot + u r)    = N_H + N_R
 
-Hull: ``U = sqrt(u^2 + v^2)``, ``beta = asin(-v / U)``, ``v' = v / U``, ``r' = r L / U``;
+Hull: ``U = sqrt(u^2 + v^2)``, ``beta = asin(-v / U) = atan2(-v, |u|)``, ``v' = v / U``,
+``r' = r L / U``;
 ``X_H = (1/2) rho L d U^2 (-R'_0 + X'_vv v'^2 + X'_vr v' r' + X'_rr r'^2 + X'_vvvv v'^4)``,
 ``Y_H`` (``Y'_v v' + Y'_r r' + Y'_vvv v'^3 + Y'_vvr v'^2 r' + Y'_vrr v' r'^2 + Y'_rrr r'^3``)
 likewise, ``N_H`` with ``L^2``.
@@ -203,9 +204,14 @@ def mmg_forces(p: MMGShip, nu, n, delta, w_P=None) -> MMGForces:
     """
     nu = as_vec3(nu)
     u, v, r = nu.u, nu.v, nu.r
-    U = jnp.sqrt(u**2 + v**2)
+    U2 = u**2 + v**2
+    # the speed, with a finite derivative at rest too (a ship starting from rest: sqrt's
+    # infinite slope at 0 times a zero tangent would be NaN in every Jacobian column)
+    U = jnp.where(U2 > 0, jnp.sqrt(jnp.where(U2 > 0, U2, 1.0)), 0.0)
     U_s = _safe(U)
-    beta = jnp.arcsin(-v / U_s)
+    # asin(-v / U) as atan2(-v, |u|): the same angle, with a finite slope where u crosses
+    # zero (asin's slope at -v/U = +-1 is infinite)
+    beta = jnp.where(U2 > 0, jnp.arctan2(-v, jnp.where(U2 > 0, jnp.abs(u), 1.0)), 0.0)
     vd, rd = v / U_s, r * p.L / U_s
     if w_P is None:
         beta_P = beta - p.x_P * rd

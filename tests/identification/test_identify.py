@@ -194,15 +194,37 @@ def test_a_scenario_replays_a_log_and_refuses_a_controller_beside_it(tmp_path, r
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.slow  # two fits, of 14 and 56 windows (each its own program): about 25 s
+@pytest.mark.slow  # five fits, four of 14 windows (one program) and one of 56: about 35 s
 def test_the_standard_errors_shrink_as_one_over_the_root_of_the_data():
-    # four times the runs: half the standard errors (Gauss-Newton's, module docstring of
-    # usvjax.identification.fit, step 3)
-    errs = []
-    for k in (2, 8):
-        logs = [_run(seed) for seed in range(1, k + 1)]
+    # four times the runs: half the standard errors (module docstring of
+    # usvjax.identification.fit, step 3). Runs differ in how much they excite each
+    # coefficient, so the two-run errors are averaged over the four disjoint pairs of
+    # the eight runs rather than taken from one pair
+    def stderr(seeds):
+        logs = [_run(seed) for seed in seeds]
+        start = equation_error(START, MODEL, logs, FREE)
+        return fit_simulation_error(start, MODEL, logs, FREE, window=51, substeps=10,
+                                    iters=15).stderr  # fmt: skip
+
+    pairs = np.mean([stderr((2 * i + 1, 2 * i + 2)) for i in range(4)], axis=0)
+    ratio = pairs / stderr(range(1, 9))
+    assert np.all((ratio > 1.8) & (ratio < 2.3)), ratio
+
+
+@pytest.mark.slow  # twelve fits of one program (14 windows each): about 50 s
+def test_the_standard_errors_cover_the_truth():
+    """Over 12 independent pairs of noisy runs, the truth lies within two standard errors
+    of 85 % or more of the 48 fitted values (95 % for exact standard errors; 79 % when
+    the windows started from the measured samples and one residual variance was pooled),
+    and the errors in units of their standard error have an RMS below 1.4 (1 for exact
+    ones; 1.9 then)."""
+    z = []
+    for rep in range(12):
+        logs = [_run(100 + 2 * rep), _run(101 + 2 * rep)]
         start = equation_error(START, MODEL, logs, FREE)
         res = fit_simulation_error(start, MODEL, logs, FREE, window=51, substeps=10, iters=15)
-        errs.append(res.stderr)
-    ratio = errs[0] / errs[1]
-    assert np.all((ratio > 1.7) & (ratio < 2.4)), ratio
+        true = np.array([float(getattr(TRUE, name)) for name in res.names])
+        z.append((res.values - true) / res.stderr)
+    z = np.array(z)
+    assert np.mean(np.abs(z) < 2) >= 0.85, np.round(z, 2)
+    assert np.sqrt(np.mean(z**2)) < 1.4, np.round(z, 2)

@@ -9,15 +9,25 @@
    more than ten times the run's median change) are left out, since a central
    difference across the jump is not the acceleration at either side.
 2. **Simulation error** by multiple shooting: the runs are cut into windows of W
-   samples, each simulated from its own measured state (:func:`~usvjax.identification.
+   samples, each simulated from its own start (:func:`~usvjax.identification.
    replay.replay`, batched with ``vmap``), and the weighted differences of the simulated
    and measured ``(u, v, r)`` are minimised by Levenberg-Marquardt, the Jacobian by
-   ``jacfwd`` through the simulator. Bounds project each step; a Gaussian prior
-   ``(mean, std)`` on a coefficient adds the residual ``(theta - mean) / std``.
-3. **Uncertainty**: the Gauss-Newton covariance ``s^2 (J^T J)^-1`` at the optimum
-   (``s^2`` the residual variance), its standard errors and correlations. It assumes
-   white, independent residuals, which window-to-window correlated errors violate: read
-   the standard errors as a lower bound.
+   ``jacfwd`` through the simulator. Each window's start velocity is fitted beside the
+   coefficients, its first sample a measurement like the others: started from the
+   measured (noisy) sample itself, a window's whole error would follow that sample's
+   noise, and the fit would bend the damping to absorb it (an errors-in-variables bias,
+   largest in the weakly excited sway). The normal equations keep their block
+   structure: each window's three start values are eliminated in closed form (a 3x3
+   block per window), so the cost stays that of the coefficients' Jacobian. Bounds
+   project each coefficient's step; a Gaussian prior ``(mean, std)`` on a coefficient
+   adds the residual ``(theta - mean) / std``.
+3. **Uncertainty**: the coefficients' covariance at the optimum, a sandwich
+   ``S^-1 (J~^T Sigma J~) S^-1`` (:func:`_sandwich`): ``J~`` their Jacobian with what the
+   window starts absorb taken out, ``S = J~^T J~`` and ``Sigma`` the residual variance
+   of each channel (u, v and r are measured with their own noise, which one weight per
+   channel does not equalise); its standard errors and correlations.
+   ``tests/identification/test_identify.py`` checks on synthetic runs that they cover
+   the truth as standard errors should.
 
 The coefficients are searched as ``x_i = x0_i + scale_i p_i`` (``scale_i = |x0_i|``, or 1
 for a start at zero) so that the steps are well scaled across units.
@@ -163,12 +173,30 @@ def windows_of(logs: list[Log], length: int):
     return tuple(jnp.asarray(np.stack(a)) for a in (ins, e0, n0, nus))
 
 
+def _solve_blocks(At, Atd, Add, gt, gd, lam):
+    """The damped Gauss-Newton step of the fit's block system (module docstring, step 2):
+    ``[[At, Atd_g], [Atd_g^T, Add_g]] [dt; dd_g] = -[gt; gd_g]`` with every diagonal
+    scaled by ``1 + lam``, solved by eliminating each window's start (its 3x3 block).
+
+    Args:
+        At: ``(K, K)``; Atd: ``(G, K, 3)``; Add: ``(G, 3, 3)``; gt: ``(K,)``; gd: ``(G, 3)``.
+        lam: the Levenberg-Marquardt damping.
+    """
+    damp = lambda A: A + lam * (A * np.eye(A.shape[-1]) + 1e-12 * np.eye(A.shape[-1]))  # noqa: E731
+    D_inv = np.linalg.inv(damp(Add))  # (G, 3, 3)
+    S = damp(At) - np.einsum("gki,gij,glj->kl", Atd, D_inv, Atd)
+    rhs = gt - np.einsum("gki,gij,gj->k", Atd, D_inv, gd)
+    dt = -np.linalg.solve(S, rhs)
+    dd = -np.einsum("gij,gj->gi", D_inv, gd + np.einsum("gki,k->gi", Atd, dt))
+    return dt, dd
+
+
 def fit_simulation_error(
     vessel, model: InputModel, logs: list[Log], names: tuple[str, ...], *, window: int,
     substeps: int, hold: str = "zoh", iters: int = 20, bounds=None, priors=None,
     weights=None, progress: bool = False, coefficients: dict | None = None,
 ) -> FitResult:  # fmt: skip
-    """Multiple-shooting Levenberg-Marquardt (module docstring).
+    """Multiple-shooting Levenberg-Marquardt (module docstring, steps 2 and 3).
 
     Args:
         vessel: the start (e.g. :func:`equation_error`'s result).
@@ -195,40 +223,57 @@ def fit_simulation_error(
         std = np.std(np.vstack([g.nu for g in logs]), axis=0)
         weights = 1.0 / np.where(std > 0, std, 1.0)
     w = jnp.asarray(weights, dtype=float)
+    start_scale = 1e-2 / w  # a window start's correction, in hundredths of the spread
     x0, scale = _scales(vessel, names, c0)
-    prior_idx = [i for i, n in enumerate(names) if n in priors]
+    prior_idx = np.array([i for i, n in enumerate(names) if n in priors], dtype=int)
     prior_mean = np.array([priors[names[i]][0] for i in prior_idx])
     prior_std = np.array([priors[names[i]][1] for i in prior_idx])
     lo = np.array([bounds.get(n, (-np.inf, np.inf))[0] for n in names])
     hi = np.array([bounds.get(n, (-np.inf, np.inf))[1] for n in names])
 
-    def simulated(p):
+    def window_residual(p, d, u, e, n, meas):
+        # one window from its corrected start; its first sample is measured too
         v, c = _with(vessel, names, jnp.asarray(x0) + jnp.asarray(scale) * p, c0)
-        run = jax.vmap(lambda u, e, n: replay(v, model, u, e, n, step, substeps, hold, c)[1])
-        return run(ins, eta0, nu0)
+        sim = replay(v, model, u, e, n + start_scale * d, step, substeps, hold, c)[1]
+        return ((sim - meas) * w).ravel()
 
-    def residual(p):
-        r = ((simulated(p) - nu_meas)[:, 1:, :] * w).ravel()
-        if prior_idx:
-            x = jnp.asarray(x0) + jnp.asarray(scale) * p
-            r = jnp.concatenate([r, (x[jnp.asarray(prior_idx)] - prior_mean) / prior_std])
-        return r
+    batched = jax.vmap(window_residual, in_axes=(None, 0, 0, 0, 0, 0))
+    jac = jax.vmap(jax.jacfwd(window_residual, argnums=(0, 1)), in_axes=(None, 0, 0, 0, 0, 0))
+    data = (ins, eta0, nu0, nu_meas)
+    res_jac = jax.jit(lambda p, d: (batched(p, d, *data), *jac(p, d, *data)))
+    cost_of = jax.jit(lambda p, d: 0.5 * jnp.sum(batched(p, d, *data) ** 2))
 
-    res_jac = jax.jit(lambda p: (residual(p), jax.jacfwd(residual)(p)))
-    cost_of = jax.jit(lambda p: 0.5 * jnp.sum(residual(p) ** 2))
+    def prior_residual(p):
+        return (x0[prior_idx] + scale[prior_idx] * p[prior_idx] - prior_mean) / prior_std
+
+    def total_cost(p, d):
+        return float(cost_of(jnp.asarray(p), jnp.asarray(d))) + 0.5 * float(
+            np.sum(prior_residual(p) ** 2))  # fmt: skip
+
+    def linearise(p, d):
+        r, Jt, Jd = (np.asarray(a) for a in res_jac(jnp.asarray(p), jnp.asarray(d)))
+        Jp = np.zeros((len(prior_idx), len(names)))
+        Jp[np.arange(len(prior_idx)), prior_idx] = scale[prior_idx] / prior_std
+        return r, Jt, Jd, prior_residual(p), Jp
+
+    G = ins.shape[0]
     p = np.clip(np.zeros(len(names)), (lo - x0) / scale, (hi - x0) / scale)
+    d = np.zeros((G, 3))
     lam, costs = 1e-3, []
-    r, J = (np.asarray(a) for a in res_jac(jnp.asarray(p)))
-    cost = 0.5 * float(r @ r)
+    r, Jt, Jd, rp, Jp = linearise(p, d)
+    cost = total_cost(p, d)
     costs.append(cost)
     for it in range(iters):
-        A, g = J.T @ J, J.T @ r
+        At = np.einsum("gmk,gml->kl", Jt, Jt) + Jp.T @ Jp
+        Atd, Add = np.einsum("gmk,gmi->gki", Jt, Jd), np.einsum("gmi,gmj->gij", Jd, Jd)
+        gt = np.einsum("gmk,gm->k", Jt, r) + Jp.T @ rp
+        gd = np.einsum("gmi,gm->gi", Jd, r)
         while True:
-            dp = -np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-12), g)
-            trial = np.clip(p + dp, (lo - x0) / scale, (hi - x0) / scale)
-            c = float(cost_of(jnp.asarray(trial)))
+            dt, dd = _solve_blocks(At, Atd, Add, gt, gd, lam)
+            trial = np.clip(p + dt, (lo - x0) / scale, (hi - x0) / scale)
+            c = total_cost(trial, d + dd)
             if np.isfinite(c) and c < cost:
-                p, cost, lam = trial, c, max(lam / 3, 1e-9)
+                p, d, cost, lam = trial, d + dd, c, max(lam / 3, 1e-9)
                 break
             lam *= 4
             if lam > 1e10:
@@ -238,16 +283,44 @@ def fit_simulation_error(
             print(f"identify: iteration {it + 1}/{iters}, cost {cost:.6g}", file=sys.stderr)
         if lam > 1e10:
             break
-        r, J = (np.asarray(a) for a in res_jac(jnp.asarray(p)))
-    r, J = (np.asarray(a) for a in res_jac(jnp.asarray(p)))
-    dof = max(1, r.size - len(names))
-    s2 = float(r @ r) / dof
-    cov_p = s2 * np.linalg.pinv(J.T @ J)
+        r, Jt, Jd, rp, Jp = linearise(p, d)
+    r, Jt, Jd, rp, Jp = linearise(p, d)
+    cov_p = _sandwich(r, Jt, Jd, Jp, n_free=len(names) + 3 * G)
     cov = cov_p * np.outer(scale, scale)
     stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))
     denom = np.outer(stderr, stderr)
     corr = np.where(denom > 0, cov / np.where(denom > 0, denom, 1.0), 0.0)
     values = x0 + scale * p
     fitted, c = _with(vessel, names, jnp.asarray(values), c0)
-    return FitResult(tuple(names), values, stderr, corr, np.asarray(costs), int(r.size),
-                     fitted, {k: float(v) for k, v in c.items()})  # fmt: skip
+    c = {k: float(v) for k, v in c.items()}
+    return FitResult(tuple(names), values, stderr, corr, np.asarray(costs),
+                     int(r.size + rp.size), fitted, c)  # fmt: skip
+
+
+def _sandwich(r, Jt, Jd, Jp, n_free: int):
+    """The coefficients' covariance at the optimum (module docstring, step 3).
+
+    Each window's start is eliminated: ``Jt~_g = Jt_g - Jd_g (Jd_g^T Jd_g)^-1 Jd_g^T Jt_g``
+    is the coefficients' Jacobian with what a changed start could absorb taken out, and
+    ``S = sum_g Jt~_g^T Jt~_g + Jp^T Jp`` their block of the Gauss-Newton matrix. The
+    covariance is ``S^-1 (sum_g Jt~_g^T Sigma Jt~_g + Jp^T Jp) S^-1`` with ``Sigma`` the
+    per-channel residual variance (u, v and r are measured with their own noise, which
+    one weight per channel does not equalise; a prior's residual has variance 1).
+
+    Args:
+        r: ``(G, m)`` the windows' residuals, channels interleaved (u, v, r, u, ...).
+        Jt: ``(G, m, K)`` and Jd: ``(G, m, 3)`` their Jacobians.
+        Jp: ``(P, K)`` the priors' Jacobian.
+        n_free: the number of fitted values (coefficients and window starts).
+    """
+    # (G, 3, K): what the start's least squares takes of Jt_g
+    absorbed = np.linalg.pinv(np.einsum("gmi,gmj->gij", Jd, Jd)) @ np.einsum("gmi,gmk->gik", Jd, Jt)
+    Jt_tilde = Jt - Jd @ absorbed
+    per_channel = r.reshape(-1, 3)
+    dof_share = max(1e-12, 1.0 - n_free / r.size)
+    s2 = np.sum(per_channel**2, axis=0) / (per_channel.shape[0] * dof_share)
+    sigma = np.tile(s2, r.shape[1] // 3)
+    S = np.einsum("gmk,gml->kl", Jt_tilde, Jt_tilde) + Jp.T @ Jp
+    meat = np.einsum("gmk,m,gml->kl", Jt_tilde, sigma, Jt_tilde) + Jp.T @ Jp
+    S_inv = np.linalg.pinv(S)
+    return S_inv @ meat @ S_inv

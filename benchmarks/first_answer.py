@@ -10,7 +10,8 @@ A checkout without ``usvjax cache`` has no cache of its own: its "warm" row then
 JAX's own cache at the folder by environment variables, as a user could.
 
 New programs are the entries the run added to the cache folder (every compilation is
-written there: ``usvjax.backend.cache``).
+written there: ``usvjax.backend.cache``), not counting the results kept beside them
+(``usvjax.backend.memo``).
 """
 
 from __future__ import annotations
@@ -28,7 +29,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _entries(folder: Path) -> int:
-    return sum(1 for p in folder.rglob("*") if p.is_file()) if folder.exists() else 0
+    """Compiled programs in ``folder`` (not the results kept beside them,
+    ``usvjax.backend.memo``)."""
+    if not folder.exists():
+        return 0
+    return sum(1 for p in folder.rglob("*") if p.is_file() and "usvjax-results" not in p.parts)
 
 
 def _has_cache_command(checkout: Path) -> bool:

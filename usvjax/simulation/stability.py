@@ -19,6 +19,7 @@ import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
 
+from usvjax.backend.memo import memoized
 from usvjax.controllers import Controller, get_controller
 from usvjax.elements.disturbances import disturbance
 from usvjax.guidance.trajectories import Trajectory, get_trajectory
@@ -74,9 +75,34 @@ def closed_loop_eigenvalues(
     gains, model = strongly_typed((gains, model))  # one program for 25.0 and float64(25)
     # the reference at t = 0 reads neither the horizon nor the name
     shape = replace(trajectory.structure(), name="", t_final=1.0)
-    ref0 = _reference_at_zero(shape)(trajectory.values())
-    jac = _closed_loop_jacobian(controller)(gains, model, ref0)
-    return np.linalg.eigvals(np.asarray(jac, dtype=float))
+
+    def eigenvalues():
+        ref0 = _reference_at_zero(shape)(trajectory.values())
+        jac = _closed_loop_jacobian(controller)(gains, model, ref0)
+        return np.linalg.eigvals(np.asarray(jac, dtype=float))
+
+    ref = _own_reference(shape)
+    code = [_code_name(controller.law), _code_name(controller.init)]
+    if ref is None or not all(c.startswith("usvjax.") for c in code):
+        return eigenvalues()
+    # usvjax's own code only, since the key holds its sources (usvjax.backend.memo)
+    kind = (f"closed-loop eigenvalues: {controller.name} ({', '.join(code)}, velocity "
+            f"{controller.velocity}) on {ref} {shape.breakpoints}")  # fmt: skip
+    return memoized(kind, (gains, model, trajectory.values()), eigenvalues)
+
+
+def _code_name(code) -> str:
+    """``module.qualname`` of a function or class (stable across processes)."""
+    return f"{getattr(code, '__module__', '')}.{getattr(code, '__qualname__', '')}"
+
+
+def _own_reference(shape: Trajectory) -> str | None:
+    """A stable name of the reference's code when it is usvjax's own, else None."""
+    ref = shape.reference
+    name = _code_name(type(ref.structure) if hasattr(ref, "structure") else ref)
+    if not name.startswith("usvjax."):
+        return None
+    return f"{name} {ref.structure!r}" if hasattr(ref, "structure") else name
 
 
 @functools.lru_cache(maxsize=64)

@@ -10,7 +10,9 @@ readably; how they run fast lives here and only here:
 - :mod:`usvjax.backend.compile`: ``jit`` with the backend's compiler options;
 - :func:`loops_stages`: RK4's stages as a loop over one compiled right-hand side;
 - :mod:`usvjax.backend.runtime`: the XLA:CPU option that compiles a small loop as one
-  kernel, set in ``XLA_FLAGS`` when usvjax is imported, before JAX's CPU client starts.
+  kernel, set in ``XLA_FLAGS`` when usvjax is imported, before JAX's CPU client starts;
+- :mod:`usvjax.backend.memo`: small results (the step-size check's eigenvalues) kept
+  beside the compilation cache, keyed by their inputs' bits and usvjax's sources.
 
 The CPU devices apply only on XLA:CPU (:func:`devices_for`): on a GPU or TPU a rollout
 gets :data:`GENERIC`, the plain formulation (``jnp`` trig, no boundaries), and ``jit``

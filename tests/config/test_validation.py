@@ -187,3 +187,14 @@ def test_a_configuration_holds_the_mode_object_and_records_its_keys():
     repro = ReproduceConfig(mode=sampled, t_final=1.0, controllers=("C2",)).validate()
     assert repro.to_dict()["mode"] == "sampled" and repro.to_dict()["ts"] == 0.02
     assert mode_record(usvjax.Sampled(0.01, 3)) == {"mode": "sampled", "ts": 0.01, "delay": 3}
+
+
+def test_a_mode_given_as_its_name_beside_a_file_that_sets_the_same_is_no_conflict():
+    from usvjax.config.scenario import apply_file
+    from usvjax.experiments.sweep import SweepConfig
+
+    file = {"trajectory": {"kind": "SET1"}, "simulation": {"mode": "continuous", "dt": 0.002}}
+    cfg = apply_file(SweepConfig(mode="continuous", file=file), ("mode", "dt"))
+    assert cfg.mode == usvjax.Continuous() and cfg.dt == 0.002
+    with pytest.raises(ValueError, match="conflicts with the scenario file"):
+        apply_file(SweepConfig(mode=usvjax.Sampled(0.01), file=file), ("mode",))

@@ -375,6 +375,8 @@ def apply_file(config, file_fields: tuple[str, ...]):
         if name == "mode" and "ts" in tables.get("simulation", {}):
             given = True  # a sample time belongs to its mode
         value = getattr(config, name)
+        if name == "mode":
+            value = as_mode(value)  # the Python API's "continuous" is Continuous()
         if not given:
             continue
         if value != defaults[name] and value != from_file[name]:

@@ -182,7 +182,11 @@ def _solve_blocks(At, Atd, Add, gt, gd, lam):
         At: ``(K, K)``; Atd: ``(G, K, 3)``; Add: ``(G, 3, 3)``; gt: ``(K,)``; gd: ``(G, 3)``.
         lam: the Levenberg-Marquardt damping.
     """
-    damp = lambda A: A + lam * (A * np.eye(A.shape[-1]) + 1e-12 * np.eye(A.shape[-1]))  # noqa: E731
+
+    def damp(A):  # Marquardt's scaling: each diagonal entry times 1 + lam
+        eye = np.eye(A.shape[-1])
+        return A + lam * (A * eye + 1e-12 * eye)
+
     D_inv = np.linalg.inv(damp(Add))  # (G, 3, 3)
     S = damp(At) - np.einsum("gki,gij,glj->kl", Atd, D_inv, Atd)
     rhs = gt - np.einsum("gki,gij,gj->k", Atd, D_inv, gd)

@@ -254,17 +254,19 @@ def fit_simulation_error(
         return float(cost_of(jnp.asarray(p), jnp.asarray(d))) + 0.5 * float(
             np.sum(prior_residual(p) ** 2))  # fmt: skip
 
+    # the priors' residuals are linear in p: their Jacobian is a constant
+    Jp = np.zeros((len(prior_idx), len(names)))
+    Jp[np.arange(len(prior_idx)), prior_idx] = scale[prior_idx] / prior_std
+
     def linearise(p, d):
         r, Jt, Jd = (np.asarray(a) for a in res_jac(jnp.asarray(p), jnp.asarray(d)))
-        Jp = np.zeros((len(prior_idx), len(names)))
-        Jp[np.arange(len(prior_idx)), prior_idx] = scale[prior_idx] / prior_std
-        return r, Jt, Jd, prior_residual(p), Jp
+        return r, Jt, Jd, prior_residual(p)
 
     G = ins.shape[0]
     p = np.clip(np.zeros(len(names)), (lo - x0) / scale, (hi - x0) / scale)
     d = np.zeros((G, 3))
     lam, costs = 1e-3, []
-    r, Jt, Jd, rp, Jp = linearise(p, d)
+    r, Jt, Jd, rp = linearise(p, d)
     cost = total_cost(p, d)
     costs.append(cost)
     for it in range(iters):
@@ -287,8 +289,9 @@ def fit_simulation_error(
             print(f"identify: iteration {it + 1}/{iters}, cost {cost:.6g}", file=sys.stderr)
         if lam > 1e10:
             break
-        r, Jt, Jd, rp, Jp = linearise(p, d)
-    r, Jt, Jd, rp, Jp = linearise(p, d)
+        r, Jt, Jd, rp = linearise(p, d)
+    # (r, Jt, Jd) are at the final (p, d): the loop linearises after every accepted step
+    # and leaves without one
     cov_p = _sandwich(r, Jt, Jd, Jp, n_free=len(names) + 3 * G)
     cov = cov_p * np.outer(scale, scale)
     stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))

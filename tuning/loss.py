@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import jax
@@ -31,7 +31,7 @@ from usvjax import jit
 from usvjax.config.scenario import Scenario, Setting, apply_file, setting_of, tables_of
 from usvjax.experiments.variation import Samples, VariationSpec, sample
 from usvjax.simulation.batching import batch_mesh, shard_batch, shared_wave_frequencies
-from usvjax.simulation.modes import Continuous, Mode, Sampled, as_mode, check_grid, mode_record
+from usvjax.simulation.modes import Mode, Sampled, check_grid, record_with_mode
 from usvjax.simulation.rollout import Rollout, make_rollout
 from usvjax.validation import real
 from usvjax.vessels.hull import PRESETS
@@ -65,8 +65,7 @@ class TuningSetup:
         self = apply_file(self, ("trajectory", "dt", "mode", "t_final", "preset"))
         traj = self.setting().trajectory
         t_final = traj.t_final if self.t_final is None else self.t_final
-        mode = check_grid(self.dt, t_final, as_mode(self.mode),
-                          explicit_horizon=self.t_final is not None)  # fmt: skip
+        mode = check_grid(self.dt, t_final, self.mode, explicit_horizon=self.t_final is not None)
         if self.preset not in PRESETS:
             raise ValueError(f"unknown preset {self.preset!r}; choose one of {sorted(PRESETS)}")
         if not isinstance(self.variation, VariationSpec):
@@ -74,10 +73,8 @@ class TuningSetup:
         return replace(self, trajectory=traj.name, mode=mode)
 
     def to_dict(self) -> dict:
-        d = asdict(replace(self, file=None, mode=Continuous())) | {"file": tables_of(self.file)}
-        del d["mode"]
-        d = {k: (v.to_dict() if hasattr(v, "to_dict") else v) for k, v in d.items()}
-        return d | mode_record(self.mode)
+        d = record_with_mode(self, file=None) | {"file": tables_of(self.file)}
+        return {k: (v.to_dict() if hasattr(v, "to_dict") else v) for k, v in d.items()}
 
 
 class LossParts(NamedTuple):

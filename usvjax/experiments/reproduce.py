@@ -12,7 +12,7 @@ import io
 import sys
 import time
 import warnings
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +24,7 @@ from usvjax.experiments.concurrent import run_concurrently
 from usvjax.experiments.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.guidance.trajectories import get_trajectory
 from usvjax.simulation.metrics import AXES, format_value, status_line
-from usvjax.simulation.modes import Continuous, Mode, Sampled, as_mode, check_grid, mode_record
+from usvjax.simulation.modes import Continuous, Mode, Sampled, as_mode, check_grid, record_with_mode
 from usvjax.simulation.simulate import simulate
 from usvjax.simulation.stability import check_step_size
 from usvjax.validation import dtype_name, float32_allowed
@@ -88,9 +88,7 @@ class ReproduceConfig:
     def to_dict(self) -> dict:
         """The fields as a run's record (``config.json``) gives them, the mode as
         :func:`~usvjax.simulation.modes.mode_record`'s keys."""
-        d = asdict(replace(self, mode=Continuous()))
-        del d["mode"]
-        return d | mode_record(self.mode)
+        return record_with_mode(self)
 
 
 def _progress(msg: str, quiet: bool = False) -> None:

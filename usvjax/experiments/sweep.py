@@ -28,7 +28,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import jax
@@ -65,7 +65,7 @@ from usvjax.simulation.batching import (
     shard_batch,
     shared_wave_frequencies,
 )
-from usvjax.simulation.modes import Continuous, Mode, as_mode, check_grid, mode_record
+from usvjax.simulation.modes import Continuous, Mode, check_grid, record_with_mode
 from usvjax.simulation.rollout import make_rollout
 from usvjax.simulation.stability import check_step_size
 from usvjax.validation import dtype_name, float32_allowed, integer
@@ -152,8 +152,7 @@ class SweepConfig:
         gains = validate_gain_overrides(self.gains or {})
         check_gains_run(gains, controllers, "gains")
         t_final = traj.t_final if self.t_final is None else self.t_final
-        mode = check_grid(self.dt, t_final, as_mode(self.mode),
-                          explicit_horizon=self.t_final is not None)  # fmt: skip
+        mode = check_grid(self.dt, t_final, self.mode, explicit_horizon=self.t_final is not None)
         for name in controllers:
             controller = get_controller(name)
             float32_allowed(controller)
@@ -167,10 +166,9 @@ class SweepConfig:
         )  # fmt: skip
 
     def to_dict(self) -> dict:
-        d = asdict(replace(self, file=None, mode=Continuous())) | {"file": tables_of(self.file)}
+        d = record_with_mode(self, file=None) | {"file": tables_of(self.file)}
         d["controllers"] = list(self.controllers)
-        del d["mode"]
-        return d | mode_record(self.mode)
+        return d
 
     def rollout_of(self, name: str):
         """(gains, metrics-only rollout, trajectory values) of controller ``name`` on this

@@ -20,7 +20,7 @@ its grid checks live with it.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, ClassVar, NamedTuple
 
 import jax
@@ -34,6 +34,7 @@ from usvjax.simulation.metrics import init_accumulator, update_accumulator
 from usvjax.validation import real
 
 __all__ = ["Continuous", "Sampled", "Mode", "MODES", "MAX_STEPS", "as_mode", "mode_record",
+           "record_with_mode",
            "check_grid"]  # fmt: skip
 
 MODES = ("continuous", "sampled")
@@ -222,6 +223,19 @@ def mode_record(mode: Mode) -> dict:
     """
     record = {"mode": mode.name, "ts": getattr(mode, "ts", None)}
     return record | ({"delay": mode.delay} if getattr(mode, "delay", 0) else {})
+
+
+def record_with_mode(config, **replaced) -> dict:
+    """A configuration dataclass as its record: its fields (``replaced`` ones changed,
+    as ``dataclasses.replace``), the mode as :func:`mode_record`'s keys.
+
+    Args:
+        config: a dataclass with a ``mode`` field holding a mode object.
+        **replaced: fields to record otherwise (e.g. ``file=None``).
+    """
+    d = asdict(replace(config, mode=Continuous(), **replaced))
+    del d["mode"]
+    return d | mode_record(config.mode)
 
 
 def check_grid(

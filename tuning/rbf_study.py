@@ -36,7 +36,15 @@ from usvjax.config.gains import resolve_gains
 from usvjax.controllers.rbf import INPUT_MAPS
 from usvjax.experiments.runfiles import check_manifest, dumps, prepare_output_folder, write_json
 from usvjax.experiments.variation import VariationSpec
-from usvjax.simulation.modes import Sampled, as_mode
+from usvjax.guidance.trajectories import get_trajectory
+from usvjax.simulation.modes import (
+    Continuous,
+    Mode,
+    Sampled,
+    as_mode,
+    check_grid,
+    mode_record,
+)
 from usvjax.validation import dtype_name, integer, real
 from usvjax.validation import seed as check_seed
 
@@ -61,19 +69,20 @@ class StudyConfig:
     Attributes:
         trajectories: "SET1", "SET2".
         conditions: keys of :data:`CONDITIONS`.
-        modes: the evaluation modes, "continuous" and "sampled" (at ``ts``).
+        modes: the evaluation modes, mode objects (one of each kind at most).
         maps: the RBF input maps.
         iters, batch: Adam iterations and training vessels per tuning run.
         heldout: held-out vessels per condition.
         seed: the training seed (held out: ``seed + HELDOUT_SEED_OFFSET``).
         tune_horizon: seconds of each trajectory the tuning runs see, per trajectory.
         eval_t_final: the evaluation horizon; None for the whole trajectory.
-        dt, ts: RK4 step and sample time.
+        dt: the RK4 step.
+        tune_mode: the tuning runs' mode (sampled control at Ts = 0.01 s).
     """
 
     trajectories: tuple[str, ...] = ("SET1", "SET2")
     conditions: tuple[str, ...] = ("nominal", "hard")
-    modes: tuple[str, ...] = ("continuous", "sampled")
+    modes: tuple[Mode, ...] = (Continuous(), Sampled(0.01))
     maps: tuple[str, ...] = INPUT_MAPS
     iters: int = 16
     batch: int = 8
@@ -82,14 +91,13 @@ class StudyConfig:
     tune_horizon: tuple[float, ...] = (20.0, 30.0)
     eval_t_final: float | None = None
     dt: float = 2e-3
-    ts: float = 0.01
+    tune_mode: Mode = Sampled(0.01)
 
     def validate(self) -> StudyConfig:
-        """Check every field before any work; return self."""
+        """Check every field before any work; return it with the modes as mode objects."""
         for name, values, allowed in (
             ("trajectories", self.trajectories, ("SET1", "SET2")),
             ("conditions", self.conditions, tuple(CONDITIONS)),
-            ("modes", self.modes, ("continuous", "sampled")),
             ("maps", self.maps, INPUT_MAPS),
         ):
             if not values or any(v not in allowed for v in values):
@@ -109,11 +117,27 @@ class StudyConfig:
         if self.eval_t_final is not None:
             real(self.eval_t_final, "eval_t_final", positive=True)
         real(self.dt, "dt", positive=True)
-        real(self.ts, "ts", positive=True)
-        return self
+        if isinstance(self.modes, (str, Continuous, Sampled)) or not self.modes:
+            raise ValueError(f"modes must be a non-empty tuple of modes, got {self.modes!r}")
+        modes = tuple(as_mode(m) for m in self.modes)
+        names = [m.name for m in modes]
+        if len(set(names)) != len(names):  # a condition's rows are labelled by the name
+            raise ValueError(f"modes holds two of one kind: {list(self.modes)!r}")
+        tune_mode = as_mode(self.tune_mode)
+        for traj, horizon in zip(self.trajectories, self.tune_horizon, strict=True):
+            check_grid(self.dt, horizon, tune_mode)
+            t_final = self.eval_t_final or get_trajectory(traj).t_final
+            for mode in modes:
+                check_grid(self.dt, t_final, mode, explicit_horizon=self.eval_t_final is not None)
+        return replace(self, modes=modes, tune_mode=tune_mode)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields as ``study_config.json`` records them: lists, each mode as
+        :func:`~usvjax.simulation.modes.mode_record`'s keys."""
+        record = {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        record["modes"] = [mode_record(m) for m in self.modes]
+        record["tune_mode"] = mode_record(self.tune_mode)
+        return record
 
 
 #: A few seconds of SET1, one map, three iterations: the notebook's and the tests' study.
@@ -152,7 +176,7 @@ def _tuned_gains(cfg, run_dir, traj, horizon, cond, controller, input_map, tuned
     base = resolve_gains(controller, {"input_map": input_map} if controller == "C4" else None)
     if tuned is None:
         return base
-    scenario = TuningSetup(trajectory=traj, mode=Sampled(cfg.ts), dt=cfg.dt,
+    scenario = TuningSetup(trajectory=traj, mode=cfg.tune_mode, dt=cfg.dt,
                         t_final=horizon, variation=CONDITIONS[cond])  # fmt: skip
     summary = tune(
         controller, scenario=scenario, iters=cfg.iters, batch=cfg.batch, heldout=1,
@@ -191,7 +215,6 @@ def run_study(cfg: StudyConfig = StudyConfig(), out=None) -> dict:
     """
     cfg = cfg.validate()
     manifest = {"study": "rbf", **cfg.to_dict(), "dtype": dtype_name()}
-    manifest = {k: list(v) if isinstance(v, tuple) else v for k, v in manifest.items()}
     if out is not None:
         out = prepare_output_folder(out)
         if not check_manifest(out / "study_config.json", manifest, "study"):
@@ -210,7 +233,7 @@ def run_study(cfg: StudyConfig = StudyConfig(), out=None) -> dict:
                                            input_map, tuned)  # fmt: skip
             for mode in cfg.modes:
                 results.append(_evaluate(cfg, traj, cond, mode, variants, gains))
-                _log(f"[{traj} {cond} {mode}] evaluated ({time.perf_counter() - t0:.0f} s)")
+                _log(f"[{traj} {cond} {mode.name}] evaluated ({time.perf_counter() - t0:.0f} s)")
     study = {"config": manifest, "conditions": results, "wall_s": time.perf_counter() - t0}
     if out is not None:
         write_json(out / "study.json", study)
@@ -223,7 +246,7 @@ def run_study(cfg: StudyConfig = StudyConfig(), out=None) -> dict:
 
 def _evaluate(cfg, traj, cond, mode, variants, gains) -> dict:
     scenario = TuningSetup(
-        trajectory=traj, mode=as_mode(mode, cfg.ts if mode == "sampled" else None), dt=cfg.dt,
+        trajectory=traj, mode=mode, dt=cfg.dt,
         t_final=cfg.eval_t_final, variation=CONDITIONS[cond],
     ).validate()  # fmt: skip
     batch = draw_batch(scenario, cfg.seed + HELDOUT_SEED_OFFSET, cfg.heldout)
@@ -245,7 +268,7 @@ def _evaluate(cfg, traj, cond, mode, variants, gains) -> dict:
         }
     ratios = {name: {"baseline": base, **_ratio_stats(per[name], per[base])}
               for name, controller, _, _, base in variants if controller == "C4"}  # fmt: skip
-    return {"trajectory": traj, "condition": cond, "mode": mode, "variants": summary,
+    return {"trajectory": traj, "condition": cond, "mode": mode.name, "variants": summary,
             "ratios": ratios}  # fmt: skip
 
 

@@ -11,6 +11,7 @@ import usvjax
 from tuning import rbf_study, table2_fit
 from tuning.rbf_study import SMALL, StudyConfig, _ratio_stats, markdown_table, variants_of
 from tuning.table2_fit import FitConfig, _candidate, _levenberg_marquardt, _z_zero_init
+from usvjax.simulation.modes import Sampled
 
 
 def test_every_map_has_the_three_c4_variants_against_the_right_c3():
@@ -59,11 +60,23 @@ def test_markdown_table_marks_beats_worse_and_diverged():
         (dict(tune_horizon=(20.0,)), "one value per trajectory"),
         (dict(tune_horizon=(20.0, -1.0)), "tune_horizon"),
         (dict(eval_t_final=float("nan")), "eval_t_final"),
+        (dict(modes=("sampled",)), "sample time"),
+        (dict(modes=(Sampled(0.01), Sampled(0.02))), "two of one kind"),
+        (dict(modes=()), "modes"),
+        (dict(tune_mode=Sampled(-0.01)), "ts"),
     ],
 )
 def test_bad_study_config(change, match):
     with pytest.raises(ValueError, match=match):
         replace(StudyConfig(), **change).validate()
+
+
+def test_the_study_holds_mode_objects_and_records_them_as_runs_do():
+    cfg = StudyConfig(modes=(Sampled(0.02), usvjax.Continuous())).validate()
+    assert cfg.modes == (Sampled(0.02), usvjax.Continuous())
+    record = json.loads(json.dumps(cfg.to_dict()))
+    assert record["modes"] == [{"mode": "sampled", "ts": 0.02}, {"mode": "continuous", "ts": None}]
+    assert record["tune_mode"] == {"mode": "sampled", "ts": 0.01} and "ts" not in record
 
 
 def test_study_cli_refuses_before_any_work(tmp_path, capsys):

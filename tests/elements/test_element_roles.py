@@ -87,7 +87,7 @@ def test_registered_tables_build_their_elements_and_the_loop_passes_the_command(
     data = SCENARIO | {"actuators": {"deadband": {"width": [1e9, 0.0, 0.0]}},
                        "sensors": {"heading_bias": {"rad": 0.01}}}  # fmt: skip
     sc = parse_scenario(data)
-    assert [type(el).__name__ for el in sc.dist.elements] == ["Deadband", "HeadingBias"]
+    assert [type(el).__name__ for el in sc.dist.registered] == ["Deadband", "HeadingBias"]
     r = usvjax.simulate("C2", sc.trajectory, dist=sc.dist, dt=sc.dt, t_final=sc.t_final)
     tau, delivered = np.asarray(r.history.tau), np.asarray(r.history.tau_delivered)
     assert np.all(delivered[:, 0] == 0.0) and np.any(tau[:, 0] != 0.0)  # surge held back

@@ -68,9 +68,9 @@ def test_the_element_reads_the_rollouts_sea_through_plant_inputs():
     ref = get_trajectory("SET1")(0.0)
     x = PlantInputs(0.0, Vec3(0.0, 0.0, 0.3), Vec3(0.0, 0.0, 0.0), ref, PLAIN, dist)
     psi = float(ref.eta_d.psi) + 0.3
-    expect = drift_force(dist.elements[0], sea.amplitude, sea.direction, math.cos(psi),
+    expect = drift_force(dist.registered[0], sea.amplitude, sea.direction, math.cos(psi),
                          math.sin(psi))  # fmt: skip
-    got = dist.elements[0].earth_force(x)
+    got = dist.registered[0].earth_force(x)
     np.testing.assert_allclose([got.x, got.y], [expect.x, expect.y], rtol=1e-12)
 
 
@@ -125,10 +125,10 @@ def _scenario(drift, waves=_SEA, preset="cybership2"):
 
 def test_the_table_builds_the_element_with_the_presets_hull():
     sc = parse_scenario(_scenario({"reflection": 0.5}))
-    (el,) = sc.dist.elements
+    (el,) = sc.dist.registered
     assert isinstance(el, WaveDrift)
     assert (float(el.reflection), float(el.length), float(el.beam)) == (0.5, 1.255, 0.29)
-    otter = parse_scenario(_scenario({"draft": 0.2}, preset="otter")).dist.elements[0]
+    otter = parse_scenario(_scenario({"draft": 0.2}, preset="otter")).dist.registered[0]
     assert (float(otter.length), float(otter.beam)) == (2.0, 1.08)
 
 

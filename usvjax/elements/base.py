@@ -8,15 +8,18 @@ evaluation of the right-hand side, from the :class:`PlantInputs` ``x``. The clos
 folds every element's force into d_s (:func:`plant_force_elements`); it has no branch of
 its own for any of them.
 
-An element plays one of four roles, told by the methods it has: a force element
+An element plays one of five roles, told by the methods it has: a force element
 ``earth_force(x)`` (:class:`ForceElement`), a command element ``deliver(tau)`` and
 ``shortfall(tau)`` (:class:`CommandElement`: it transforms the controller's command
 before the thruster allocation and the force limit), a state element ``start(command)``,
 ``rate(command, state)`` and ``output(state)`` (:class:`StateElement`: actuator dynamics
 after the command chain, its state carried by the loop and integrated with the plant),
-or a measurement element ``sample(k) -> (n_eta, n_eta_dot)``
+a measurement element ``sample(k) -> (n_eta, n_eta_dot)``
 (:class:`MeasurementElement`: added to what the controller sees at period k, after the
-sensors' noise).
+sensors' noise), or a velocity element ``earth_velocity(t)`` (:class:`VelocityElement`:
+the water's motion, as the current's). The built-in elements (the sea, the wind, the
+current, the thrusters' lag and allocation, the force limit, the sensors' noise) play
+the same roles; a rollout's elements are one tuple (:mod:`usvjax.elements.plant`).
 
 A kind of element is an :class:`ElementKind` in :data:`ELEMENTS`: its name is its
 scenario table ``[<section>.<name>]`` (section ``environment``, ``actuators`` or
@@ -41,10 +44,9 @@ from usvjax.vec3 import Vec3
 
 __all__ = [
     "PlantInputs", "ForceElement", "CommandElement", "StateElement", "MeasurementElement",
-    "ElementContext", "registered_state_elements",
+    "VelocityElement", "ElementContext",
     "ElementKind", "ELEMENTS", "SECTIONS", "register_element", "get_element",
-    "check_elements", "plant_force_elements", "registered_command_elements",
-    "registered_measurement_elements", "BUILT_IN_TABLES", "element_tables",
+    "check_elements", "plant_force_elements", "BUILT_IN_TABLES", "element_tables",
     "elements_from_environment", "elements_of_section", "section_kinds",
 ]  # fmt: skip
 
@@ -115,9 +117,18 @@ class MeasurementElement(Protocol):
     def sample(self, k) -> tuple[Vec3, Vec3]: ...
 
 
+@runtime_checkable
+class VelocityElement(Protocol):
+    """An element that moves the water: ``earth_velocity(t) -> Vec3``, added to the
+    hull's velocity through the water to give its ground velocity (the current,
+    :class:`~usvjax.elements.current.Current`)."""
+
+    def earth_velocity(self, t) -> Vec3: ...
+
+
 #: The scenario sections a registered kind's table may sit in.
 SECTIONS = ("environment", "actuators", "sensors")
-_ROLES = (ForceElement, CommandElement, StateElement, MeasurementElement)
+_ROLES = (ForceElement, CommandElement, StateElement, MeasurementElement, VelocityElement)
 
 
 class ElementContext(NamedTuple):
@@ -201,35 +212,21 @@ def check_elements(elements) -> tuple:
         if len(roles) != 1 or not isinstance(el, tuple):
             raise ValueError("an element must be a NamedTuple with one of earth_force(x), "
                              "deliver(tau) and shortfall(tau), start(command), "
-                             "rate(command, state) and output(state), or sample(k); got "
+                             "rate(command, state) and output(state), sample(k), or "
+                             "earth_velocity(t); got "
                              f"{type(el).__name__}")  # fmt: skip
     return elements
 
 
 def plant_force_elements(dist) -> tuple:
-    """The force elements of a rollout, in the order their forces are summed: the sea's
-    first-order force, the wind's load, then those of ``dist.elements``.
+    """The force elements of a rollout, in the order their forces are summed (the
+    elements' layout, :mod:`usvjax.elements.plant`: the sea's first-order force, the
+    wind's load, then the registered ones).
 
     Args:
-        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.
     """
-    built_in = tuple(p for p in (dist.waves, dist.wind) if p is not None)
-    return built_in + tuple(el for el in dist.elements if isinstance(el, ForceElement))
-
-
-def registered_command_elements(dist) -> tuple:
-    """The command elements of ``dist.elements``, in their order."""
-    return tuple(el for el in dist.elements if isinstance(el, CommandElement))
-
-
-def registered_state_elements(dist) -> tuple:
-    """The state elements of ``dist.elements``, in their order."""
-    return tuple(el for el in dist.elements if isinstance(el, StateElement))
-
-
-def registered_measurement_elements(dist) -> tuple:
-    """The measurement elements of ``dist.elements``, in their order."""
-    return tuple(el for el in dist.elements if isinstance(el, MeasurementElement))
+    return tuple(el for el in dist.elements if isinstance(el, ForceElement))
 
 
 #: The ``[environment.*]`` tables that are not registered elements: those of the schema

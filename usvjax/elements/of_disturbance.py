@@ -1,33 +1,34 @@
-"""The elements a :class:`~usvjax.elements.disturbances.DisturbanceParams` holds, by what each
-contributes to the closed loop (:mod:`usvjax.simulation.closed_loop` folds over these tuples):
+"""The elements of a rollout by what each contributes to the closed loop
+(:mod:`usvjax.simulation.closed_loop` folds over these tuples). Each is the elements of
+one role (:mod:`usvjax.elements.base`) in the order of the rollout's tuple, whose layout
+(:mod:`usvjax.elements.plant`) is the order each role applies them:
 
 - force elements (``earth_force(x)``, joining d_s (47)): the sea's first-order force,
-  the wind's load, then ``dist.elements`` (:func:`~usvjax.elements.plant_force_elements`);
+  the wind's load, then the registered ones (:func:`~usvjax.elements.plant_force_elements`);
 - velocity elements (``earth_velocity(t)``, added to the hull's ground velocity): the
   current;
 - command elements (``deliver(tau)``, ``shortfall(tau)``), in the order the command meets
-  them: the registered ones of ``dist.elements`` (``[actuators.<name>]``), the thruster
-  allocation, then the per-axis force limit;
+  them: the registered ones (``[actuators.<name>]``), the thruster allocation, then the
+  per-axis force limit;
 - state elements (``start(command)``, ``rate(command, state)``, ``output(state)``), in
   the order the delivered command meets them after the command chain: the thrusters'
-  lag, then the registered ones of ``dist.elements``;
+  lag, then the registered ones;
 - measurement elements (``sample(k)`` -> ``(n_eta, n_eta_dot)`` added to what the
   controller sees): the sensors' noise, then the registered ones (``[sensors.<name>]``).
 
-Each tuple is built at trace time from the parameters' structure (which fields are
-set), so it is static; the numbers inside stay leaves.
+Each tuple follows from the parameters' structure (which elements there are), so it is
+static; the numbers inside stay leaves.
 """
 
 from __future__ import annotations
 
-from usvjax.elements.actuators import ForceLimit, ThrusterLag
 from usvjax.elements.base import (
+    CommandElement,
+    MeasurementElement,
+    StateElement,
+    VelocityElement,
     plant_force_elements,
-    registered_command_elements,
-    registered_measurement_elements,
-    registered_state_elements,
 )
-from usvjax.elements.current import Current
 
 __all__ = [
     "plant_force_elements", "velocity_elements", "command_elements", "state_elements",
@@ -35,46 +36,41 @@ __all__ = [
 ]  # fmt: skip
 
 
+def _of_role(dist, role) -> tuple:
+    return tuple(el for el in dist.elements if isinstance(el, role))
+
+
 def velocity_elements(dist) -> tuple:
-    """The current, if any.
+    """The velocity elements (the current, if any).
 
     Args:
-        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.
     """
-    if dist.current is None:
-        return ()
-    return (Current(dist.current, dist.current_variation),)
+    return _of_role(dist, VelocityElement)
 
 
 def command_elements(dist) -> tuple:
-    """The registered command elements, the allocation, then the force limit, those that
-    are set.
+    """The command elements: the registered ones, the allocation, then the force limit.
 
     Args:
-        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.
     """
-    chain = registered_command_elements(dist)
-    chain = chain + (() if dist.thrusters is None else (dist.thrusters,))
-    if dist.max_tau is not None:
-        chain = chain + (ForceLimit(dist.max_tau, dist.tau_smoothing),)
-    return chain
+    return _of_role(dist, CommandElement)
 
 
 def state_elements(dist) -> tuple:
-    """The thrusters' lag, if set, then the registered state elements.
+    """The state elements: the thrusters' lag, then the registered ones.
 
     Args:
-        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.
     """
-    lag = () if dist.tau_time_constant is None else (
-        ThrusterLag(dist.tau_time_constant, dist.tau_rate_limit),)  # fmt: skip
-    return lag + registered_state_elements(dist)
+    return _of_role(dist, StateElement)
 
 
 def measurement_elements(dist) -> tuple:
-    """The sensors' noise, if any, then the registered measurement elements.
+    """The measurement elements: the sensors' noise, then the registered ones.
 
     Args:
-        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.
     """
-    return (() if dist.noise is None else (dist.noise,)) + registered_measurement_elements(dist)
+    return _of_role(dist, MeasurementElement)

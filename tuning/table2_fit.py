@@ -39,10 +39,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from usvjax import jit
+from usvjax import disturbance, jit
 from usvjax.controllers import get_controller
 from usvjax.controllers.smc import SMCState
-from usvjax.elements.disturbances import disturbance
 from usvjax.elements.sensors import SensorNoise
 from usvjax.experiments.reproduce import PAPER_TABLE2
 from usvjax.experiments.runfiles import (

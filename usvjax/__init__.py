@@ -27,12 +27,8 @@ from usvjax.controllers import (
     register_controller,
     smc_gains,
 )
-from usvjax.elements.disturbances import (
-    DisturbanceParams,
-    disturbance,
-    environmental_force,
-    modelling_uncertainty,
-)
+from usvjax.elements.disturbances import environmental_force, modelling_uncertainty
+from usvjax.elements.plant import DisturbanceParams, disturbance
 from usvjax.elements.sea_variation import SeaVariation
 from usvjax.experiments.scenario_run import run_scenario
 from usvjax.experiments.sweep import SweepConfig, run_sweep, sensitivity

@@ -15,6 +15,7 @@ from usvjax.elements.actuators import ForceLimit, ThrusterLag
 from usvjax.elements.allocation import thrusters
 from usvjax.elements.current import Current, gauss_markov_current
 from usvjax.elements.of_disturbance import (
+    channel_of,
     command_elements,
     measurement_elements,
     plant_force_elements,
@@ -73,14 +74,22 @@ def _names(elements):
 
 def test_one_tuple_holds_every_element_in_the_layout(everything):
     assert _names(everything.elements) == [
-        "WaveParams", "WindParams", "Current", "ThrusterLag", "SensorNoise",
-        "Halve", "Push", "Offset", "Thrusters", "ForceLimit",
+        "ModellingUncertainty", "EnvironmentalForce", "WaveParams", "WindParams", "Current",
+        "ThrusterLag", "SensorNoise", "Halve", "Push", "Offset", "Thrusters", "ForceLimit",
     ]  # fmt: skip
     assert _names(everything.registered) == ["Halve", "Push", "Offset"]
 
 
 def test_each_role_meets_its_elements_in_the_order_it_applies_them(everything):
-    assert _names(plant_force_elements(everything)) == ["WaveParams", "WindParams", "Push"]
+    forces = plant_force_elements(everything)
+    assert _names(forces) == [
+        "ModellingUncertainty",
+        "EnvironmentalForce",
+        "WaveParams",
+        "WindParams",
+        "Push",
+    ]
+    assert [channel_of(el) for el in forces] == ["d_m", "d_s", "d_s", "d_s", "d_s"]
     assert _names(velocity_elements(everything)) == ["Current"]
     assert _names(command_elements(everything)) == ["Halve", "Thrusters", "ForceLimit"]
     assert _names(state_elements(everything)) == ["ThrusterLag"]
@@ -112,16 +121,18 @@ def test_replacing_by_name_edits_the_one_element_and_keeps_the_layout(everything
     assert _names(edited.elements) == _names(everything.elements)
     assert edited.wind is everything.wind and edited.registered == everything.registered
 
-    fewer = everything._replace(waves=None, max_tau=None, tau_time_constant=None)
+    fewer = everything._replace(dm_scale=None, waves=None, max_tau=None, tau_time_constant=None)
     assert _names(fewer.elements) == [
-        "WindParams", "Current", "SensorNoise", "Halve", "Push", "Offset", "Thrusters",
+        "EnvironmentalForce", "WindParams", "Current", "SensorNoise", "Halve", "Push",
+        "Offset", "Thrusters",
     ]  # fmt: skip
+    assert fewer.dm_scale is None and fewer.ds_scale is everything.ds_scale
 
     added = disturbance()._replace(current=jnp.asarray([0.1, 0.0, 0.0]),
                                    current_variation=everything.current_variation)  # fmt: skip
-    (current,) = added.elements
+    (current,) = added.elements[2:]
     assert type(current) is Current and current.variation is everything.current_variation
-    (lag,) = disturbance()._replace(tau_time_constant=jnp.ones(3)).elements
+    (lag,) = disturbance()._replace(tau_time_constant=jnp.ones(3)).elements[2:]
     assert type(lag) is ThrusterLag and lag.rate_limit is None
     with pytest.raises(ValueError, match="tau_smoothing needs max_tau"):
         disturbance()._replace(tau_smoothing=jnp.ones(3))
@@ -143,3 +154,19 @@ def test_a_built_in_element_is_refused_where_registered_ones_go(everything):
         disturbance(elements=(ForceLimit(jnp.ones(3)),))
     with pytest.raises(ValueError, match="current_variation needs current"):
         disturbance(current_variation=everything.current_variation)
+
+
+def test_a_number_that_is_not_finite_is_named_as_its_setting(everything):
+    cases = {
+        "disturbance.ds_phase": everything._replace(ds_phase=jnp.full((3, 2), jnp.nan)),
+        "disturbance.waves.omega": everything._replace(
+            waves=everything.waves._replace(omega=everything.waves.omega.at[0].set(jnp.inf))),
+        "disturbance.tau_rate_limit": everything._replace(tau_rate_limit=jnp.full(3, jnp.nan)),
+        "disturbance.Push.force": everything._replace(
+            elements=everything.elements[:8] + (Push(jnp.asarray(jnp.nan)),)
+            + everything.elements[9:]),
+    }  # fmt: skip
+    everything.check_finite()
+    for name, dist in cases.items():
+        with pytest.raises(ValueError, match=f"^{name} must be finite"):
+            dist.check_finite()

@@ -47,7 +47,7 @@ from usvjax.controllers import get_controller
 from usvjax.elements import ElementContext, elements_from_environment, elements_of_section
 from usvjax.elements.allocation import check_tracking
 from usvjax.elements.base import section_kinds
-from usvjax.elements.disturbances import DisturbanceParams, check_actuator_step, disturbance
+from usvjax.elements.plant import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.elements.waves import wave_components
 from usvjax.guidance.trajectories import Trajectory, get_trajectory
 from usvjax.simulation.modes import MODES, Continuous, Mode, Sampled, as_mode, check_grid

@@ -113,7 +113,7 @@ def check_tracking(dist, what: str = "trajectory tracking") -> None:
     """Refuse an underactuated thruster layout for a law that tracks sway.
 
     Args:
-        dist: the :class:`~usvjax.elements.disturbances.DisturbanceParams`.
+        dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.
         what: the tool, for the message.
     """
     thr = getattr(dist, "thrusters", None)

@@ -61,7 +61,7 @@ class PlantInputs(NamedTuple):
         ref: the reference at ``t`` (:class:`~usvjax.guidance.trajectories.Reference`).
         ctx: the evaluation's :class:`~usvjax.backend.StepContext` (its ``heading``
             gives R(psi)'s cos and sin, shared with the rest of the step).
-        dist: the rollout's :class:`~usvjax.elements.disturbances.DisturbanceParams` (an element
+        dist: the rollout's :class:`~usvjax.elements.plant.DisturbanceParams` (an element
             that works on another one's output, as wave drift on the sea, reads it here,
             so a sweep that varies the sea varies both).
     """

@@ -3,33 +3,79 @@
 - ``d_m`` (44)-(46): "modelling uncertainty", a function of the state and reference.
 - ``d_s`` (47): slowly varying environmental force (wind, wave, current).
 
-Each is switchable and scaled per axis through
-:class:`~usvjax.elements.plant.DisturbanceParams` (made by :func:`disturbance`), whose
-leaves are arrays so a sweep can batch and randomise them; the same object holds the
-rollout's elements (the sea, the current, the actuators, the sensors, ...).
+Each is a force element like the sea's or the wind's (:mod:`usvjax.elements.base`):
+:class:`ModellingUncertainty` and :class:`EnvironmentalForce`, switchable and scaled per
+axis, whose leaves are arrays so a sweep can batch and randomise them. They sit first in
+a rollout's tuple of elements (:func:`usvjax.disturbance`,
+:mod:`usvjax.elements.plant`). Each force element says which recorded force it joins
+(``channel``): d_m's own, or ``d_s``, which the history reports as the sum of (47) and
+every other environmental force.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from usvjax.backend.context import PLAIN, StepContext
 from usvjax.elements.actuators import smooth_clip
-from usvjax.elements.plant import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.guidance.trajectories import Reference
 from usvjax.vec3 import Vec3, Vec3Like, as_vec3
 
 __all__ = [
-    "DisturbanceParams",
-    "disturbance",
+    "ModellingUncertainty",
+    "EnvironmentalForce",
     "modelling_uncertainty",
     "modelling_uncertainty_of_errors",
     "environmental_force",
     "environmental_force_from_phase_trig",
     "smooth_clip",
-    "check_actuator_step",
 ]
+
+
+class ModellingUncertainty(NamedTuple):
+    """d_m (44)-(46) as a force element (recorded as ``d_m``).
+
+    Attributes:
+        scale: (3,) multiplies d_m per axis [x, y, psi] (0 switches an axis off).
+    """
+
+    scale: jnp.ndarray
+    channel = "d_m"
+
+    def earth_force(self, x) -> Vec3:
+        """d_m at the evaluation ``x`` (:class:`~usvjax.elements.PlantInputs`), from its
+        tracking errors (:func:`modelling_uncertainty_of_errors`)."""
+        return x.ctx.share(modelling_uncertainty_of_errors(x.e, x.e_dot, x.ref, self.scale,
+                                                           x.ctx))  # fmt: skip
+
+
+class EnvironmentalForce(NamedTuple):
+    """d_s (47) as a force element (the first of those recorded as ``d_s``).
+
+    Attributes:
+        scale: (3,) multiplies d_s per axis (its constant part included).
+        phase: (3, 2) radians added to the two harmonics of each axis; zero reproduces
+            the paper.
+        trig: None, or ``(cos(phase), sin(phase))``: time-invariant, so :meth:`prepare`
+            computes them once per rollout, outside the time loop.
+    """
+
+    scale: jnp.ndarray
+    phase: jnp.ndarray
+    trig: tuple | None = None
+    channel = "d_s"
+
+    def prepare(self) -> EnvironmentalForce:
+        """The element with its phases' cos and sin computed."""
+        return self._replace(trig=(jnp.cos(self.phase), jnp.sin(self.phase)))
+
+    def earth_force(self, x) -> Vec3:
+        """d_s at time ``x.t`` (:func:`environmental_force_from_phase_trig`)."""
+        trig = self.prepare().trig if self.trig is None else self.trig
+        return environmental_force_from_phase_trig(x.t, self.scale, *trig)
 
 
 def modelling_uncertainty(

@@ -3,8 +3,10 @@
 one role (:mod:`usvjax.elements.base`) in the order of the rollout's tuple, whose layout
 (:mod:`usvjax.elements.plant`) is the order each role applies them:
 
-- force elements (``earth_force(x)``, joining d_s (47)): the sea's first-order force,
-  the wind's load, then the registered ones (:func:`~usvjax.elements.plant_force_elements`);
+- force elements (``earth_force(x)``): d_m (44)-(46), d_s (47), the sea's first-order
+  force, the wind's load, then the registered ones
+  (:func:`~usvjax.elements.plant_force_elements`); each joins the recorded force its
+  ``channel`` names (:func:`channel_of`: ``"d_m"`` or, by default, ``"d_s"``);
 - velocity elements (``earth_velocity(t)``, added to the hull's ground velocity): the
   current;
 - command elements (``deliver(tau)``, ``shortfall(tau)``), in the order the command meets
@@ -32,8 +34,24 @@ from usvjax.elements.base import (
 
 __all__ = [
     "plant_force_elements", "velocity_elements", "command_elements", "state_elements",
-    "measurement_elements",
+    "measurement_elements", "channel_of", "prepared",
 ]  # fmt: skip
+
+
+def channel_of(element) -> str:
+    """The recorded force a force element joins: its ``channel``, ``"d_s"`` by default."""
+    return getattr(element, "channel", "d_s")
+
+
+def prepared(dist):
+    """``dist`` with each element's time-invariant terms computed, once per rollout
+    (an element's ``prepare()``, where it has one: d_s (47)'s phases' cos and sin).
+
+    Args:
+        dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.
+    """
+    return dist._replace(elements=tuple(
+        el.prepare() if hasattr(el, "prepare") else el for el in dist.elements))  # fmt: skip
 
 
 def _of_role(dist, role) -> tuple:

@@ -1,82 +1,82 @@
-"""What acts on the plant in one rollout: the paper's d_m (44)-(46) and d_s (47) settings
-and one tuple of typed elements (:mod:`usvjax.elements.base`).
+"""What acts on the plant in one rollout: one tuple of typed elements
+(:mod:`usvjax.elements.base`), the paper's d_m (44)-(46) and d_s (47) among them.
 
-:class:`DisturbanceParams` holds the per-axis scales of d_m and d_s, d_s's phases, and
-``elements``: every element of the rollout, built in or registered, each a pytree whose
-numbers are leaves. The closed loop folds over that tuple by role
-(:mod:`usvjax.elements.of_disturbance`); it names no element. The tuple's layout is fixed,
-so that each role meets its elements in the order it applies them::
+:class:`DisturbanceParams` holds ``elements``: every element of the rollout, built in or
+registered, each a pytree whose numbers are leaves. The closed loop folds over that
+tuple by role (:mod:`usvjax.elements.of_disturbance`); it names no element. The tuple's
+layout is fixed, so that each role meets its elements in the order it applies them::
 
-    sea, wind, current, thruster lag, sensor noise,
+    d_m (44)-(46), d_s (47), sea, wind, current, thruster lag, sensor noise,
     the registered elements,
     thruster allocation, force limit
 
-(forces: the sea's, the wind's, then the registered ones; the command chain: the
-registered command elements, the allocation, the limit; the state elements: the lag,
-then the registered ones; the measurement: the noise, then the registered ones).
+(forces: d_m; then d_s, the sea's, the wind's and the registered ones, which the history
+reports together as ``d_s``; the command chain: the registered command elements, the
+allocation, the limit; the state elements: the lag, then the registered ones; the
+measurement: the noise, then the registered ones).
 
 The built-in elements are also read and replaced by name (``dist.waves``,
-``dist._replace(waves=...)``, ``dist.max_tau``), the names of :func:`disturbance`'s
-arguments: a view of the tuple, not a second store.
+``dist.dm_scale``, ``dist._replace(waves=...)``, ``dist.max_tau``), the names of
+:func:`disturbance`'s arguments: a view of the tuple, not a second store.
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import jax.numpy as jnp
 
 from usvjax.elements.actuators import ForceLimit, ThrusterLag
 from usvjax.elements.allocation import Thrusters
 from usvjax.elements.current import Current, CurrentVariation, current_velocity
+from usvjax.elements.disturbances import EnvironmentalForce, ModellingUncertainty
 from usvjax.elements.sensors import SensorNoise
 from usvjax.elements.waves import WaveParams
 from usvjax.elements.wind import WindParams
-from usvjax.validation import as_float_array, broadcast3, check_fields_finite, real
+from usvjax.validation import as_float_array, broadcast3, check_fields_finite, check_finite, real
 
 __all__ = ["DisturbanceParams", "disturbance", "BUILT_IN_ELEMENTS", "check_actuator_step"]
 
 #: The built-in elements by name, in the tuple's layout; ``None`` marks where the
 #: registered elements go.
-_LAYOUT = ("waves", "wind", "current", "lag", "noise", None, "thrusters", "limit")
+_LAYOUT = ("d_m", "d_s", "waves", "wind", "current", "lag", "noise", None, "thrusters", "limit")
 #: name -> type of each built-in element.
 BUILT_IN_ELEMENTS = {
-    "waves": WaveParams, "wind": WindParams, "current": Current, "lag": ThrusterLag,
-    "noise": SensorNoise, "thrusters": Thrusters, "limit": ForceLimit,
+    "d_m": ModellingUncertainty, "d_s": EnvironmentalForce, "waves": WaveParams,
+    "wind": WindParams, "current": Current, "lag": ThrusterLag, "noise": SensorNoise,
+    "thrusters": Thrusters, "limit": ForceLimit,
 }  # fmt: skip
 _NAME_OF = {kind: name for name, kind in BUILT_IN_ELEMENTS.items()}
 # the settings read and replaced by name that are a field of a built-in element
 _PARTS = {
+    "dm_scale": ("d_m", "scale"), "ds_scale": ("d_s", "scale"), "ds_phase": ("d_s", "phase"),
     "current": ("current", "velocity"), "current_variation": ("current", "variation"),
     "max_tau": ("limit", "max_tau"), "tau_smoothing": ("limit", "smoothing"),
     "tau_time_constant": ("lag", "time_constant"), "tau_rate_limit": ("lag", "rate_limit"),
 }  # fmt: skip
+_SETTING_OF = {part: key for key, part in _PARTS.items()}
 _WHOLE = ("waves", "wind", "noise", "thrusters")
-_MAIN_PART = ("current", "max_tau", "tau_time_constant")
+_MAIN_PART = ("dm_scale", "ds_scale", "current", "max_tau", "tau_time_constant")
 # the argument of disturbance() that makes each built-in element
-_ARGUMENT = {"waves": "waves", "wind": "wind", "current": "current", "lag": "time_constant",
-             "noise": "noise", "thrusters": "thrusters", "limit": "max_tau"}  # fmt: skip
+_ARGUMENT = {"d_m": "dm", "d_s": "ds", "waves": "waves", "wind": "wind", "current": "current",
+             "lag": "time_constant", "noise": "noise", "thrusters": "thrusters",
+             "limit": "max_tau"}  # fmt: skip
 
 
 class _Fields(NamedTuple):
-    dm_scale: Any
-    ds_scale: Any
-    ds_phase: Any
     elements: tuple = ()
 
 
 class DisturbanceParams(_Fields):
-    """d_m (44)-(46) and d_s (47) settings and the rollout's elements (module docstring).
+    """The rollout's elements (module docstring).
 
     Attributes:
-        dm_scale: (3,) multiplies d_m (44)-(46) per axis [x, y, psi]; None: no d_m at
-            all (path following, which has no tracking error).
-        ds_scale: (3,) multiplies d_s (47) per axis (its constant part included).
-        ds_phase: (3, 2) radians added to the two harmonics of each axis of (47);
-            zero reproduces the paper.
         elements: every element, in the layout of the module docstring.
 
-    Read by name (None where absent): ``waves``
+    Read by name (None where absent): ``dm_scale``
+    (:class:`~usvjax.elements.disturbances.ModellingUncertainty`'s scale: None means no
+    d_m at all, as in path following, which has no tracking error), ``ds_scale`` and
+    ``ds_phase`` (:class:`~usvjax.elements.disturbances.EnvironmentalForce`), ``waves``
     (:class:`~usvjax.elements.waves.WaveParams`), ``wind``
     (:class:`~usvjax.elements.wind.WindParams`), ``noise``
     (:class:`~usvjax.elements.sensors.SensorNoise`), ``thrusters``
@@ -110,6 +110,27 @@ class DisturbanceParams(_Fields):
             return None if el is None else getattr(el, field)
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
+    def check_finite(self, prefix: str = "disturbance.") -> None:
+        """A ``ValueError`` for a number that is not finite in any element, naming it
+        as the settings are named (``disturbance.ds_scale``, ``disturbance.waves.omega``;
+        a registered element by its type).
+
+        Args:
+            prefix: what the names start with.
+        """
+        for el in self.elements:
+            name = _NAME_OF.get(type(el))
+            if name is None:
+                check_fields_finite(el, f"{prefix}{type(el).__name__}.")
+                continue
+            for field, value in el._asdict().items():
+                key = _SETTING_OF.get((name, field))
+                where = f"{prefix}{key}" if key else f"{prefix}{name}.{field}"
+                if hasattr(value, "_asdict"):
+                    check_fields_finite(value, f"{where}.")
+                elif value is not None and not isinstance(value, tuple):
+                    check_finite(value, where)
+
     def _replace(self, **changes) -> DisturbanceParams:
         """A copy with fields, built-in elements or their settings replaced (by the names
         of :func:`disturbance`'s arguments; None removes an element or a setting)."""
@@ -129,7 +150,7 @@ class DisturbanceParams(_Fields):
             owner, field = _PARTS[key]
             el = built[owner]
             if key in _MAIN_PART:
-                built[owner] = (None if value is None else BUILT_IN_ELEMENTS[owner](value)
+                built[owner] = (None if value is None else _new(owner, value)
                                 if el is None else el._replace(**{field: value}))  # fmt: skip
             elif el is not None:
                 built[owner] = el._replace(**{field: value})
@@ -137,6 +158,13 @@ class DisturbanceParams(_Fields):
                 main = next(k for k in _MAIN_PART if _PARTS[k][0] == owner)
                 raise ValueError(f"{key} needs {main}")
         return _Fields._replace(out, elements=layout(built, out.registered))
+
+
+def _new(name: str, main):
+    """The built-in element ``name`` made from its main setting alone."""
+    if name == "d_s":  # the paper's phases
+        return EnvironmentalForce(main, jnp.zeros((3, 2), jnp.asarray(main).dtype))
+    return BUILT_IN_ELEMENTS[name](main)
 
 
 def layout(built: dict, registered: tuple) -> tuple:
@@ -205,16 +233,15 @@ def disturbance(
     >>> disturbance(dm=False).dm_scale.tolist()
     [0.0, 0.0, 0.0]
     >>> [type(el).__name__ for el in disturbance(current=(0.2, 0.0), max_tau=5.0).elements]
-    ['Current', 'ForceLimit']
+    ['ModellingUncertainty', 'EnvironmentalForce', 'Current', 'ForceLimit']
     """
     dm_scale = broadcast3(float(dm) if isinstance(dm, bool) else dm, "dm (d_m scale)")
     ds_scale = broadcast3(float(ds) if isinstance(ds, bool) else ds, "ds (d_s scale)")
     phase = jnp.zeros((3, 2)) if ds_phase is None else as_float_array(ds_phase, "ds_phase")
     if phase.shape != (3, 2):
         raise ValueError(f"ds_phase must have shape (3, 2), got {phase.shape}")
-    params = DisturbanceParams(jnp.asarray(dm_scale), jnp.asarray(ds_scale), jnp.asarray(phase))
-    check_fields_finite(params, "disturbance.")
-    built = {}
+    built = {"d_m": ModellingUncertainty(jnp.asarray(dm_scale)),
+             "d_s": EnvironmentalForce(jnp.asarray(ds_scale), jnp.asarray(phase))}  # fmt: skip
     if current is not None:
         if not isinstance(current, (tuple, list)) or len(current) != 2:
             raise ValueError(f"current must be (speed, direction [rad]), got {current!r}")
@@ -259,7 +286,7 @@ def disturbance(
                 raise ValueError(f"{type(el).__name__} is built in: pass it as "
                                  f"{_ARGUMENT[_NAME_OF[type(el)]]}=, not in elements")  # fmt: skip
             check_fields_finite(el, f"{type(el).__name__}.")
-    params = params._replace(elements=layout(built, registered))
+    params = DisturbanceParams(layout(built, registered))
     for el in registered:
         for field in getattr(el, "needs", ()):
             if getattr(params, field) is None:

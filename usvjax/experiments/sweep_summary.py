@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from usvjax.backend import jit
-from usvjax.elements.disturbances import disturbance
+from usvjax.elements.plant import disturbance
 from usvjax.experiments.variation import PERTURBED_FIELDS
 from usvjax.simulation.metrics import AXES
 from usvjax.vessels.hull import VesselParams

@@ -18,7 +18,7 @@ Per sample (docs/design.md section 3, "unknown parts" Delta M', Delta C', Delta 
 - with ``sea``, the sea state, current and sensor noise (:mod:`usvjax.elements.sea_variation`).
 
 Fields the model does not draw (actuator limits, thrusters, thruster lag) come from a
-``fixed`` :class:`~usvjax.elements.disturbances.DisturbanceParams`, the same for every sample.
+``fixed`` :class:`~usvjax.elements.plant.DisturbanceParams`, the same for every sample.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
 
-from usvjax.elements.disturbances import DisturbanceParams
+from usvjax.elements.plant import DisturbanceParams, disturbance
 from usvjax.elements.sea_variation import SeaVariation, sea_sample
 from usvjax.validation import real
 from usvjax.vessels.hull import NONLINEAR_DAMPING, VesselParams, with_nonlinear_damping
@@ -207,7 +207,7 @@ def sample(
     eta0 = jnp.asarray(eta0, dtype=float)
     eta_dot0 = jnp.asarray(eta_dot0, dtype=float)
     if fixed is None:
-        fixed = DisturbanceParams(jnp.zeros(3), jnp.zeros(3), jnp.zeros((3, 2)))
+        fixed = disturbance(dm=0.0, ds=0.0)
     elif not isinstance(fixed, DisturbanceParams):
         raise ValueError(f"fixed must be a DisturbanceParams or None, got {fixed!r}")
 

@@ -47,7 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from usvjax.elements.current import current_velocity
-from usvjax.elements.disturbances import disturbance
+from usvjax.elements.plant import disturbance
 from usvjax.guidance.autopilot import AutopilotGains, path_autopilot
 from usvjax.guidance.laws import GUIDANCE_LAWS, get_guidance_law
 from usvjax.guidance.trajectories import Reference, Trajectory
@@ -191,7 +191,7 @@ def follow_path(
             in a sweep where the true plant varies around it.
         tuned: None, or ``{field: value}`` of numeric :class:`GuidanceSpec` fields that
             replace the spec's: what a gradient tunes (:mod:`tuning.path_tune`).
-        dist: None, or a :class:`~usvjax.elements.disturbances.DisturbanceParams` whose
+        dist: None, or a :class:`~usvjax.elements.plant.DisturbanceParams` whose
             elements act on the plant as in trajectory tracking: the sea, its drift, the
             wind, registered force elements, the current's Gauss-Markov part (about
             ``current``), the thrusters' allocation, limits and lag, and the sensors'

@@ -172,7 +172,7 @@ def shared_wave_frequencies(dists):
     whole batch instead of once per member (benchmarks/README.md, "a sweep at sea").
 
     Args:
-        dists: a batched :class:`~usvjax.elements.disturbances.DisturbanceParams` with concrete
+        dists: a batched :class:`~usvjax.elements.plant.DisturbanceParams` with concrete
             (not traced) arrays.
     """
     waves = dists.waves

@@ -37,18 +37,16 @@ import jax.numpy as jnp
 from usvjax.backend.context import GENERIC, PLAIN, StepContext, loops_stages
 from usvjax.controllers.base import Controller
 from usvjax.elements import PlantInputs
-from usvjax.elements.disturbances import (
-    DisturbanceParams,
-    environmental_force_from_phase_trig,
-    modelling_uncertainty_of_errors,
-)
 from usvjax.elements.of_disturbance import (
+    channel_of,
     command_elements,
     measurement_elements,
     plant_force_elements,
+    prepared,
     state_elements,
     velocity_elements,
 )
+from usvjax.elements.plant import DisturbanceParams
 from usvjax.guidance.trajectories import Trajectory
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessels.hull import VesselParams, body_acceleration
@@ -139,11 +137,9 @@ class ClosedLoop(NamedTuple):
         controller, trajectory: the law and the reference.
         gains: the controller's gains (per-axis gains split, :func:`split_per_axis_gains`).
         plant, model: the true vessel and the controller's nominal one.
-        dist: d_m (44)-(46) and d_s (47).
+        dist: the rollout's elements (:class:`~usvjax.elements.plant.DisturbanceParams`).
         boundaries: give each evaluation a context with sharing on (batched rollouts on
             XLA:CPU) or :data:`~usvjax.backend.PLAIN`.
-        ds_phase_trig: cos and sin of d_s's phases (47), time-invariant, so computed
-            once per rollout (:meth:`build`), not per evaluation.
         devices: ``"cpu"`` (the XLA:CPU devices) or ``"generic"`` (the plain
             formulation, :data:`~usvjax.backend.GENERIC`); see
             :func:`~usvjax.backend.devices_for`.
@@ -156,7 +152,6 @@ class ClosedLoop(NamedTuple):
     model: VesselParams
     dist: DisturbanceParams
     boundaries: bool = True
-    ds_phase_trig: Any = None
     devices: str = "cpu"
     noise_now: Any = None  # this period's noise, one (n_eta, n_eta_dot) per element
 
@@ -165,8 +160,8 @@ class ClosedLoop(NamedTuple):
         cls, controller, trajectory, gains, plant, model, dist, boundaries=True, devices="cpu"
     ):
         """The loop, with its time-invariant terms computed (call it outside the scan)."""
-        trig = (jnp.cos(dist.ds_phase), jnp.sin(dist.ds_phase))
-        return cls(controller, trajectory, gains, plant, model, dist, boundaries, trig, devices)
+        return cls(controller, trajectory, gains, plant, model, prepared(dist), boundaries,
+                   devices)  # fmt: skip
 
     def at_period(self, k) -> ClosedLoop:
         """The loop of period ``k``: with that period's measurement noise, one
@@ -194,20 +189,17 @@ class ClosedLoop(NamedTuple):
         return StepContext(t) if self.boundaries else PLAIN
 
     def plant_forces(self, t, e, e_dot, ref, ctx: StepContext):
-        """d_m (44)-(46) (zero where ``dist.dm_scale`` is None) and d_s (47) on the plant,
-        earth frame; every force element's force (the sea's, the wind's,
-        :mod:`usvjax.elements`) joins d_s."""
-        if self.dist.dm_scale is None:  # no d_m at all (path following: no tracking error)
-            zero = jnp.zeros_like(as_vec3(e).x)
-            d_m = Vec3(zero, zero, zero)
-        else:
-            d_m = ctx.share(modelling_uncertainty_of_errors(e, e_dot, ref, self.dist.dm_scale,
-                                                            ctx))  # fmt: skip
-        d_s = environmental_force_from_phase_trig(t, self.dist.ds_scale, *self.ds_phase_trig)
+        """The force elements' earth-frame forces on the plant, summed in their order by
+        the recorded force each joins (:func:`~usvjax.elements.of_disturbance.channel_of`):
+        ``d_m`` (44)-(46), and ``d_s``, (47) with the sea's, the wind's and the registered
+        elements' forces; zero where none joins one (path following has no d_m)."""
         x = PlantInputs(t, e, e_dot, ref, ctx, self.dist)
+        sums = {"d_m": None, "d_s": None}
         for element in plant_force_elements(self.dist):
-            d_s = d_s + element.earth_force(x)
-        return d_m, d_s
+            force, channel = element.earth_force(x), channel_of(element)
+            sums[channel] = force if sums[channel] is None else sums[channel] + force
+        zero = jnp.zeros_like(as_vec3(e).x)
+        return tuple(Vec3(zero, zero, zero) if f is None else f for f in sums.values())
 
     def kinematics(self, t, ref, e, V, ctx: StepContext):
         """The heading R(psi_d + e_psi), ``eta_dot = R V`` (5) and ``e_dot`` (module docstring).

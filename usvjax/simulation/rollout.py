@@ -79,7 +79,7 @@ class Rollout:
             gains: the controller's gain pytree.
             plant: the true vessel (:class:`~usvjax.vessels.hull.VesselParams`).
             model: the controller's nominal vessel.
-            dist: :class:`~usvjax.elements.disturbances.DisturbanceParams`.
+            dist: :class:`~usvjax.elements.plant.DisturbanceParams`.
             eta0, eta_dot0: the initial pose and earth-frame velocity, (3,) each.
             trajectory_values: None (the trajectory's own numbers), or its
                 :meth:`~usvjax.guidance.trajectories.Trajectory.values` for a rollout

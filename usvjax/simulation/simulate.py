@@ -17,7 +17,7 @@ from jax.typing import ArrayLike
 from usvjax.backend.compile import jit
 from usvjax.controllers import Controller, get_controller
 from usvjax.elements.allocation import check_tracking
-from usvjax.elements.disturbances import DisturbanceParams, check_actuator_step, disturbance
+from usvjax.elements.plant import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.guidance.trajectories import Trajectory, get_trajectory
 from usvjax.simulation.closed_loop import History
 from usvjax.simulation.metrics import Metrics
@@ -26,7 +26,6 @@ from usvjax.simulation.rollout import DIVERGENCE_THRESHOLD, make_rollout
 from usvjax.simulation.stability import check_step_size
 from usvjax.validation import (
     as_float_array,
-    check_fields_finite,
     float32_allowed,
     strongly_typed,
 )
@@ -111,7 +110,7 @@ def simulate(
         plant: the true vessel (:class:`~usvjax.vessels.hull.VesselParams`); None for the
             ``cybership2`` preset.
         model: the controller's nominal model; None for the plant itself.
-        dist: the disturbances (:func:`~usvjax.elements.disturbances.disturbance`); None for
+        dist: the disturbances (:func:`~usvjax.elements.plant.disturbance`); None for
             both d_m (44)-(46) and d_s (47) on.
         eta0, eta_dot0: the initial pose and earth-frame velocity (3 components each);
             None for the paper's initial state of the trajectory.
@@ -146,7 +145,7 @@ def simulate(
     dist = disturbance() if dist is None else dist
     if not isinstance(dist, DisturbanceParams):
         raise ValueError(f"dist must be DisturbanceParams, got {type(dist).__name__}")
-    check_fields_finite(dist, "disturbance.")
+    dist.check_finite("disturbance.")
     check_tracking(dist)
     d_eta0, d_eta_dot0 = initial_state(trajectory)
     eta0 = _initial_vector(eta0, d_eta0, "eta0")

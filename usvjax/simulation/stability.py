@@ -21,7 +21,7 @@ import numpy as np
 
 from usvjax.backend.memo import memoized
 from usvjax.controllers import Controller, get_controller
-from usvjax.elements.disturbances import disturbance
+from usvjax.elements.plant import disturbance
 from usvjax.guidance.trajectories import Trajectory, get_trajectory
 from usvjax.simulation.closed_loop import closed_loop_rhs, initial_loop_state
 from usvjax.simulation.modes import Continuous, Sampled, as_mode

@@ -24,7 +24,7 @@ _CHILD = r"""
 import json, sys, time
 import jax
 jax.config.update("jax_enable_x64", True)
-from usvjax.config.guidance import path_grid
+from usvjax.experiments.path_run import path_grid
 from usvjax.config.scenario import load_scenario
 from usvjax.guidance.path_following import follow_path, path_of
 sc = load_scenario(sys.argv[1])

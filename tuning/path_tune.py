@@ -27,9 +27,9 @@ import numpy as np
 
 import usvjax
 from tuning.optimise import AdamConfig, adam_tune
-from usvjax.config.guidance import path_grid
 from usvjax.config.scenario import as_scenario
 from usvjax.elements.current import current_velocity
+from usvjax.experiments.path_run import path_grid
 from usvjax.experiments.path_sweep import check_path_variation
 from usvjax.experiments.runfiles import (
     check_manifest,

@@ -189,7 +189,7 @@ def test_path_sweep_refuses_flags_given_at_their_defaults(tmp_path, capsys):
 def test_path_following_honours_the_sensors(tmp_path):
     # path following once ran a noisy [sensors] bit-identical to the clean run; the
     # autopilot now measures through the same noise element as the tracking laws
-    from usvjax.config.guidance import run_path_following
+    from usvjax.experiments.path_run import run_path_following
 
     text = otter_mission([[0.0, 0.0], [20.0, 0.0]], 10.0)
     clean, _ = run_path_following(load_scenario(_write(tmp_path, text)), quiet=True)
@@ -201,7 +201,7 @@ def test_path_following_honours_the_sensors(tmp_path):
 
 
 def test_path_following_honours_the_model(tmp_path):
-    from usvjax.config.guidance import run_path_following
+    from usvjax.experiments.path_run import run_path_following
 
     text = otter_mission([[0.0, 0.0], [20.0, 0.0], [20.0, 15.0]], 20.0, current_deg=90.0)
     plain = load_scenario(_write(tmp_path, text))

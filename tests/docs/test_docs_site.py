@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import usvjax
-from usvjax.config import guidance, scenario
+from usvjax.config import environment, guidance, scenario
 from usvjax.config.schema import TABLES, format_markdown, keys_of
 from usvjax.elements import ELEMENTS
 from usvjax.vessels.mmg import MMG_TABLE
@@ -55,7 +55,7 @@ def test_the_parser_checks_the_keys_the_format_page_lists():
             extra |= MMG_TABLE | {"rho"}
         assert keys == keys_of(table) | extra, table
     assert guidance._GUIDANCE_KEYS == keys_of("guidance")
-    assert guidance._WIND_KEYS == keys_of("environment.wind")
+    assert environment._WIND_KEYS == keys_of("environment.wind")
     page = format_markdown()
     for table in TABLES:
         section = _section(page, table)

@@ -9,9 +9,9 @@ import pytest
 
 from tests.missions import otter_mission
 from usvjax.cli import main
-from usvjax.config.guidance import run_path_following
 from usvjax.config.scenario import parse_scenario
 from usvjax.elements.sea_variation import SeaVariation
+from usvjax.experiments.path_run import run_path_following
 from usvjax.experiments.path_sweep import PathSweepConfig, run_path_sweep
 from usvjax.experiments.variation import VariationSpec
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from tests.missions import otter_mission
-from usvjax.config.guidance import run_path_following
 from usvjax.config.scenario import parse_scenario
+from usvjax.experiments.path_run import run_path_following
 
 _EVENTS: list[str] = []
 jax.monitoring.register_event_duration_secs_listener(

@@ -36,8 +36,9 @@ from pathlib import Path
 from typing import NamedTuple
 
 from usvjax.config.actuators import limits_of, smoothing_of, thrusters_of
+from usvjax.config.environment import parse_current_and_waves, parse_current_variation, parse_wind
 from usvjax.config.gains import validate_gain_overrides
-from usvjax.config.guidance import parse_current_variation, parse_guidance, parse_wind
+from usvjax.config.guidance import parse_guidance
 from usvjax.config.replay import ReplaySpec, check_replay_vessel, replay_of, resolve_log_path
 from usvjax.config.schema import keys_of
 from usvjax.config.sensors import delay_of, sensor_noise_of
@@ -221,7 +222,8 @@ def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = Fal
                       explicit_horizon=t_final is not None)  # fmt: skip
     dist_table = _table(data, "disturbance")
     act = _table(data, "actuators")
-    guidance, current, sea = parse_guidance(data, data.get("trajectory", {}), mode)
+    current, sea = parse_current_and_waves(data)
+    guidance = parse_guidance(data, data.get("trajectory", {}), mode)
     varying = parse_current_variation(data, current[1])
     smoothing = smoothing_of(act)  # of max_tau's clips and of the thrusters'
     waves = None if sea is None else wave_components(mass=float(plant.m), **sea)

@@ -230,7 +230,7 @@ def plant_force_elements(dist) -> tuple:
 
 
 #: The ``[environment.*]`` tables that are not registered elements: those of the schema
-#: (:mod:`usvjax.config.schema`; their parsers are :mod:`usvjax.config.guidance`'s).
+#: (:mod:`usvjax.config.schema`; their parsers are :mod:`usvjax.config.environment`'s).
 BUILT_IN_TABLES = tuple(t.split(".", 1)[1] for t in TABLES if t.startswith("environment."))
 
 

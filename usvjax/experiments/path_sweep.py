@@ -30,10 +30,10 @@ import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
 
 from usvjax._version import __version__
-from usvjax.config.guidance import path_grid
 from usvjax.config.scenario import Scenario, as_scenario, tables_of
 from usvjax.elements.current import current_velocity
 from usvjax.experiments import sweep_store
+from usvjax.experiments.path_run import path_grid
 from usvjax.experiments.runfiles import (
     atomic_write,
     check_manifest,

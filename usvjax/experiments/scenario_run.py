@@ -136,7 +136,7 @@ def _write(scenario: Scenario, folder: Path, entries: dict, csv_text: str) -> No
 
 
 def _follow(scenario: Scenario, out, figures: bool, quiet: bool) -> dict:
-    from usvjax.config.guidance import path_csv, path_figures, run_path_following
+    from usvjax.experiments.path_run import path_csv, path_figures, run_path_following
 
     folder = None if out is None else prepare_output_folder(out)
     entries, histories = run_path_following(scenario, quiet=quiet)

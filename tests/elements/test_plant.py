@@ -136,6 +136,8 @@ def test_replacing_by_name_edits_the_one_element_and_keeps_the_layout(everything
     assert type(lag) is ThrusterLag and lag.rate_limit is None
     with pytest.raises(ValueError, match="tau_smoothing needs max_tau"):
         disturbance()._replace(tau_smoothing=jnp.ones(3))
+    with pytest.raises(ValueError, match="waves must be a WaveParams, got WindParams"):
+        everything._replace(waves=everything.wind)
     with pytest.raises(ValueError, match="unknown disturbance setting 'hs'"):
         disturbance()._replace(hs=1.0)
 

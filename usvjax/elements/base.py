@@ -17,9 +17,10 @@ after the command chain, its state carried by the loop and integrated with the p
 a measurement element ``sample(k) -> (n_eta, n_eta_dot)``
 (:class:`MeasurementElement`: added to what the controller sees at period k, after the
 sensors' noise), or a velocity element ``earth_velocity(t)`` (:class:`VelocityElement`:
-the water's motion, as the current's). The built-in elements (the sea, the wind, the
-current, the thrusters' lag and allocation, the force limit, the sensors' noise) play
-the same roles; a rollout's elements are one tuple (:mod:`usvjax.elements.plant`).
+the water's motion, as the current's). The built-in elements (d_m (44)-(46) and d_s
+(47), the sea, the wind, the current, the thrusters' lag and allocation, the force
+limit, the sensors' noise) play the same roles; a rollout's elements are one tuple
+(:mod:`usvjax.elements.plant`).
 
 A kind of element is an :class:`ElementKind` in :data:`ELEMENTS`: its name is its
 scenario table ``[<section>.<name>]`` (section ``environment``, ``actuators`` or
@@ -220,8 +221,8 @@ def check_elements(elements) -> tuple:
 
 def plant_force_elements(dist) -> tuple:
     """The force elements of a rollout, in the order their forces are summed (the
-    elements' layout, :mod:`usvjax.elements.plant`: the sea's first-order force, the
-    wind's load, then the registered ones).
+    elements' layout, :mod:`usvjax.elements.plant`: d_m (44)-(46), d_s (47), the sea's
+    first-order force, the wind's load, then the registered ones).
 
     Args:
         dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.

@@ -143,6 +143,9 @@ class DisturbanceParams(_Fields):
         for key in sorted(changes, key=lambda k: k not in _MAIN_PART):
             value = changes[key]
             if key in _WHOLE:
+                if value is not None and type(value) is not BUILT_IN_ELEMENTS[key]:
+                    raise ValueError(f"{key} must be a {BUILT_IN_ELEMENTS[key].__name__}, "
+                                     f"got {type(value).__name__}")  # fmt: skip
                 built[key] = value
                 continue
             if key not in _PARTS:

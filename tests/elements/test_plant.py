@@ -151,6 +151,19 @@ def test_a_tree_map_keeps_the_structure_and_the_views(everything):
     assert axes.waves.omega is None and axes.wind.speed == 0
 
 
+class Loud(NamedTuple):
+    force: jnp.ndarray
+    channel = "noise"
+
+    def earth_force(self, x):
+        return Vec3(self.force, self.force, self.force)
+
+
+def test_a_force_element_joins_a_recorded_force_that_exists():
+    with pytest.raises(ValueError, match=r"Loud.channel must be one of \('d_m', 'd_s'\)"):
+        disturbance(elements=(Loud(jnp.asarray(1.0)),))
+
+
 def test_a_built_in_element_is_refused_where_registered_ones_go(everything):
     with pytest.raises(ValueError, match="ForceLimit is built in: pass it as max_tau="):
         disturbance(elements=(ForceLimit(jnp.ones(3)),))

@@ -45,7 +45,7 @@ from usvjax.vec3 import Vec3
 
 __all__ = [
     "PlantInputs", "ForceElement", "CommandElement", "StateElement", "MeasurementElement",
-    "VelocityElement", "ElementContext",
+    "VelocityElement", "ElementContext", "CHANNELS",
     "ElementKind", "ELEMENTS", "SECTIONS", "register_element", "get_element",
     "check_elements", "plant_force_elements", "BUILT_IN_TABLES", "element_tables",
     "elements_from_environment", "elements_of_section", "section_kinds",
@@ -126,6 +126,10 @@ class VelocityElement(Protocol):
 
     def earth_velocity(self, t) -> Vec3: ...
 
+
+#: The recorded forces a force element's ``channel`` may name: d_m (44)-(46)'s, and
+#: ``d_s``, (47) with every other environmental force (the default).
+CHANNELS = ("d_m", "d_s")
 
 #: The scenario sections a registered kind's table may sit in.
 SECTIONS = ("environment", "actuators", "sensors")
@@ -216,6 +220,10 @@ def check_elements(elements) -> tuple:
                              "rate(command, state) and output(state), sample(k), or "
                              "earth_velocity(t); got "
                              f"{type(el).__name__}")  # fmt: skip
+        channel = getattr(el, "channel", "d_s")
+        if isinstance(el, ForceElement) and channel not in CHANNELS:
+            raise ValueError(f"{type(el).__name__}.channel must be one of {CHANNELS} (the "
+                             f"recorded force it joins), got {channel!r}")  # fmt: skip
     return elements
 
 

@@ -39,7 +39,8 @@ __all__ = [
 
 
 def channel_of(element) -> str:
-    """The recorded force a force element joins: its ``channel``, ``"d_s"`` by default."""
+    """The recorded force a force element joins: its ``channel``, ``"d_s"`` by default
+    (one of :data:`~usvjax.elements.base.CHANNELS`, checked when the element is given)."""
     return getattr(element, "channel", "d_s")
 
 

@@ -62,7 +62,7 @@ def test_the_parser_checks_the_keys_the_format_page_lists():
         for key in TABLES[table]:
             assert f"| `{key}` |" in section, (table, key)
     for name in ELEMENTS:
-        section = page[page.index(f"### `[environment.{name}]`") :]
+        section = page[page.index(f"### `[{ELEMENTS[name].section}.{name}]`") :]
         for key in ELEMENTS[name].keys:
             assert f"| `{key}` |" in section, (name, key)
 

@@ -151,7 +151,7 @@ def format_markdown() -> str:
         lines.append("")
     for name in sorted(ELEMENTS):
         kind = ELEMENTS[name]
-        lines += [f"### `[environment.{kind.name}]` (a registered element)", "",
+        lines += [f"### `[{kind.section}.{kind.name}]` (a registered element)", "",
                   cell(kind.summary), "", "| key | meaning |", "|---|---|"]  # fmt: skip
         lines += [f"| `{k}` | {cell(kind.keys_doc.get(k, ''))} |" for k in sorted(kind.keys)]
         lines.append("")

@@ -116,8 +116,9 @@ def check_tracking(dist, what: str = "trajectory tracking") -> None:
         dist: the :class:`~usvjax.elements.plant.DisturbanceParams`.
         what: the tool, for the message.
     """
-    thr = getattr(dist, "thrusters", None)
-    if thr is not None and not thr.sway:
+    # any element that allocates the command to a layout (Thrusters, KTPropellers)
+    layouts = [el for el in dist.elements if hasattr(el, "sway") and hasattr(el, "deliver")]
+    if any(not el.sway for el in layouts):
         raise ValueError(f"{what} needs a sway force, and these thrusters give none (an "
                          "underactuated layout, such as the Otter's two propellers): follow "
                          "a path instead ([guidance])")  # fmt: skip

@@ -87,7 +87,10 @@ class ForceElement(Protocol):
 class CommandElement(Protocol):
     """An element between the controller and the thrusters: ``deliver(tau) -> Vec3`` the
     body-frame command it passes on, ``shortfall(tau) -> Vec3`` per axis 1 where it cannot
-    pass ``tau`` on, else 0."""
+    pass ``tau`` on, else 0. One whose class sets ``reads_hull = True`` is given the
+    hull's body velocity through the water too, ``deliver(tau, V)`` and
+    ``shortfall(tau, V)`` (a propeller whose thrust depends on its advance ratio,
+    :mod:`usvjax.elements.kt_propellers`)."""
 
     def deliver(self, tau) -> Vec3: ...
 

@@ -9,9 +9,10 @@ one role (:mod:`usvjax.elements.base`) in the order of the rollout's tuple, whos
   ``channel`` names (:func:`channel_of`: ``"d_m"`` or, by default, ``"d_s"``);
 - velocity elements (``earth_velocity(t)``, added to the hull's ground velocity): the
   current;
-- command elements (``deliver(tau)``, ``shortfall(tau)``), in the order the command meets
-  them: the registered ones (``[actuators.<name>]``), the thruster allocation, then the
-  per-axis force limit;
+- command elements (``deliver(tau)``, ``shortfall(tau)``; ``deliver(tau, V)``,
+  ``shortfall(tau, V)`` for one that reads the hull's velocity through the water,
+  :func:`deliver`), in the order the command meets them: the registered ones
+  (``[actuators.<name>]``), the thruster allocation, then the per-axis force limit;
 - state elements (``start(command)``, ``rate(command, state)``, ``output(state)``), in
   the order the delivered command meets them after the command chain: the thrusters'
   lag, then the registered ones;
@@ -34,8 +35,24 @@ from usvjax.elements.base import (
 
 __all__ = [
     "plant_force_elements", "velocity_elements", "command_elements", "state_elements",
-    "measurement_elements", "channel_of", "prepared",
+    "measurement_elements", "channel_of", "prepared", "deliver", "shortfall",
 ]  # fmt: skip
+
+
+def deliver(element, tau, V):
+    """A command element's ``deliver``: ``deliver(tau, V)`` for one whose class sets
+    ``reads_hull = True`` (it depends on the hull's velocity ``V`` through the water, as
+    a propeller's thrust on its advance ratio), else ``deliver(tau)``."""
+    if getattr(element, "reads_hull", False):
+        return element.deliver(tau, V)
+    return element.deliver(tau)
+
+
+def shortfall(element, tau, V):
+    """A command element's ``shortfall``, given ``V`` as :func:`deliver` is."""
+    if getattr(element, "reads_hull", False):
+        return element.shortfall(tau, V)
+    return element.shortfall(tau)
 
 
 def channel_of(element) -> str:

@@ -40,9 +40,11 @@ from usvjax.elements import PlantInputs
 from usvjax.elements.of_disturbance import (
     channel_of,
     command_elements,
+    deliver,
     measurement_elements,
     plant_force_elements,
     prepared,
+    shortfall,
     state_elements,
     velocity_elements,
 )
@@ -212,21 +214,23 @@ class ClosedLoop(NamedTuple):
             eta_dot = eta_dot + element.earth_velocity(t)
         return heading, eta_dot, eta_dot - ref.eta_d_dot
 
-    def delivered(self, tau):
-        """The force and moment the actuators deliver of the commanded ``tau``: through
-        each command element in turn (the thruster allocation, the per-axis limit)."""
+    def delivered(self, tau, V):
+        """The force and moment the actuators deliver of the commanded ``tau`` with the
+        hull at the velocity ``V`` through the water: through each command element in
+        turn (the thruster allocation, the per-axis limit; one that reads the hull,
+        :func:`~usvjax.elements.of_disturbance.deliver`, gets ``V``)."""
         for element in command_elements(self.dist):
-            tau = element.deliver(tau)
+            tau = deliver(element, tau, V)
         return tau
 
-    def saturated(self, tau):
+    def saturated(self, tau, V):
         """Per axis 1 where the actuators cannot deliver the command ``tau``, else 0, or
         None without command elements: the last element's shortfall (the per-axis limit
         when there is one, else the allocation's). The command, not the delivered force,
         is compared: with thruster lag the delivered force is short while it builds up,
         which is not saturation."""
         chain = command_elements(self.dist)
-        return chain[-1].shortfall(as_vec3(tau)) if chain else None
+        return shortfall(chain[-1], as_vec3(tau), V) if chain else None
 
     def with_actuator_state(self, y: LoopState) -> LoopState:
         """``y`` with each state element started (``start``) at the command it meets at
@@ -234,27 +238,28 @@ class ClosedLoop(NamedTuple):
         chain = state_elements(self.dist)
         if not chain:
             return y
-        command = self.delivered(self.at_period(0).sample(jnp.zeros_like(y.e.x), y)[0].tau)
+        command = self.delivered(self.at_period(0).sample(jnp.zeros_like(y.e.x), y)[0].tau,
+                                 y.V)  # fmt: skip
         states = []
         for element in chain:
             states.append(element.start(command))
             command = element.output(states[-1])
         return y._replace(act=tuple(states))
 
-    def on_hull(self, tau, act):
-        """The force and moment that reach the hull for the command ``tau`` and the
-        state elements' states ``act``: the command chain's output, or the last state
-        element's."""
+    def on_hull(self, tau, act, V):
+        """The force and moment that reach the hull at the velocity ``V`` for the command
+        ``tau`` and the state elements' states ``act``: the command chain's output, or
+        the last state element's."""
         chain = state_elements(self.dist)
-        return chain[-1].output(act[-1]) if chain else self.delivered(tau)
+        return chain[-1].output(act[-1]) if chain else self.delivered(tau, V)
 
-    def actuator_rate(self, tau, act):
+    def actuator_rate(self, tau, act, V):
         """The state elements' rates for the command ``tau`` (``()`` without): each
         meets the output of the one before it, the first the command chain's."""
         chain = state_elements(self.dist)
         if not chain:
             return ()
-        command, rates = self.delivered(tau), []
+        command, rates = self.delivered(tau, V), []
         for element, state in zip(chain, act, strict=True):
             rates.append(element.rate(command, state))
             command = element.output(state)
@@ -302,9 +307,9 @@ class ClosedLoop(NamedTuple):
         seen = self.measured(y.e, self.rate_seen(heading, y.V, ref, e_dot))
         out, ctrl_dot = self.controller.law(ctx, self.gains, self.model, y.ctrl, ref, *seen)
         d_m, d_s = self.plant_forces(t, y.e, e_dot, ref, ctx)
-        tau_delivered = self.on_hull(out.tau, y.act)
+        tau_delivered = self.on_hull(out.tau, y.act, y.V)
         V_dot = body_acceleration(self.plant, heading, y.V, tau_delivered, d_m + d_s)  # (7)
-        act_dot = self.actuator_rate(out.tau, y.act)
+        act_dot = self.actuator_rate(out.tau, y.act, y.V)
         y_dot = ctx.share_cotangent(LoopState(e_dot, V_dot, ctrl_dot, act_dot))
         return y_dot, self.record(t, y, eta_dot, ref, out, d_m, d_s, tau_delivered)
 
@@ -315,9 +320,9 @@ class ClosedLoop(NamedTuple):
         e, V, act = ctx.share_cotangent(y)  # as in rhs
         heading, _, e_dot = self.kinematics(t, ref, e, V, ctx)
         d_m, d_s = self.plant_forces(t, e, e_dot, ref, ctx)
-        tau_delivered = self.on_hull(tau, act)
+        tau_delivered = self.on_hull(tau, act, V)
         V_dot = body_acceleration(self.plant, heading, V, tau_delivered, d_m + d_s)
-        return (e_dot, V_dot, self.actuator_rate(tau, act)), ref
+        return (e_dot, V_dot, self.actuator_rate(tau, act, V)), ref
 
     def sample(self, t, y: LoopState, seen=None):
         """Sampled mode, the controller at a sample: ``(output, state_dot, ref, eta_dot)``.
@@ -339,7 +344,7 @@ class ClosedLoop(NamedTuple):
         """The record at a sample of sampled mode."""
         ctx = self.context(t)
         d_m, d_s = self.plant_forces(t, y.e, eta_dot - ref.eta_d_dot, ref, ctx)
-        delivered = self.on_hull(out.tau, y.act)
+        delivered = self.on_hull(out.tau, y.act, y.V)
         return self.record(t, y, eta_dot, ref, out, d_m, d_s, delivered)
 
 

@@ -80,7 +80,7 @@ class Continuous:
         y_next, out = rk4_step_with_breaks(
             loop.rhs, t, y, dt, loop.trajectory.breakpoints, loop.loops_stages
         )
-        acc = update_accumulator(acc, out.e, out.tau, opts.eps, loop.saturated(out.tau))
+        acc = update_accumulator(acc, out.e, out.tau, opts.eps, loop.saturated(out.tau, y.V))
         y_next = y_next._replace(ctrl=loop.after_period(y_next.ctrl, y_next.e))
         return y_next, acc, out.e, t, t + dt, out
 
@@ -162,7 +162,7 @@ class Sampled:
             if loop.controller.velocity != "ground":
                 now = loop.measurement(t_k, y)
             meas_n = jax.tree_util.tree_map(lambda b, x: b.at[slot].set(x), y.meas, now)
-        saturated = loop.saturated(out.tau)  # the command is held over the period
+        saturated = loop.saturated(out.tau, y.V)  # the command is held over the period
 
         def substep(inner, j):
             plant, acc = inner

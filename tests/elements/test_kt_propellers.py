@@ -132,3 +132,32 @@ def test_the_table_builds_the_element_and_tracking_refuses_it():
         parse_scenario(bad)
     with pytest.raises(ValueError, match="kt's k_0 must be > 0"):
         parse_scenario(_mission(kt=[0.0, -0.2, -0.1]))
+
+
+@pytest.mark.slow
+def test_in_the_shipped_scenario_the_thrust_falls_with_the_speed():
+    # the same run with K_T's J terms off (the bollard's limits at every speed) is the
+    # same compiled program: K_T's coefficients are values
+    import dataclasses
+    from pathlib import Path
+
+    from usvjax.config.scenario import load_scenario
+    from usvjax.experiments.path_run import run_path_following
+
+    sc = load_scenario(Path(__file__).resolve().parents[2] / "scenarios" /
+                       "otter_kt_propellers.toml")  # fmt: skip
+    (el,) = sc.dist.registered
+    bollard = el._replace(kt=el.kt.at[1:].set(0.0))
+    elements = tuple(bollard if e is el else e for e in sc.dist.elements)
+    runs = [run_path_following(s, quiet=True) for s in
+            (sc, dataclasses.replace(sc, dist=sc.dist._replace(elements=elements)))]  # fmt: skip
+    for kind in sc.source["guidance"]["kind"]:
+        (kt_entry, kt_hist), (b_entry, b_hist) = ((e[kind], h[kind]) for e, h in runs)
+        assert not kt_entry["diverged"] and not b_entry["diverged"], kind
+        cruise = [
+            np.median(np.asarray(h[3])[np.asarray(h[0]) > 20.0, 0]) for h in (kt_hist, b_hist)
+        ]
+        # under way each propeller gives about half its bollard thrust: the hull gets
+        # less surge force while the autopilot asks for more
+        assert cruise[0] < 0.9 * cruise[1], (kind, cruise)
+        assert kt_entry["mean_abs_tau"][0] > b_entry["mean_abs_tau"][0], kind

@@ -22,7 +22,7 @@ from usvjax.elements.kt_propellers import (
 from usvjax.vec3 import Vec3
 from usvjax.vessels.mmg import kvlcc2, mmg_forces
 
-KT = [0.2931, -0.2753, -0.1385]  # KVLCC2's K_T(J) (Yasukawa & Yoshimura 2015, Table 3)
+KT = [0.2931, -0.2753, -0.1385]  # KVLCC2's K_T(J), as usvjax.vessels.mmg.kvlcc2 has it
 D, N_MAX = 0.195, 16.6  # an Otter-sized pair: about 120 N each at the bollard
 
 

@@ -336,13 +336,13 @@ def test_split_gains_and_shared_trig_coefficients_in_reverse_mode(monkeypatch):
 def test_checkpoint_saves_the_guard_flag_and_keeps_the_gradient(monkeypatch):
     """Reverse mode through the divergence guard: checkpointed (flag saved, flag
     recomputed) and not checkpointed give one gradient, also with members diverging."""
-    import usvjax.simulation.modes as modes
+    import usvjax.simulation.scan as scan
 
     text, _, diverged, grad = _batched_value_and_grad("C2", threshold=0.3)
     assert 0 < int(np.sum(diverged)) < diverged.size  # some members freeze, some do not
     _, _, diverged_plain, grad_plain = _batched_value_and_grad("C2", False, threshold=0.3)
     with monkeypatch.context() as m:
-        m.setattr(modes, "_checkpointed", jax.checkpoint)
+        m.setattr(scan, "_checkpointed", jax.checkpoint)
         text_recomputed, _, _, grad_recomputed = _batched_value_and_grad("C2", threshold=0.3)
     np.testing.assert_array_equal(diverged_plain, diverged)
     _assert_same_gradient(grad_plain, grad)

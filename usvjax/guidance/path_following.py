@@ -52,7 +52,8 @@ from usvjax.guidance.autopilot import AutopilotGains, path_autopilot
 from usvjax.guidance.laws import GUIDANCE_LAWS, get_guidance_law
 from usvjax.guidance.trajectories import Reference, Trajectory
 from usvjax.simulation.closed_loop import ClosedLoop, LoopState
-from usvjax.simulation.modes import Continuous, Options, run_periods
+from usvjax.simulation.modes import Continuous, Options
+from usvjax.simulation.scan import run_periods
 from usvjax.validation import real
 from usvjax.vec3 import Vec3, to_array
 from usvjax.vessels.hull import VesselParams

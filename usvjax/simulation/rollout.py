@@ -24,7 +24,8 @@ from usvjax.elements.of_disturbance import velocity_elements
 from usvjax.guidance.trajectories import Trajectory, get_trajectory
 from usvjax.simulation.closed_loop import ClosedLoop, initial_loop_state, split_per_axis_gains
 from usvjax.simulation.metrics import Metrics, finish_metrics
-from usvjax.simulation.modes import Continuous, Options, Sampled, check_grid, run_periods
+from usvjax.simulation.modes import Continuous, Options, Sampled, check_grid
+from usvjax.simulation.scan import run_periods
 from usvjax.validation import float32_allowed, real
 from usvjax.vec3 import Vec3, as_vec3, to_array
 

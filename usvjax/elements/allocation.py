@@ -36,7 +36,8 @@ from usvjax.elements.actuators import smooth_clip
 from usvjax.validation import real
 from usvjax.vec3 import Vec3, as_vec3
 
-__all__ = ["Thrusters", "thrusters", "allocated_force", "check_tracking", "OTTER_PROPELLERS"]
+__all__ = ["Thrusters", "thrusters", "allocated_force", "demanded_thrusts", "force_of",
+           "shortfall_of", "check_tracking", "OTTER_PROPELLERS"]  # fmt: skip
 
 
 class Thrusters(NamedTuple):
@@ -70,9 +71,7 @@ class Thrusters(NamedTuple):
         """Per axis 1 where the clipped allocation gives less than ``tau``, else 0 (to
         rounding: B B^+ tau differs from tau in the last bits)."""
         tau = as_vec3(tau)
-        given = as_vec3(allocated_force(self, tau)[1])
-        return tau.map(lambda a, b: (jnp.abs(b - a) > 1e-6 * (1.0 + jnp.abs(a))).astype(a.dtype),
-                       given)  # fmt: skip
+        return shortfall_of(tau, allocated_force(self, tau)[1])
 
 
 def thrusters(layout, smoothing=None) -> Thrusters:
@@ -138,11 +137,8 @@ def allocated_force(thr: Thrusters, tau) -> tuple[tuple, Vec3]:
         thr: the layout.
         tau: the commanded body-frame tau (a Vec3).
     """
-    tau = as_vec3(tau)
-    r = thr.B.shape[1]
     u = []
-    for i in range(r):  # per thruster and axis, so a batch stays structure-of-arrays
-        ui = thr.B_pinv[i, 0] * tau.x + thr.B_pinv[i, 1] * tau.y + thr.B_pinv[i, 2] * tau.z
+    for i, ui in enumerate(demanded_thrusts(thr.B_pinv, tau)):
         if thr.u_min is None:  # symmetric limits
             lo, hi, mid, half = -thr.u_max[i], thr.u_max[i], 0.0, thr.u_max[i]
         else:  # a clip about the range's middle
@@ -154,5 +150,39 @@ def allocated_force(thr: Thrusters, tau) -> tuple[tuple, Vec3]:
             u.append(smooth_clip(ui, half, thr.smoothing[i]))
         else:
             u.append(mid + smooth_clip(ui - mid, half, thr.smoothing[i]))
-    axes = [sum(thr.B[j, i] * u[i] for i in range(r)) for j in range(3)]
-    return tuple(u), Vec3(*axes)
+    return tuple(u), force_of(thr.B, u)
+
+
+def demanded_thrusts(B_pinv, tau) -> list:
+    """``B^+ tau``, the least-norm thrusts of the command ``tau`` (module docstring), one
+    per thruster; written per thruster and axis, so a batch stays structure-of-arrays.
+
+    Args:
+        B_pinv: (r, 3) the configuration matrix's pseudo-inverse.
+        tau: the commanded body-frame tau.
+    """
+    tau = as_vec3(tau)
+    return [B_pinv[i, 0] * tau.x + B_pinv[i, 1] * tau.y + B_pinv[i, 2] * tau.z
+            for i in range(B_pinv.shape[0])]  # fmt: skip
+
+
+def force_of(B, u) -> Vec3:
+    """``B u``: the body-frame force and moment of the thrusts ``u`` (a sequence).
+
+    Args:
+        B: (3, r) the configuration matrix.
+        u: one thrust per thruster [N].
+    """
+    return Vec3(*(sum(B[j, i] * u[i] for i in range(len(u))) for j in range(3)))
+
+
+def shortfall_of(tau, given) -> Vec3:
+    """Per axis 1 where ``given`` falls short of the command ``tau``, else 0 (to rounding:
+    B B^+ tau differs from tau in the last bits).
+
+    Args:
+        tau, given: the command and the force the thrusters give (Vec3s).
+    """
+    return as_vec3(tau).map(
+        lambda a, b: (jnp.abs(b - a) > 1e-6 * (1.0 + jnp.abs(a))).astype(a.dtype), as_vec3(given)
+    )

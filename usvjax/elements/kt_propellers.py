@@ -40,7 +40,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from usvjax.elements.allocation import thrusters
+from usvjax.elements.allocation import demanded_thrusts, force_of, shortfall_of, thrusters
 from usvjax.elements.base import ElementContext, ElementKind
 from usvjax.validation import real
 from usvjax.vec3 import Vec3, as_vec3
@@ -91,27 +91,18 @@ class KTPropellers(NamedTuple):
 
     def allocate(self, tau, V):
         """``(demanded, delivered)`` thrusts per propeller for the command ``tau``."""
-        tau = as_vec3(tau)
-        demanded, delivered = [], []
-        for i in range(self.B.shape[1]):  # per propeller, a batch stays structure-of-arrays
-            t_d = self.B_pinv[i, 0] * tau.x + self.B_pinv[i, 1] * tau.y + self.B_pinv[i, 2] * tau.z
-            lo, hi = thrust_limits(self, self.inflow(V, i))
-            demanded.append(t_d)
-            delivered.append(jnp.clip(t_d, lo, hi))
+        demanded = demanded_thrusts(self.B_pinv, tau)
+        delivered = [jnp.clip(t_d, *thrust_limits(self, self.inflow(V, i)))
+                     for i, t_d in enumerate(demanded)]  # fmt: skip
         return demanded, delivered
 
     def deliver(self, tau, V) -> Vec3:
         """The force the clipped thrusts give (module docstring)."""
-        _, T = self.allocate(tau, V)
-        r = len(T)
-        return Vec3(*(sum(self.B[j, i] * T[i] for i in range(r)) for j in range(3)))
+        return force_of(self.B, self.allocate(tau, V)[1])
 
     def shortfall(self, tau, V) -> Vec3:
         """Per axis 1 where the clipped thrusts give less than ``tau``, else 0 (to rounding)."""
-        tau = as_vec3(tau)
-        given = self.deliver(tau, V)
-        return tau.map(lambda a, b: (jnp.abs(b - a) > 1e-6 * (1.0 + jnp.abs(a))).astype(a.dtype),
-                       given)  # fmt: skip
+        return shortfall_of(tau, self.deliver(tau, V))
 
 
 def thrust(p: KTPropellers, n, u_P):

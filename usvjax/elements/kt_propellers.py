@@ -44,6 +44,7 @@ from usvjax.elements.allocation import demanded_thrusts, force_of, shortfall_of,
 from usvjax.elements.base import ElementContext, ElementKind
 from usvjax.validation import real
 from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vessels.mmg_actuators import shaft_speed_for
 
 __all__ = ["KTPropellers", "kt_propellers", "thrust", "thrust_limits", "shaft_speed",
            "KT_PROPELLERS"]  # fmt: skip
@@ -142,14 +143,8 @@ def shaft_speed(p: KTPropellers, T, u_P):
         T: the effective thrust [N].
         u_P: ``(1 - w_P) u_a``.
     """
-    scale = (1 - p.thrust_deduction) * p.rho * p.diameter**2
-    k0, k1, k2 = p.kt[0], p.kt[1], p.kt[2]
-    # k_0 (nD)^2 + k_1 u_P (nD) + (k_2 u_P^2 - T / scale) = 0, for nD >= 0
-    c = k2 * u_P**2 - T / scale
-    disc = jnp.maximum((k1 * u_P) ** 2 - 4 * k0 * c, 0.0)
-    ahead = (-k1 * u_P + jnp.sqrt(disc)) / (2 * k0) / p.diameter
-    astern = -jnp.sqrt(jnp.maximum(-T / (scale * p.k_astern), 0.0)) / p.diameter
-    return jnp.where(c <= 0, ahead, astern)
+    return shaft_speed_for(T, u_P, p.diameter, (p.kt[0], p.kt[1], p.kt[2]), p.k_astern,
+                           p.thrust_deduction, p.rho)  # fmt: skip
 
 
 def kt_propellers(x, y, diameter, kt, n_max, *, angle_deg=None, k_astern=None, wake=0.0,

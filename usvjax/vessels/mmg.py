@@ -56,12 +56,21 @@ midship's v (with ``x_G = 0`` and its wake fraction the two agree to rounding).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import jax.numpy as jnp
 
 from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vessels.mmg_actuators import (
+    nonzero,
+    propeller_thrust,
+    rudder_cross_flow,
+    rudder_forces,
+    rudder_inflow,
+    rudder_normal_force,
+    speed_and_drift,
+    wake_fraction,
+)
 
 __all__ = [
     "MMGShip",
@@ -186,11 +195,6 @@ class MMGForces(NamedTuple):
     w_P: jnp.ndarray
 
 
-def _safe(x, eps=1e-9):
-    # a denominator kept off zero without a NaN in either branch's gradient
-    return jnp.where(jnp.abs(x) > eps, x, eps)
-
-
 def mmg_forces(p: MMGShip, nu, n, delta, w_P=None) -> MMGForces:
     """The hull, propeller and rudder forces of the module docstring.
 
@@ -204,35 +208,23 @@ def mmg_forces(p: MMGShip, nu, n, delta, w_P=None) -> MMGForces:
     """
     nu = as_vec3(nu)
     u, v, r = nu.u, nu.v, nu.r
-    U2 = u**2 + v**2
-    # the speed, with a finite derivative at rest too (a ship starting from rest: sqrt's
-    # infinite slope at 0 times a zero tangent would be NaN in every Jacobian column)
-    U = jnp.where(U2 > 0, jnp.sqrt(jnp.where(U2 > 0, U2, 1.0)), 0.0)
-    U_s = _safe(U)
-    # asin(-v / U) as atan2(-v, |u|): the same angle, with a finite slope where u crosses
-    # zero (asin's slope at -v/U = +-1 is infinite)
-    beta = jnp.where(U2 > 0, jnp.arctan2(-v, jnp.where(U2 > 0, jnp.abs(u), 1.0)), 0.0)
+    U, beta = speed_and_drift(u, v)
+    U_s = nonzero(U)
     vd, rd = v / U_s, r * p.L / U_s
     if w_P is None:
-        beta_P = beta - p.x_P * rd
-        C_2 = jnp.where(beta_P > 0, p.C_2_plus, p.C_2_minus)
-        w_P = 1 - (1 - p.w_P0) * (1 + (1 - jnp.exp(-p.C_1 * jnp.abs(beta_P))) * (C_2 - 1))
-    u_P, nD = u * (1 - w_P), n * p.D_p
-    ahead = n > 0
-    # K_T (nD)^2 = k_0 (nD)^2 + k_1 (nD) u_P + k_2 u_P^2, J = u_P / (nD), without dividing by n
-    KT_nD2 = p.k_0 * nD**2 + p.k_1 * nD * u_P + p.k_2 * u_P**2
-    X_P = (1 - p.t_P) * p.rho * p.D_p**2 * jnp.where(
-        n >= 0, KT_nD2, -p.k_astern * nD**2)  # fmt: skip
-    # u_P sqrt(1 + 8 K_T / (pi J^2)), finite at the bollard; no slipstream astern
-    jet = jnp.sqrt(jnp.maximum(u_P**2 + 8 * jnp.where(ahead, KT_nD2, 0.0) / math.pi, 1e-30))
-    jet = jnp.where(ahead, jet, jnp.abs(u_P))
-    inflow = jnp.where(u_P >= 0, u_P * (1 - p.kappa) + p.kappa * jet, u_P)
-    u_R = p.epsilon * jnp.sqrt(p.eta * inflow**2 + (1 - p.eta) * u_P**2 + 1e-30)
-    u_R = u_R * jnp.sign(u_P + 1e-30)
-    beta_R = beta - p.l_R * rd
-    v_R = U * jnp.where(beta_R < 0, p.gamma_R_minus, p.gamma_R_plus) * beta_R
-    alpha_R = delta - jnp.arctan2(v_R, u_R)
-    F_N = 0.5 * p.rho * p.A_R * p.f_alpha * (u_R**2 + v_R**2) * jnp.sin(alpha_R)
+        w_P = wake_fraction(p, beta, rd)
+    u_P = u * (1 - w_P)
+    X_P, KT_nD2 = propeller_thrust(p, n, u_P)
+    u_R = rudder_inflow(p, n, u_P, KT_nD2)
+    F_N = rudder_normal_force(p, u_R, rudder_cross_flow(p, U, beta, rd), delta)
+    X_H, Y_H, N_H = _hull(p, u, U, vd, rd)
+    X_R, Y_R, N_R = rudder_forces(p, F_N, delta)
+    return MMGForces(X_H + X_R + X_P, Y_H + Y_R, N_H + N_R, X_H, X_R, X_P, Y_H, Y_R, N_H,
+                     N_R, w_P)  # fmt: skip
+
+
+def _hull(p: MMGShip, u, U, vd, rd):
+    # X_H, Y_H, N_H of the module docstring at v' = vd, r' = rd
     q = 0.5 * p.rho * p.L * p.d * U**2
     R_0 = p.R_0 * jnp.where(u >= 0, 1.0, -1.0)  # opposing the motion, astern too
     X_H = q * (-R_0 + p.X_vv * vd**2 + p.X_vr * vd * rd + p.X_rr * rd**2 + p.X_vvvv * vd**4)
@@ -240,11 +232,20 @@ def mmg_forces(p: MMGShip, nu, n, delta, w_P=None) -> MMGForces:
                + p.Y_vrr * vd * rd**2 + p.Y_rrr * rd**3)  # fmt: skip
     N_H = q * p.L * (p.N_v * vd + p.N_r * rd + p.N_vvv * vd**3 + p.N_vvr * vd**2 * rd
                      + p.N_vrr * vd * rd**2 + p.N_rrr * rd**3)  # fmt: skip
-    X_R = -(1 - p.t_R) * F_N * jnp.sin(delta)
-    Y_R = -(1 + p.a_H) * F_N * jnp.cos(delta)
-    N_R = -(p.x_R + p.a_H * p.x_H) * F_N * jnp.cos(delta)
-    return MMGForces(X_H + X_R + X_P, Y_H + Y_R, N_H + N_R, X_H, X_R, X_P, Y_H, Y_R, N_H,
-                     N_R, w_P)  # fmt: skip
+    return X_H, Y_H, N_H
+
+
+def hull_force(p: MMGShip, nu) -> Vec3:
+    """``(X_H, Y_H, N_H)``: the hull's forces alone at ``nu = (u, v, r)`` (midship).
+
+    Args:
+        p: the ship.
+        nu: the velocity through the water.
+    """
+    nu = as_vec3(nu)
+    U, _ = speed_and_drift(nu.u, nu.v)
+    U_s = nonzero(U)
+    return Vec3(*_hull(p, nu.u, U, nu.v / U_s, nu.r * p.L / U_s))
 
 
 def mmg_acceleration(p: MMGShip, nu, n, delta, extra: Vec3 | None = None) -> Vec3:

@@ -43,7 +43,7 @@ from usvjax.config.replay import ReplaySpec, check_replay_vessel, replay_of, res
 from usvjax.config.schema import keys_of
 from usvjax.config.sensors import delay_of, sensor_noise_of
 from usvjax.config.trajectory import number, trajectory_of
-from usvjax.config.vessel import VESSEL_KEYS, inline_vessel_files, read_toml, vessel_or
+from usvjax.config.vessel import VESSEL_KEYS, inline_vessel_files, model_of, read_toml, vessel_or
 from usvjax.controllers import get_controller
 from usvjax.elements import ElementContext, elements_from_environment, elements_of_section
 from usvjax.elements.allocation import check_tracking
@@ -193,10 +193,6 @@ def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = Fal
                         plant=plant, model=plant, dist=disturbance(False, False),
                         dtype=data.get("simulation", {}).get("dtype", "float64"),
                         source=data, replay=spec)  # fmt: skip
-    if _table(data, "vessel").get("family", "3dof") != "3dof":
-        raise ValueError("[vessel] family = 'mmg' is driven by its propeller and rudder, not "
-                         "by a controller's force: it runs with [replay] (a log's inputs) "
-                         "or in usvjax identify")  # fmt: skip
     sim = _table(data, "simulation")
     mode = sim.get("mode", "continuous")
     if mode not in MODES:
@@ -213,7 +209,8 @@ def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = Fal
             raise ValueError("[simulation] ts needs mode = 'sampled'")
         ts = number(ts, "[simulation] ts", positive=True)
     plant = vessel_or(_table(data, "vessel"), "vessel")
-    model = vessel_or(_table(data, "model"), "model", default=plant)
+    guidance = parse_guidance(data, data.get("trajectory", {}), mode)
+    model = model_of(_table(data, "model"), plant, guidance)
     trajectory = trajectory_of(_table(data, "trajectory"), allow_import)
     sensors = _table(data, "sensors")
     delay = delay_of(sensors, mode, ts)
@@ -223,7 +220,6 @@ def parse_scenario(data: dict, where: str = "scenario", allow_import: bool = Fal
     dist_table = _table(data, "disturbance")
     act = _table(data, "actuators")
     current, sea = parse_current_and_waves(data)
-    guidance = parse_guidance(data, data.get("trajectory", {}), mode)
     varying = parse_current_variation(data, current[1])
     smoothing = smoothing_of(act)  # of max_tau's clips and of the thrusters'
     waves = None if sea is None else wave_components(mass=float(plant.m), **sea)

@@ -30,11 +30,14 @@ TABLES: dict[str, dict[str, str]] = {
         "file": "a TOML file whose [vessel] table (e.g. usvjax identify's vessel.toml) is "
         "read under this table's keys; relative to the scenario",
         "family": '"3dof" (VesselParams, (7)-(10)) or "mmg" (the MMG standard model, '
-        'usvjax.vessels.mmg: preset "kvlcc2", its keys and rho; only with [replay] or '
-        'in usvjax identify) ("3dof")',
+        'usvjax.vessels.mmg: preset "kvlcc2", its keys and rho; driven by a log with '
+        "[replay], fitted by usvjax identify, or in the closed loop on "
+        '[actuators.propeller_rudder]) ("3dof")',
     },
     "model": {
-        "preset": "the controllers' nominal model, the same keys as [vessel] (default: the vessel)",
+        "preset": "the controllers' nominal model, the same keys as [vessel], 3-DOF (default: "
+        "the vessel; for an MMG ship its linear model at the guidance speed, "
+        "usvjax.vessels.mmg_hull.linear_model)",
         "<field>": "any VesselParams coefficient as an override",
         "file": "a vessel file, as in [vessel]",
     },

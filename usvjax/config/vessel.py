@@ -14,9 +14,11 @@ from pathlib import Path
 from usvjax.config.schema import keys_of
 from usvjax.config.trajectory import number
 from usvjax.vessels.hull import VesselParams, make_vessel
-from usvjax.vessels.mmg import MMG_TABLE
+from usvjax.vessels.mmg import MMG_TABLE, MMGShip
+from usvjax.vessels.mmg_hull import linear_model
 
-__all__ = ["VESSEL_KEYS", "vessel_of_table", "vessel_or", "inline_vessel_files", "read_toml"]
+__all__ = ["VESSEL_KEYS", "vessel_of_table", "vessel_or", "model_of", "inline_vessel_files",
+           "read_toml"]  # fmt: skip
 
 #: Every key a ``[vessel]`` table may hold: the schema's, VesselParams' fields, the MMG
 #: table's and its water density.
@@ -105,3 +107,26 @@ def inline_vessel_files(data: dict, base: Path) -> dict:
         if isinstance(data.get(name), dict) and "file" in data[name]:
             data[name] = vessel_of_table(data[name], name, base)[0]
     return data
+
+
+def model_of(table: dict, plant, guidance):
+    """The controllers' model: ``[model]``, else the plant; for an MMG ship (whose laws
+    need CyberShip II's form) a 3-DOF ``[model]``, else its linear model at the guidance
+    speed (:func:`~usvjax.vessels.mmg_hull.linear_model`).
+
+    Args:
+        table: the ``[model]`` table ({} when left out).
+        plant: the ``[vessel]``'s vessel.
+        guidance: the scenario's guidance specs, or None.
+    """
+    if table or not isinstance(plant, MMGShip):
+        model = vessel_or(table, "model", default=plant)
+        if isinstance(model, MMGShip):
+            raise ValueError("[model] must be a 3-DOF model (family '3dof'): the controllers' "
+                             "laws take a model of CyberShip II's form")  # fmt: skip
+        return model
+    if guidance is None:
+        raise ValueError("[vessel] family = 'mmg' with C1-C4 needs a 3-DOF [model] for "
+                         "their laws (with [guidance], the ship's linear model at the "
+                         "guidance speed is the default)")  # fmt: skip
+    return linear_model(plant, guidance[0].speed)

@@ -61,6 +61,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vessels import mmg_hull
 from usvjax.vessels.mmg_actuators import (
     nonzero,
     propeller_thrust,
@@ -71,6 +72,7 @@ from usvjax.vessels.mmg_actuators import (
     speed_and_drift,
     wake_fraction,
 )
+from usvjax.vessels.mmg_hull import hull_forces
 
 __all__ = [
     "MMGShip",
@@ -143,6 +145,23 @@ class MMGShip(NamedTuple):
     c_y: jnp.ndarray
     c_n: jnp.ndarray
     rho_a: jnp.ndarray
+
+    # the Vessel protocol (usvjax.vessels.base): the ship in the closed loop, driven by a
+    # force (usvjax.vessels.mmg_hull)
+    def mass_times(self, w) -> Vec3:
+        return mmg_hull.mass_times(self, w)
+
+    def mass_solve(self, w) -> Vec3:
+        return mmg_hull.mass_solve(self, w)
+
+    def coriolis_times(self, V, w) -> Vec3:
+        return mmg_hull.coriolis_times(self, V, w)
+
+    def damping_times(self, V, w) -> Vec3:
+        return mmg_hull.damping_times(self, V, w)
+
+    def validate(self, name: str = "vessel") -> MMGShip:
+        return mmg_hull.validate(self, name)
 
     def driven_acceleration(self, nu, u) -> Vec3:
         """``nu_dot`` under the inputs ``u = (n [rps], delta [rad])``, or ``(n, delta,
@@ -217,35 +236,10 @@ def mmg_forces(p: MMGShip, nu, n, delta, w_P=None) -> MMGForces:
     X_P, KT_nD2 = propeller_thrust(p, n, u_P)
     u_R = rudder_inflow(p, n, u_P, KT_nD2)
     F_N = rudder_normal_force(p, u_R, rudder_cross_flow(p, U, beta, rd), delta)
-    X_H, Y_H, N_H = _hull(p, u, U, vd, rd)
+    X_H, Y_H, N_H = hull_forces(p, u, U, vd, rd)
     X_R, Y_R, N_R = rudder_forces(p, F_N, delta)
     return MMGForces(X_H + X_R + X_P, Y_H + Y_R, N_H + N_R, X_H, X_R, X_P, Y_H, Y_R, N_H,
                      N_R, w_P)  # fmt: skip
-
-
-def _hull(p: MMGShip, u, U, vd, rd):
-    # X_H, Y_H, N_H of the module docstring at v' = vd, r' = rd
-    q = 0.5 * p.rho * p.L * p.d * U**2
-    R_0 = p.R_0 * jnp.where(u >= 0, 1.0, -1.0)  # opposing the motion, astern too
-    X_H = q * (-R_0 + p.X_vv * vd**2 + p.X_vr * vd * rd + p.X_rr * rd**2 + p.X_vvvv * vd**4)
-    Y_H = q * (p.Y_v * vd + p.Y_r * rd + p.Y_vvv * vd**3 + p.Y_vvr * vd**2 * rd
-               + p.Y_vrr * vd * rd**2 + p.Y_rrr * rd**3)  # fmt: skip
-    N_H = q * p.L * (p.N_v * vd + p.N_r * rd + p.N_vvv * vd**3 + p.N_vvr * vd**2 * rd
-                     + p.N_vrr * vd * rd**2 + p.N_rrr * rd**3)  # fmt: skip
-    return X_H, Y_H, N_H
-
-
-def hull_force(p: MMGShip, nu) -> Vec3:
-    """``(X_H, Y_H, N_H)``: the hull's forces alone at ``nu = (u, v, r)`` (midship).
-
-    Args:
-        p: the ship.
-        nu: the velocity through the water.
-    """
-    nu = as_vec3(nu)
-    U, _ = speed_and_drift(nu.u, nu.v)
-    U_s = nonzero(U)
-    return Vec3(*_hull(p, nu.u, U, nu.v / U_s, nu.r * p.L / U_s))
 
 
 def mmg_acceleration(p: MMGShip, nu, n, delta, extra: Vec3 | None = None) -> Vec3:

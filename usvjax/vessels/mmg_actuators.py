@@ -188,6 +188,13 @@ def shaft_speed_for(T, u_P, D, k, k_astern, t_P, rho):
     # k_0 (nD)^2 + k_1 u_P (nD) + (k_2 u_P^2 - T / scale) = 0, for nD >= 0
     c = k2 * u_P**2 - T / scale
     disc = jnp.maximum((k1 * u_P) ** 2 - 4 * k0 * c, 0.0)
-    ahead = (-k1 * u_P + jnp.sqrt(disc)) / (2 * k0) / D
-    astern = -jnp.sqrt(jnp.maximum(-T / (scale * k_astern), 0.0)) / D
+    ahead = (-k1 * u_P + _root(disc)) / (2 * k0) / D
+    astern = -_root(-T / (scale * k_astern)) / D
     return jnp.where(c <= 0, ahead, astern)
+
+
+def _root(x):
+    # sqrt(max(x, 0)) whose gradient is 0, not NaN, where x <= 0: the branch a jnp.where
+    # does not take still meets the chain rule, and sqrt's slope at 0 is infinite
+    positive = x > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, x, 1.0)), 0.0)

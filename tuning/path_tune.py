@@ -100,7 +100,7 @@ def path_loss(file, kind: str, batch, tuned: tuple[str, ...], effort_weight: flo
     def one(values, plant, ds_scale, current, e0):
         polar = (jnp.hypot(current[0], current[1]), jnp.arctan2(current[1], current[0]))
         m = follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=polar,
-                        ds_scale=ds_scale * ds, eta0=e0, model=sc.plant, dist=sc.dist,
+                        ds_scale=ds_scale * ds, eta0=e0, model=sc.model, dist=sc.dist,
                         mode=mode,
                         tuned=dict(zip(tuned, values, strict=True)))  # fmt: skip
         return jnp.stack([m.mean_abs_cross_track, m.mean_abs_tau[0], m.mean_abs_tau[2]])

@@ -3,6 +3,7 @@ every sampled vessel; with no variation it is `usvjax run`'s mission; ILOS remov
 LOS keeps in a current on every vessel; resumable, and refusing what does not apply."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from usvjax.experiments.path_sweep import PathSweepConfig, run_path_sweep
 from usvjax.experiments.variation import VariationSpec
 
 MISSION = otter_mission([[0.0, 0.0], [20.0, 0.0], [20.0, 40.0]], 60.0)
+KVLCC2 = Path(__file__).resolve().parents[2] / "scenarios" / "kvlcc2_rudder.toml"
 CURRENT = "\n[environment.current]\nspeed = 0.2\ndirection_deg = 90.0\n"
 
 
@@ -78,3 +80,39 @@ def test_path_sweep_cli_and_its_refusals(tmp_path, capsys):
         err = capsys.readouterr().err
         assert word in err and err.count("\n") == 1, err
         assert not (tmp_path / "bad").exists()
+
+
+def test_an_mmg_ship_varies_its_mass_and_hull_and_keeps_the_rest():
+    # the variation model's draw for an MMG ship (no rollout): MMG_FIELDS each within the
+    # spread, every other coefficient (the propeller's, the rudder's, the sizes) as given
+    import jax.numpy as jnp
+
+    from usvjax.experiments.path_sweep import check_path_variation
+    from usvjax.experiments.variation import MMG_FIELDS, sample
+    from usvjax.vessels.mmg import kvlcc2
+
+    ship = kvlcc2()
+    s = sample(VariationSpec(0.2), ship, jnp.zeros(3), jnp.zeros(3), 0, jnp.arange(8))
+    for name in ship._fields:
+        drawn, nominal = np.asarray(getattr(s.plant, name)), float(getattr(ship, name))
+        if name in MMG_FIELDS and nominal != 0.0:
+            assert np.ptp(drawn) > 0, name
+            np.testing.assert_array_less(np.abs(drawn / nominal - 1), 0.2 + 1e-12)
+        else:
+            np.testing.assert_array_equal(drawn, nominal)
+    sc = parse_scenario(_file(KVLCC2.read_text()))
+    with pytest.raises(ValueError, match="does not vary"):
+        check_path_variation(VariationSpec(0.1, per_coefficient={"Iz": 0.1}), sc)
+
+
+@pytest.mark.slow
+def test_without_variation_a_sampled_mmg_ship_is_the_single_run(tmp_path):
+    # scenarios/kvlcc2_rudder.toml through the batched sweep: the same numbers as usvjax run
+    file = _file(KVLCC2.read_text())
+    cfg = PathSweepConfig(file=file, n=2, variation=VariationSpec(0.0))
+    run_path_sweep(cfg, tmp_path / "s", progress=False, figures=False)
+    single, _ = run_path_following(parse_scenario(file), quiet=True)
+    results = np.load(tmp_path / "s" / "results.npz")
+    for kind in ("los", "ilos"):
+        for f in ("mean_abs_cross_track", "final_abs_cross_track", "max_abs_cross_track"):
+            np.testing.assert_allclose(results[f"{kind}.{f}"], single[kind][f], rtol=1e-9)

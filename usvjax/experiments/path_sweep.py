@@ -1,18 +1,22 @@
 """A robustness sweep of a path-following scenario (``usvjax sweep --scenario FILE`` with a
 ``[guidance]`` table): every guidance law of the file on every sampled vessel.
 
-Sample ``i`` comes from the variation model (:func:`usvjax.experiments.variation.sample`, the same
-(seed, index) draw as a tracking sweep): the true plant's coefficients, the d_s (47)
-amplitude scales (times the file's ``[disturbance] ds``; path following applies d_s with
-the paper's zero phases), the initial pose offsets, and with ``--current`` a current per
-sample. The autopilot's pole placement uses the nominal vessel (the file's ``[vessel]``)
-while the plant varies. A file's ``[environment.current]`` applies to every sample unless
-the sweep draws one. Sea states and sensor noise are refused (path following models the
-current only), as is d_m (44)-(46) (it is a function of tracking errors).
+Sample ``i`` comes from the variation model
+(:func:`usvjax.experiments.variation.sample`, the same (seed, index) draw as a tracking
+sweep): the true plant's coefficients, the d_s (47) amplitude scales (times the file's
+``[disturbance] ds``; path following applies d_s with the paper's zero phases), the
+initial pose offsets, and with ``--current`` a current per sample. The autopilot's pole
+placement uses the controllers' model (the file's ``[vessel]``, or an MMG ship's linear
+model at the guidance speed) while the plant varies (an MMG ship's mass, inertia and
+hull: :data:`~usvjax.experiments.variation.MMG_FIELDS`). A file's
+``[environment.current]`` applies to every sample unless the sweep draws one. Sea states
+and sensor noise are refused (path following models the current only), as is d_m
+(44)-(46) (it is a function of tracking errors).
 
 Per sample and law the record holds the cross-track statistics of
-:class:`~usvjax.guidance.path_following.PathMetrics`; the folder, its manifest and its chunk files
-behave as a tracking sweep's (``sweep_store``: resumable, nothing stale adopted).
+:class:`~usvjax.guidance.path_following.PathMetrics`; the folder, its manifest and its
+chunk files behave as a tracking sweep's (``sweep_store``: resumable, nothing stale
+adopted).
 """
 
 from __future__ import annotations
@@ -43,12 +47,11 @@ from usvjax.experiments.runfiles import (
 )
 from usvjax.experiments.sweep import default_chunk
 from usvjax.experiments.sweep_summary import stats
-from usvjax.experiments.variation import VariationSpec, sample
+from usvjax.experiments.variation import VariationSpec, sample, varied_fields
 from usvjax.guidance.path_following import follow_path, path_of
 from usvjax.simulation.batching import batch_mesh, batch_shardings, shard_batch
 from usvjax.validation import dtype_name, integer
 from usvjax.validation import seed as check_seed
-from usvjax.vessels.hull import VesselParams
 
 __all__ = ["PathSweepConfig", "run_path_sweep", "PATH_FIELDS", "print_path_table",
            "check_path_variation"]  # fmt: skip
@@ -118,6 +121,10 @@ def check_path_variation(variation: VariationSpec, sc) -> None:
                          "current; give one")  # fmt: skip
     if variation.nonlinear_damping:
         raise ValueError("--nonlinear-damping does not apply with [guidance]")
+    foreign = sorted(set(variation.per_coefficient) - set(varied_fields(sc.plant)))
+    if foreign:
+        raise ValueError(f"per_coefficient names {foreign}, which this vessel type does not "
+                         f"vary (it varies {list(varied_fields(sc.plant))})")  # fmt: skip
     if variation.dm_scale != 1.0:
         raise ValueError("--dm-scale does not apply with [guidance]: d_m (44)-(46) is a "
                          "function of tracking errors, which path following has not")  # fmt: skip
@@ -126,8 +133,8 @@ def check_path_variation(variation: VariationSpec, sc) -> None:
                          "at the guidance speed)")  # fmt: skip
 
 
-def _record_fields(kinds) -> list[str]:
-    fields = ["index", "eta0", "current"] + [f"plant.{n}" for n in VesselParams._fields]
+def _record_fields(kinds, plant) -> list[str]:
+    fields = ["index", "eta0", "current"] + [f"plant.{n}" for n in type(plant)._fields]
     fields += ["dist.ds_scale"]
     return fields + [f"{k}.{f}" for k in kinds for f in PATH_FIELDS]
 
@@ -154,7 +161,7 @@ def _program(cfg: PathSweepConfig):
         # follow_path takes the current as (speed, direction)
         current = (jnp.hypot(v_c[0], v_c[1]), jnp.arctan2(v_c[1], v_c[0]))
         return follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=current,
-                           ds_scale=ds_scale * ds, eta0=e0, model=sc.plant,
+                           ds_scale=ds_scale * ds, eta0=e0, model=sc.model,
                            dist=sc.dist, mode=mode)  # fmt: skip
 
     # the batch split over the devices as every batched program is (usvjax.simulation.batching)
@@ -184,7 +191,7 @@ def run_path_sweep(
     out = Path(out)
     runs, draw, n_steps = _program(cfg)
     kinds = list(runs)
-    fields = _record_fields(kinds)
+    fields = _record_fields(kinds, as_scenario(cfg.file).plant)
     n_chunks = math.ceil(cfg.n / cfg.chunk)
 
     def rows_of(c):
@@ -211,7 +218,7 @@ def run_path_sweep(
         record = {"index": np.asarray(s.index)[keep], "eta0": np.asarray(s.eta0)[keep],
                   "current": np.asarray(v_c)[keep],
                   "dist.ds_scale": np.asarray(s.dist.ds_scale)[keep]}  # fmt: skip
-        for name in VesselParams._fields:
+        for name in type(s.plant)._fields:
             record[f"plant.{name}"] = np.asarray(getattr(s.plant, name))[keep]
         for kind, run in runs.items():
             m = run(s.plant, s.dist.ds_scale, v_c, s.eta0)

@@ -35,13 +35,33 @@ from usvjax.elements.sea_variation import SeaVariation, sea_sample
 from usvjax.validation import real
 from usvjax.vessels.hull import NONLINEAR_DAMPING, VesselParams, with_nonlinear_damping
 
-__all__ = ["VariationSpec", "Samples", "sample", "PERTURBED_FIELDS"]
+__all__ = ["VariationSpec", "Samples", "sample", "PERTURBED_FIELDS", "MMG_FIELDS",
+           "varied_fields"]  # fmt: skip
 
 LINEAR_FIELDS = (
     "m", "Iz", "xg", "X_udot", "Y_vdot", "Y_rdot", "N_vdot", "N_rdot",
     "X_u", "Y_v", "Y_r", "N_v", "N_r",
 )  # fmt: skip
 PERTURBED_FIELDS = LINEAR_FIELDS + tuple(NONLINEAR_DAMPING)
+#: An MMG ship's (:class:`~usvjax.vessels.mmg.MMGShip`) varied coefficients: its mass,
+#: inertia and added masses and its hull's; its propeller's and rudder's are the
+#: element's (:mod:`usvjax.elements.propeller_rudder`), taken from the nominal ship.
+MMG_FIELDS = (
+    "m", "I_zG", "m_x", "m_y", "J_z", "R_0", "X_vv", "X_vr", "X_rr", "X_vvvv",
+    "Y_v", "Y_r", "Y_vvv", "Y_vvr", "Y_vrr", "Y_rrr", "N_v", "N_r", "N_vvv", "N_vvr",
+    "N_vrr", "N_rrr",
+)  # fmt: skip
+
+
+def varied_fields(nominal) -> tuple[str, ...]:
+    """The coefficients a sample draws for the vessel type of ``nominal``: every one of
+    :data:`PERTURBED_FIELDS` (of which the spec's ``nonlinear_damping`` picks), or
+    :data:`MMG_FIELDS` for an MMG ship.
+
+    Args:
+        nominal: the nominal vessel.
+    """
+    return PERTURBED_FIELDS if isinstance(nominal, VesselParams) else MMG_FIELDS
 
 
 @dataclass(frozen=True)
@@ -89,7 +109,7 @@ class VariationSpec:
             )
         if not isinstance(self.per_coefficient, dict):
             raise ValueError(f"per_coefficient must be a dict, got {self.per_coefficient!r}")
-        unknown = set(self.per_coefficient) - set(PERTURBED_FIELDS)
+        unknown = set(self.per_coefficient) - set(PERTURBED_FIELDS) - set(MMG_FIELDS)
         if unknown:
             raise ValueError(
                 f"unknown coefficient(s) {sorted(unknown)}; perturbable: {list(PERTURBED_FIELDS)}"
@@ -138,17 +158,19 @@ def _relative_draw(key, spread, distribution, shape=()):
 
 
 def _one_sample(spec, nominal: VesselParams, eta0, eta_dot0, base, index, key, sea_key):
-    keys = jax.random.split(key, len(PERTURBED_FIELDS) + 6)
+    names = varied_fields(nominal)
+    keys = jax.random.split(key, len(names) + 6)
     plant = with_nonlinear_damping(nominal) if spec.nonlinear_damping else nominal
     fields = PERTURBED_FIELDS if spec.nonlinear_damping else LINEAR_FIELDS
+    fields = fields if isinstance(nominal, VesselParams) else names
     updates = {}
-    for k, name in zip(keys, PERTURBED_FIELDS, strict=False):
+    for k, name in zip(keys, names, strict=False):
         if name not in fields:
             continue
         spread = spec.per_coefficient.get(name, spec.relative)
         updates[name] = getattr(plant, name) * _relative_draw(k, spread, spec.distribution)
     plant = plant._replace(**updates)
-    k_ds, k_phase, k_dm, k_eta, k_etad = keys[len(PERTURBED_FIELDS) : len(PERTURBED_FIELDS) + 5]
+    k_ds, k_phase, k_dm, k_eta, k_etad = keys[len(names) : len(names) + 5]
     ds_spread = spec.relative if spec.ds_scale_spread is None else spec.ds_scale_spread
     dm_spread = spec.relative if spec.dm_scale_spread is None else spec.dm_scale_spread
     random_phase = spec.relative > 0 if spec.random_phase is None else spec.random_phase

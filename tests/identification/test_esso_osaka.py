@@ -1,7 +1,8 @@
 """The Esso Osaka free-running tests (../shared/data/esso_osaka beside the checkout, CC
 BY-NC 4.0, never copied here): the MMG start fitted to three zigzags predicts a held-out
-zigzag better than the start, and the held-out berthing runs in 30 s windows; skipped
-where the data is absent."""
+zigzag better than the start, and the held-out berthing runs in 30 s windows, and the
+fitted ship runs under the path autopilot on its own propeller and rudder; skipped where
+the data is absent."""
 
 import os
 import tomllib
@@ -62,3 +63,28 @@ def test_the_fit_predicts_held_out_runs_better_than_its_start(tmp_path):
     assert ours["nrmse"]["r"] < 0.9 * start["nrmse"]["r"]
     assert ours["position_error_m"]["median"] < 0.9 * no_wind["position_error_m"]["median"]
     assert ours["position_error_m"]["median"] < 1.0  # 30 s windows, a 3 m ship
+    # the identified ship in the closed loop on its own propeller and rudder: on the
+    # first leg the force reaching the hull is its fitted resistance at the speed
+    _autopilot_holds_the_fitted_resistance(tmp_path / "out" / "vessel.toml", fitted)
+
+
+def _autopilot_holds_the_fitted_resistance(vessel_file, fitted):
+    from usvjax.config.scenario import parse_scenario
+    from usvjax.experiments.path_run import run_path_following
+
+    U = 0.4
+    scenario = parse_scenario({
+        "simulation": {"dt": 0.02},
+        "vessel": {"file": str(vessel_file)},
+        "trajectory": {"kind": "waypoints", "points": [[0.0, 0.0], [40.0, 0.0], [40.0, 30.0]],
+                       "speed": U, "turn_radius": 15.0},
+        "guidance": {"kind": "los", "lookahead": 12.0, "wn": 0.2},
+        "actuators": {"propeller_rudder": {"n_max": 20.0}},
+        "disturbance": {"dm": False, "ds": False},
+    })  # fmt: skip
+    entries, histories = run_path_following(scenario, quiet=True)
+    t, _, _, tau = (np.asarray(x) for x in histories["los"])
+    leg = (t > 10.0) & (t < 50.0)
+    resistance = 0.5 * float(fitted.rho * fitted.L * fitted.d * fitted.R_0) * U**2
+    np.testing.assert_allclose(tau[leg, 0], resistance, rtol=1e-6)
+    assert not entries["los"]["diverged"]

@@ -23,10 +23,10 @@ within ``[n_min, n_max]``; ``U_R`` depends on n through the slipstream and ``X_R
 delta, so n solves ``n = shaft_speed(X_c - X_R(delta(n)))`` by Newton's method (the
 slope by forward differentiation, damped where it would not contract), four rounds from
 ``n = shaft_speed(X_c)``: a fixed number, so the program's structure does not depend on
-the numbers; within reach the force given matches the command to about 1e-8 relative. The sway
-force is the rudder's ``Y_R``, not commanded: the layout is underactuated (trajectory
-tracking refuses it, :func:`~usvjax.elements.allocation.check_tracking`); path
-following is its mode. The allocation is written for headway (``u > 0``).
+the numbers; within reach the force given matches the command to about 1e-8 relative.
+The sway force is the rudder's ``Y_R``, not commanded: the layout is underactuated
+(trajectory tracking refuses it, :func:`~usvjax.elements.allocation.check_tracking`);
+path following is its mode. The allocation is written for headway (``u > 0``).
 
 The hull's velocity is taken at the vessel's body origin, which the MMG coefficients
 place at midship (``x_R``, ``x_H`` and ``x'_P``, ``l'_R`` are measured from there).

@@ -26,6 +26,7 @@ import numpy as np
 
 from usvjax.validation import check_fields_finite
 from usvjax.vec3 import Vec3, as_vec3
+from usvjax.vessels.hull import make_vessel
 from usvjax.vessels.mmg_actuators import nonzero, speed_and_drift
 
 __all__ = ["hull_forces", "hull_force", "mass_times", "mass_solve", "coriolis_times",
@@ -131,8 +132,6 @@ def linear_model(p, speed: float):
         p: the ship (concrete numbers).
         speed: the forward speed [m/s], > 0.
     """
-    from usvjax.vessels.hull import make_vessel
-
     f = {k: float(v) for k, v in p._asdict().items()}
     q = 0.5 * f["rho"] * f["L"] * f["d"] * speed
     L = f["L"]

@@ -45,7 +45,8 @@ def _cases(count, seed, n_range=(5.0, 18.0), delta_deg=30.0):
 
 def _forces(V, n, delta):
     f = [mmg_forces(SHIP, tuple(v), ni, di) for v, ni, di in zip(V, n, delta, strict=True)]
-    return np.array([[float(x.X_P + x.X_R), float(x.Y_R), float(x.N_R)] for x in f])
+    return np.array([[float(x.X_P + x.X_R), float(x.Y_R + x.Y_P), float(x.N_R + x.N_P)]
+                     for x in f])  # fmt: skip
 
 
 def test_a_force_the_propeller_and_rudder_made_gives_back_their_inputs():
@@ -90,13 +91,16 @@ def test_beyond_the_rudders_reach_the_angle_saturates_and_the_moment_falls_short
 
 def test_the_mmg_ship_in_the_loop_moves_as_the_replay_integrates_it():
     # the closed loop's plant, M^-1 (tau - C(V) V - D(V) V), against mmg_acceleration
+    # astern too, with the screw's side force of a fitted ship
+    ship = kvlcc2(Y_P_astern=-0.03, N_P_astern=0.005)
     V, n, delta = _cases(12, 2, n_range=(-5.0, 18.0))
     V[:3, :] = [[0.0, 0.0, 0.0], [0.4, 0.0, 0.0], [-0.2, 0.05, 0.01]]
+    assert np.any(n < 0)
     for v, ni, di in zip(V, n, delta, strict=True):
-        f = mmg_forces(SHIP, tuple(v), ni, di)
-        tau = Vec3(f.X_P + f.X_R, f.Y_R, f.N_R)
-        loop = body_acceleration(SHIP, 0.3, Vec3(*v), tau, Vec3(0.0, 0.0, 0.0))
-        replay = mmg_acceleration(SHIP, tuple(v), ni, di)
+        f = mmg_forces(ship, tuple(v), ni, di)
+        tau = Vec3(f.X_P + f.X_R, f.Y_R + f.Y_P, f.N_R + f.N_P)
+        loop = body_acceleration(ship, 0.3, Vec3(*v), tau, Vec3(0.0, 0.0, 0.0))
+        replay = mmg_acceleration(ship, tuple(v), ni, di)
         np.testing.assert_allclose(np.asarray(loop), np.asarray(replay), rtol=1e-12,
                                    atol=1e-15)  # fmt: skip
 

@@ -85,6 +85,15 @@ def test_off_the_first_quadrant_the_forces_stay_finite_and_signed():
     assert float(astern.X_P) == pytest.approx(expected * float(ship.k_astern), rel=1e-12)
     backwards = mmg_forces(ship, (-0.2, 0.0, 0.0), 0.0, 0.0)
     assert float(backwards.X_H) > 0  # the resistance opposes the motion astern too
+    # the screw's side force: rho n^2 D^4 (Y'_P, L N'_P) astern only, in Y and N
+    walking = kvlcc2(Y_P_astern=-0.03, N_P_astern=0.005)
+    scale = float(ship.rho) * 100.0 * float(ship.D_p) ** 4
+    kicked = mmg_forces(walking, (0.3, 0.0, 0.0), -10.0, 0.0)
+    assert float(kicked.Y_P) == pytest.approx(-0.03 * scale, rel=1e-12)
+    assert float(kicked.N_P) == pytest.approx(0.005 * scale * float(ship.L), rel=1e-12)
+    assert float(kicked.Y - astern.Y) == pytest.approx(float(kicked.Y_P), rel=1e-9)
+    ahead = mmg_forces(walking, (0.3, 0.0, 0.0), 10.0, 0.0)
+    assert float(ahead.Y_P) == float(ahead.N_P) == 0.0
     g = jax.grad(lambda n: mmg_acceleration(ship, (0.0, 0.0, 0.0), n, 0.1).u)(jnp.asarray(5.0))
     assert np.isfinite(float(g)) and float(g) > 0
 

@@ -26,7 +26,9 @@ slope by forward differentiation, damped where it would not contract), four roun
 the numbers; within reach the force given matches the command to about 1e-8 relative.
 The sway force is the rudder's ``Y_R``, not commanded: the layout is underactuated
 (trajectory tracking refuses it, :func:`~usvjax.elements.allocation.check_tracking`);
-path following is its mode. The allocation is written for headway (``u > 0``).
+path following is its mode. The allocation is written for headway (``u > 0``): astern
+the screw's side force (``Y_P``, ``N_P``, :mod:`usvjax.vessels.mmg`) is given, not
+allocated for.
 
 The hull's velocity is taken at the vessel's body origin, which the MMG coefficients
 place at midship (``x_R``, ``x_H`` and ``x'_P``, ``l'_R`` are measured from there).
@@ -70,7 +72,8 @@ __all__ = ["PropellerRudder", "propeller_rudder_of", "PROPELLER_RUDDER", "COEFFI
 COEFFICIENTS = (
     "L", "D_p", "A_R", "eta", "f_alpha", "epsilon", "t_R", "x_R", "a_H", "x_H",
     "gamma_R_minus", "gamma_R_plus", "l_R", "kappa", "t_P", "w_P0", "x_P", "C_1",
-    "C_2_plus", "C_2_minus", "k_0", "k_1", "k_2", "k_astern", "rho",
+    "C_2_plus", "C_2_minus", "k_0", "k_1", "k_2", "k_astern", "Y_P_astern", "N_P_astern",
+    "rho",
 )  # fmt: skip
 
 #: The keys of :func:`kvlcc2`'s table a ``[actuators.propeller_rudder]`` table may give
@@ -109,6 +112,8 @@ class PropellerRudder(NamedTuple):
     k_1: jnp.ndarray
     k_2: jnp.ndarray
     k_astern: jnp.ndarray
+    Y_P_astern: jnp.ndarray
+    N_P_astern: jnp.ndarray
     rho: jnp.ndarray
     n_max: jnp.ndarray
     n_min: jnp.ndarray
@@ -151,7 +156,7 @@ class PropellerRudder(NamedTuple):
         """What the propeller and rudder give at :meth:`inputs` (module docstring)."""
         n, delta = self.inputs(tau, V)
         f = propeller_rudder(self, V, n, delta)
-        return Vec3(f.X_P + f.X_R, f.Y_R, f.N_R)
+        return Vec3(f.X_P + f.X_R, f.Y_R + f.Y_P, f.N_R + f.N_P)
 
     def shortfall(self, tau, V) -> Vec3:
         """1 in surge or yaw where the given force falls short of ``tau`` (beyond 1e-6

@@ -27,7 +27,7 @@ sin(delta)``, ``Y_R = -(1 + a_H) F_N cos(delta)``, ``N_R = -(x_R + a_H x_H) F_N 
 (the hull-rudder interaction a_H, x_H).
 
 Outside the standard model's first quadrant (``n > 0``, ``u > 0``), where a berthing
-ship's logs go, three choices of ours, none of the paper's, keep it finite and
+ship's logs go, four choices of ours, none of the paper's, keep it finite and
 signed: the thrust is written ``X_P = (1 - t_P) rho D_P^2 (k_0 (n D_P)^2 + k_1 (n D_P) u_P
 + k_2 u_P^2)`` with ``u_P = u (1 - w_P)`` (the same number for ``n > 0``, finite at ``n =
 0``), and the rudder's inflow ``u_R^2 = eps^2 (eta (u_P (1 - kappa) + kappa sqrt(u_P^2 +
@@ -35,7 +35,10 @@ signed: the thrust is written ``X_P = (1 - t_P) rho D_P^2 (k_0 (n D_P)^2 + k_1 (
 bollard); astern (``n < 0``) the thrust is ``(1 - t_P) rho n |n| D_P^4 k_astern``, a
 constant astern coefficient (a bollard approximation, to be fitted: KVLCC2's default
 is half its ``k_0``, a first guess), and the rudder sees no slipstream (``u_R = eps
-u_P``); the resistance ``R'_0`` opposes the motion (its sign follows u's).
+u_P``), but the screw pushes sideways, ``Y_P = rho n^2 D_P^4 Y'_P``, ``N_P = rho n^2
+D_P^4 L N'_P`` (``Y_P_astern``, ``N_P_astern``: constant coefficients, to be fitted, zero
+for KVLCC2; a single screw going astern throws its stern to one side, which a berthing
+log shows); the resistance ``R'_0`` opposes the motion (its sign follows u's).
 
 Wind, where a log records it (the inputs ``U_A`` [m/s] and ``gamma_A`` [rad], the
 relative wind's speed and the direction it comes from, 0 ahead, positive from
@@ -64,6 +67,7 @@ from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessels import mmg_hull
 from usvjax.vessels.mmg_actuators import (
     nonzero,
+    propeller_side_force,
     propeller_thrust,
     rudder_cross_flow,
     rudder_forces,
@@ -121,6 +125,8 @@ class MMGShip(NamedTuple):
     k_1: jnp.ndarray
     k_2: jnp.ndarray
     k_astern: jnp.ndarray
+    Y_P_astern: jnp.ndarray
+    N_P_astern: jnp.ndarray
     R_0: jnp.ndarray
     X_vv: jnp.ndarray
     X_vr: jnp.ndarray
@@ -212,6 +218,8 @@ class MMGForces(NamedTuple):
     N_H: jnp.ndarray
     N_R: jnp.ndarray
     w_P: jnp.ndarray
+    Y_P: jnp.ndarray
+    N_P: jnp.ndarray
 
 
 def mmg_forces(p: MMGShip, nu, n, delta, w_P=None) -> MMGForces:
@@ -238,8 +246,9 @@ def mmg_forces(p: MMGShip, nu, n, delta, w_P=None) -> MMGForces:
     F_N = rudder_normal_force(p, u_R, rudder_cross_flow(p, U, beta, rd), delta)
     X_H, Y_H, N_H = hull_forces(p, u, U, vd, rd)
     X_R, Y_R, N_R = rudder_forces(p, F_N, delta)
-    return MMGForces(X_H + X_R + X_P, Y_H + Y_R, N_H + N_R, X_H, X_R, X_P, Y_H, Y_R, N_H,
-                     N_R, w_P)  # fmt: skip
+    Y_P, N_P = propeller_side_force(p, n)
+    return MMGForces(X_H + X_R + X_P, Y_H + Y_R + Y_P, N_H + N_R + N_P, X_H, X_R, X_P, Y_H,
+                     Y_R, N_H, N_R, w_P, Y_P, N_P)  # fmt: skip
 
 
 def mmg_acceleration(p: MMGShip, nu, n, delta, extra: Vec3 | None = None) -> Vec3:
@@ -274,6 +283,7 @@ _KVLCC2 = {
     "gamma_R_minus": 0.395, "gamma_R_plus": 0.640, "l_R": -0.710, "kappa": 0.50,
     "t_P": 0.220, "w_P0": 0.40, "x_P": -0.650, "C_1": 2.0, "C_2_plus": 1.6, "C_2_minus": 1.1,
     "k_0": 0.2931, "k_1": -0.2753, "k_2": -0.1385, "k_astern": 0.1466, "R_0": 0.022, "X_vv": -0.040,
+    "Y_P_astern": 0.0, "N_P_astern": 0.0,  # astern side force: none fitted for KVLCC2
     "X_vr": 0.002, "X_rr": 0.011, "X_vvvv": 0.771, "Y_v": -0.315, "Y_r": 0.083,
     "Y_vvv": -1.607, "Y_vvr": 0.379, "Y_vrr": -0.391, "Y_rrr": 0.008, "N_v": -0.137,
     "N_r": -0.049, "N_vvv": -0.030, "N_vvr": -0.294, "N_vrr": 0.055, "N_rrr": -0.013,

@@ -5,7 +5,7 @@ closed-loop element :mod:`usvjax.elements.propeller_rudder` delivers.
 Every function takes ``p``, anything holding the coefficients by
 :class:`~usvjax.vessels.mmg.MMGShip`'s names (the ship itself, or the element's
 :class:`~usvjax.elements.propeller_rudder.PropellerRudder`), so the two share one
-arithmetic. The formulas, and the three choices outside the model's first quadrant, are
+arithmetic. The formulas, and the four choices outside the model's first quadrant, are
 :mod:`usvjax.vessels.mmg`'s module docstring.
 """
 
@@ -20,7 +20,7 @@ from usvjax.vec3 import as_vec3
 
 __all__ = ["speed_and_drift", "wake_fraction", "propeller_thrust", "rudder_inflow",
            "rudder_cross_flow", "rudder_normal_force", "rudder_forces", "propeller_rudder",
-           "shaft_speed_for", "ActuatorForces", "nonzero"]  # fmt: skip
+           "shaft_speed_for", "ActuatorForces", "nonzero", "propeller_side_force"]  # fmt: skip
 
 
 def nonzero(x, eps=1e-9):
@@ -138,6 +138,19 @@ def rudder_forces(p, F_N, delta):
     return X_R, Y_R, N_R
 
 
+def propeller_side_force(p, n):
+    """``(Y_P, N_P)``: the side force and yaw moment of a single screw going astern,
+    ``rho n^2 D_P^4 (Y'_P, L N'_P)`` for ``n < 0`` (``Y_P_astern``, ``N_P_astern``),
+    zero ahead (:mod:`usvjax.vessels.mmg`'s module docstring: a choice of ours).
+
+    Args:
+        p: the coefficients.
+        n: the shaft speed [rps].
+    """
+    scale = jnp.where(n < 0, p.rho * (n * p.D_p) ** 2 * p.D_p**2, 0.0)
+    return scale * p.Y_P_astern, scale * p.L * p.N_P_astern
+
+
 class ActuatorForces(NamedTuple):
     """The propeller's and the rudder's forces about midship, and the wake fraction."""
 
@@ -146,6 +159,8 @@ class ActuatorForces(NamedTuple):
     Y_R: jnp.ndarray
     N_R: jnp.ndarray
     w_P: jnp.ndarray
+    Y_P: jnp.ndarray
+    N_P: jnp.ndarray
 
 
 def propeller_rudder(p, nu, n, delta, w_P=None) -> ActuatorForces:
@@ -166,7 +181,7 @@ def propeller_rudder(p, nu, n, delta, w_P=None) -> ActuatorForces:
     X_P, KT_nD2 = propeller_thrust(p, n, u_P)
     u_R = rudder_inflow(p, n, u_P, KT_nD2)
     F_N = rudder_normal_force(p, u_R, rudder_cross_flow(p, U, beta, rd), delta)
-    return ActuatorForces(X_P, *rudder_forces(p, F_N, delta), w_P)
+    return ActuatorForces(X_P, *rudder_forces(p, F_N, delta), w_P, *propeller_side_force(p, n))
 
 
 def shaft_speed_for(T, u_P, D, k, k_astern, t_P, rho):

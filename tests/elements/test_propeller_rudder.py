@@ -221,3 +221,11 @@ def test_its_derivative_is_finite_and_the_allocations():
         side = (1 + float(SHIP.a_H)) / float(SHIP.x_R + SHIP.a_H * SHIP.x_H)
         np.testing.assert_allclose(jac[:, :2], [[1.0, 0.0], [0.0, side], [0.0, 1.0]],
                                    atol=1e-9)  # fmt: skip
+
+
+def test_a_tracking_sweep_of_an_mmg_ship_is_refused_in_one_line():
+    from usvjax.config.scenario import setting_of
+
+    tracking = parse_scenario({"vessel": {"family": "mmg"}, "model": {"preset": "cybership2"}})
+    with pytest.raises(ValueError, match="under the path autopilot"):
+        setting_of("SET1", "cybership2", tracking)

@@ -53,6 +53,7 @@ from usvjax.elements.waves import wave_components
 from usvjax.guidance.trajectories import Trajectory, get_trajectory
 from usvjax.simulation.modes import MODES, Continuous, Mode, Sampled, as_mode, check_grid
 from usvjax.vessels.hull import VesselParams, make_vessel
+from usvjax.vessels.mmg import MMGShip
 
 __all__ = [
     "Scenario", "Setting", "as_scenario", "tables_of", "load_scenario", "parse_scenario",
@@ -317,6 +318,10 @@ def setting_of(trajectory: str, preset: str, file: Scenario | dict | None) -> Se
         raise ValueError("a scenario with [guidance]: tracking sweeps and tuning run C1-C4; "
                          "its laws are swept by usvjax.experiments.path_sweep and tuned by "
                          "tuning.path_tune (usvjax sweep and tune pick them)")  # fmt: skip
+    if isinstance(sc.plant, MMGShip):
+        raise ValueError("an MMG ship ([vessel] family = 'mmg') is swept and tuned under the "
+                         "path autopilot ([guidance]); tracking sweeps and tuning vary a "
+                         "3-DOF vessel")  # fmt: skip
     # the variation model draws the plants and disturbances around the nominal: a file
     # that sets them otherwise would be silently overruled, so it is refused
     if "model" in file:

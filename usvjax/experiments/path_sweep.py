@@ -6,9 +6,9 @@ Sample ``i`` comes from the variation model
 sweep): the true plant's coefficients, the d_s (47) amplitude scales (times the file's
 ``[disturbance] ds``; path following applies d_s with the paper's zero phases), the
 initial pose offsets, and with ``--current`` a current per sample. The autopilot's pole
-placement uses the controllers' model (the file's ``[vessel]``, or an MMG ship's linear
-model at the guidance speed) while the plant varies (an MMG ship's mass, inertia and
-hull: :data:`~usvjax.experiments.variation.MMG_FIELDS`). A file's
+placement uses the controllers' model (the file's ``[model]``, else its ``[vessel]``; an
+MMG ship's linear model at the guidance speed) while the plant varies (an MMG ship's
+mass, inertia and hull: :data:`~usvjax.experiments.variation.MMG_FIELDS`). A file's
 ``[environment.current]`` applies to every sample unless the sweep draws one. Sea states
 and sensor noise are refused (path following models the current only), as is d_m
 (44)-(46) (it is a function of tracking errors).

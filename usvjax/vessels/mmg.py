@@ -65,17 +65,7 @@ import jax.numpy as jnp
 
 from usvjax.vec3 import Vec3, as_vec3
 from usvjax.vessels import mmg_hull
-from usvjax.vessels.mmg_actuators import (
-    nonzero,
-    propeller_side_force,
-    propeller_thrust,
-    rudder_cross_flow,
-    rudder_forces,
-    rudder_inflow,
-    rudder_normal_force,
-    speed_and_drift,
-    wake_fraction,
-)
+from usvjax.vessels.mmg_actuators import nonzero, propeller_rudder, speed_and_drift
 from usvjax.vessels.mmg_hull import hull_forces
 
 __all__ = [
@@ -235,20 +225,12 @@ def mmg_forces(p: MMGShip, nu, n, delta, w_P=None) -> MMGForces:
     """
     nu = as_vec3(nu)
     u, v, r = nu.u, nu.v, nu.r
-    U, beta = speed_and_drift(u, v)
+    U, _ = speed_and_drift(u, v)
     U_s = nonzero(U)
-    vd, rd = v / U_s, r * p.L / U_s
-    if w_P is None:
-        w_P = wake_fraction(p, beta, rd)
-    u_P = u * (1 - w_P)
-    X_P, KT_nD2 = propeller_thrust(p, n, u_P)
-    u_R = rudder_inflow(p, n, u_P, KT_nD2)
-    F_N = rudder_normal_force(p, u_R, rudder_cross_flow(p, U, beta, rd), delta)
-    X_H, Y_H, N_H = hull_forces(p, u, U, vd, rd)
-    X_R, Y_R, N_R = rudder_forces(p, F_N, delta)
-    Y_P, N_P = propeller_side_force(p, n)
-    return MMGForces(X_H + X_R + X_P, Y_H + Y_R + Y_P, N_H + N_R + N_P, X_H, X_R, X_P, Y_H,
-                     Y_R, N_H, N_R, w_P, Y_P, N_P)  # fmt: skip
+    X_H, Y_H, N_H = hull_forces(p, u, U, v / U_s, r * p.L / U_s)
+    a = propeller_rudder(p, nu, n, delta, w_P)
+    return MMGForces(X_H + a.X_R + a.X_P, Y_H + a.Y_R + a.Y_P, N_H + a.N_R + a.N_P, X_H,
+                     a.X_R, a.X_P, Y_H, a.Y_R, N_H, a.N_R, a.w_P, a.Y_P, a.N_P)  # fmt: skip
 
 
 def mmg_acceleration(p: MMGShip, nu, n, delta, extra: Vec3 | None = None) -> Vec3:

@@ -137,14 +137,14 @@ _PATH = {
 def test_the_scenario_table_builds_it_from_the_ships_own_coefficients():
     s = parse_scenario(_PATH)
     (el,) = [e for e in s.dist.elements if isinstance(e, PropellerRudder)]
-    assert float(el.A_R) == float(SHIP.A_R) and float(el.n_min) == -20.0
+    assert float(el.ship.A_R) == float(SHIP.A_R) and float(el.n_min) == -20.0
     assert isinstance(s.model, VesselParams)  # the ship's linear model at 1 m/s
     assert float(s.model.N_r) == pytest.approx(float(linear_model(SHIP, 1.0).N_r))
     # on a 3-DOF vessel: KVLCC2's propeller and rudder, any of its keys set
     other = dict(_PATH, vessel={"preset": "cybership2"},
                  actuators={"propeller_rudder": {"n_max": 20.0, "A_R": 0.02}})  # fmt: skip
     (el,) = [e for e in parse_scenario(other).dist.elements if isinstance(e, PropellerRudder)]
-    assert float(el.A_R) == 0.02 and float(el.D_p) == float(SHIP.D_p)
+    assert float(el.ship.A_R) == 0.02 and float(el.ship.D_p) == float(SHIP.D_p)
 
 
 @pytest.mark.parametrize(

@@ -66,55 +66,31 @@ from usvjax.vessels.mmg_actuators import (
     wake_fraction,
 )
 
-__all__ = ["PropellerRudder", "propeller_rudder_of", "PROPELLER_RUDDER", "COEFFICIENTS"]
+__all__ = ["PropellerRudder", "propeller_rudder_of", "PROPELLER_RUDDER", "TABLE_KEYS"]
 
-#: The MMG coefficients the propeller and the rudder read (:class:`MMGShip`'s names).
-COEFFICIENTS = (
-    "L", "D_p", "A_R", "eta", "f_alpha", "epsilon", "t_R", "x_R", "a_H", "x_H",
+#: The keys of :func:`kvlcc2`'s table a ``[actuators.propeller_rudder]`` table may give on
+#: a vessel that is not an MMG ship: the coefficients the propeller and the rudder read
+#: (``H_R`` for ``eta``, the lengths per L).
+TABLE_KEYS = frozenset({
+    "L", "D_p", "A_R", "H_R", "f_alpha", "epsilon", "t_R", "x_R", "a_H", "x_H",
     "gamma_R_minus", "gamma_R_plus", "l_R", "kappa", "t_P", "w_P0", "x_P", "C_1",
     "C_2_plus", "C_2_minus", "k_0", "k_1", "k_2", "k_astern", "Y_P_astern", "N_P_astern",
-    "rho",
-)  # fmt: skip
-
-#: The keys of :func:`kvlcc2`'s table a ``[actuators.propeller_rudder]`` table may give
-#: on a vessel that is not an MMG ship (``H_R`` for ``eta``, the lengths per L).
-TABLE_KEYS = (frozenset(COEFFICIENTS) - {"eta", "rho"}) | {"H_R"}
+})  # fmt: skip
 
 _ROUNDS = 4
 
 
 class PropellerRudder(NamedTuple):
-    """The propeller and rudder of the module docstring: the coefficients by
-    :class:`~usvjax.vessels.mmg.MMGShip`'s names (dimensional, as the ship holds them)
-    and the limits ``n_max``, ``n_min`` [rps], ``delta_max`` [rad]; every number a leaf."""
+    """The propeller and rudder of the module docstring; every number a leaf.
 
-    L: jnp.ndarray
-    D_p: jnp.ndarray
-    A_R: jnp.ndarray
-    eta: jnp.ndarray
-    f_alpha: jnp.ndarray
-    epsilon: jnp.ndarray
-    t_R: jnp.ndarray
-    x_R: jnp.ndarray
-    a_H: jnp.ndarray
-    x_H: jnp.ndarray
-    gamma_R_minus: jnp.ndarray
-    gamma_R_plus: jnp.ndarray
-    l_R: jnp.ndarray
-    kappa: jnp.ndarray
-    t_P: jnp.ndarray
-    w_P0: jnp.ndarray
-    x_P: jnp.ndarray
-    C_1: jnp.ndarray
-    C_2_plus: jnp.ndarray
-    C_2_minus: jnp.ndarray
-    k_0: jnp.ndarray
-    k_1: jnp.ndarray
-    k_2: jnp.ndarray
-    k_astern: jnp.ndarray
-    Y_P_astern: jnp.ndarray
-    N_P_astern: jnp.ndarray
-    rho: jnp.ndarray
+    Attributes:
+        ship: the MMG ship whose propeller and rudder coefficients they are (its hull's
+            are not read).
+        n_max, n_min: the shaft speed's limits [rps].
+        delta_max: the rudder angle's limit [rad].
+    """
+
+    ship: MMGShip
     n_max: jnp.ndarray
     n_min: jnp.ndarray
     delta_max: jnp.ndarray
@@ -126,24 +102,25 @@ class PropellerRudder(NamedTuple):
         hull's velocity ``V`` through the water (module docstring)."""
         tau, V = as_vec3(tau), as_vec3(V)
         U, beta = speed_and_drift(V.u, V.v)
-        rd = V.r * self.L / nonzero(U)
-        u_P = V.u * (1 - wake_fraction(self, beta, rd))
-        v_R = rudder_cross_flow(self, U, beta, rd)
-        c = -tau.z / (self.x_R + self.a_H * self.x_H)  # F_N cos(delta) of the moment
+        p = self.ship
+        rd = V.r * p.L / nonzero(U)
+        u_P = V.u * (1 - wake_fraction(p, beta, rd))
+        v_R = rudder_cross_flow(p, U, beta, rd)
+        c = -tau.z / (p.x_R + p.a_H * p.x_H)  # F_N cos(delta) of the moment
 
         def shaft(X_P):
-            n = shaft_speed_for(X_P, u_P, self.D_p, (self.k_0, self.k_1, self.k_2),
-                                self.k_astern, self.t_P, self.rho)  # fmt: skip
+            n = shaft_speed_for(X_P, u_P, p.D_p, (p.k_0, p.k_1, p.k_2),
+                                p.k_astern, p.t_P, p.rho)  # fmt: skip
             return jnp.clip(n, self.n_min, self.n_max)
 
         def rudder(n):  # delta for the moment at the slipstream of n, and n's update
-            u_R = rudder_inflow(self, n, u_P, propeller_thrust(self, n, u_P)[1])
+            u_R = rudder_inflow(p, n, u_P, propeller_thrust(p, n, u_P)[1])
             g = jnp.arctan2(v_R, u_R)
-            K = 0.5 * self.rho * self.A_R * self.f_alpha * (u_R**2 + v_R**2)
+            K = 0.5 * p.rho * p.A_R * p.f_alpha * (u_R**2 + v_R**2)
             # the asin's slope is infinite at +-1: its argument kept just inside
             s = jnp.clip(2 * c / nonzero(K) + jnp.sin(g), -1 + 1e-9, 1 - 1e-9)
             delta = jnp.clip((jnp.arcsin(s) + g) / 2, -self.delta_max, self.delta_max)
-            X_R = rudder_forces(self, rudder_normal_force(self, u_R, v_R, delta), delta)[0]
+            X_R = rudder_forces(p, rudder_normal_force(p, u_R, v_R, delta), delta)[0]
             return shaft(tau.x - X_R), delta
 
         n = shaft(tau.x)
@@ -155,7 +132,7 @@ class PropellerRudder(NamedTuple):
     def deliver(self, tau, V) -> Vec3:
         """What the propeller and rudder give at :meth:`inputs` (module docstring)."""
         n, delta = self.inputs(tau, V)
-        f = propeller_rudder(self, V, n, delta)
+        f = propeller_rudder(self.ship, V, n, delta)
         return Vec3(f.X_P + f.X_R, f.Y_R + f.Y_P, f.N_R + f.N_P)
 
     def shortfall(self, tau, V) -> Vec3:
@@ -190,15 +167,14 @@ def propeller_rudder_of(ship: MMGShip, n_max, *, n_min=None, delta_max_deg=35.0,
         raise ValueError(f"{where}: x_R + a_H x_H must be < 0 (the rudder aft of midship), "
                          f"got {lever:.4g} m")  # fmt: skip
     f = jnp.asarray
-    return PropellerRudder(*(getattr(ship, k) for k in COEFFICIENTS), f(n_max), f(n_min),
-                           f(math.radians(limit)))  # fmt: skip
+    return PropellerRudder(ship, f(n_max), f(n_min), f(math.radians(limit)))
 
 
 def _build(table: dict, context: ElementContext) -> PropellerRudder:
     where = "[actuators.propeller_rudder]"
     if "n_max" not in table:
         raise ValueError(f"{where} needs n_max")
-    own = {k: v for k, v in table.items() if k in TABLE_KEYS or k == "rho"}
+    own = {k: v for k, v in table.items() if k in TABLE_KEYS | {"rho"}}
     if isinstance(context.plant, MMGShip):
         if own:
             raise ValueError(f"{where} {sorted(own)}: on an MMG ship the propeller and "

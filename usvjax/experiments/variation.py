@@ -7,8 +7,9 @@ sharding or number of processes.
 Per sample (docs/design.md section 3, "unknown parts" Delta M', Delta C', Delta D'):
 
 - every coefficient of :data:`PERTURBED_FIELDS` (m, Iz, xg, the added masses, the linear
-  damping and, with ``nonlinear_damping``, the nonlinear damping) is multiplied by
-  ``1 + delta`` with ``delta ~ U(-r, r)`` or ``r * N(0, 1)`` truncated at +-2 sigma;
+  damping and, with ``nonlinear_damping``, the nonlinear damping; an MMG ship's
+  :data:`MMG_FIELDS`) is multiplied by ``1 + delta`` with ``delta ~ U(-r, r)`` or ``r *
+  N(0, 1)`` truncated at +-2 sigma;
   the factor is floored at 0.05 so a mass never turns negative. A coefficient that is
   zero in the nominal vessel stays zero (a relative perturbation of nothing);
 - d_s (47): per-axis amplitude scale ``ds_scale * (1 + delta)`` and, unless the variation is zero,
@@ -113,6 +114,7 @@ class VariationSpec:
         if unknown:
             raise ValueError(
                 f"unknown coefficient(s) {sorted(unknown)}; perturbable: {list(PERTURBED_FIELDS)}"
+                f" (an MMG ship's: {list(MMG_FIELDS)})"
             )
         for name, value in self.per_coefficient.items():
             spread(value, f"spread of {name}")

@@ -29,12 +29,14 @@ Every evaluation gets a :class:`~usvjax.backend.StepContext` from
 
 from __future__ import annotations
 
+import functools
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from usvjax.backend.context import GENERIC, PLAIN, StepContext, loops_stages
+from usvjax.backend.once import traced_once
 from usvjax.controllers.base import Controller
 from usvjax.elements import PlantInputs
 from usvjax.elements.of_disturbance import (
@@ -98,6 +100,9 @@ class StepOutput(NamedTuple):
 
 History = StepOutput  # with a leading time axis
 
+#: The evaluations the modes make of a loop (:meth:`ClosedLoop.once`).
+EVALUATIONS = ("rhs", "plant_rhs", "sample", "sample_record")
+
 
 def initial_loop_state(
     controller: Controller, gains, model, ref0, eta0, eta_dot0, current=None
@@ -145,6 +150,8 @@ class ClosedLoop(NamedTuple):
         devices: ``"cpu"`` (the XLA:CPU devices) or ``"generic"`` (the plain
             formulation, :data:`~usvjax.backend.GENERIC`); see
             :func:`~usvjax.backend.devices_for`.
+        noise_now: this period's measurement noise (:meth:`at_period`).
+        traced: the evaluations as functions traced once per rollout (:meth:`once`).
     """
 
     controller: Controller
@@ -155,15 +162,26 @@ class ClosedLoop(NamedTuple):
     dist: DisturbanceParams
     boundaries: bool = True
     devices: str = "cpu"
-    noise_now: Any = None  # this period's noise, one (n_eta, n_eta_dot) per element
+    noise_now: Any = None  # one (n_eta, n_eta_dot) per measurement element
+    traced: Any = None
 
     @classmethod
     def build(
         cls, controller, trajectory, gains, plant, model, dist, boundaries=True, devices="cpu"
     ):
         """The loop, with its time-invariant terms computed (call it outside the scan)."""
-        return cls(controller, trajectory, gains, plant, model, prepared(dist), boundaries,
+        loop = cls(controller, trajectory, gains, plant, model, prepared(dist), boundaries,
                    devices)  # fmt: skip
+        traced = traced_once(lambda noise: loop._replace(noise_now=noise), EVALUATIONS)
+        return loop._replace(traced=traced)
+
+    def once(self, name: str):
+        """The evaluation ``name`` (one of :data:`EVALUATIONS`) as a function traced once
+        per rollout (:mod:`usvjax.backend.once`), this period's noise its argument; the
+        method itself for a loop not made by :meth:`build`."""
+        if self.traced is None:
+            return getattr(self, name)
+        return functools.partial(self.traced[name], self.noise_now)
 
     def at_period(self, k) -> ClosedLoop:
         """The loop of period ``k``: with that period's measurement noise, one

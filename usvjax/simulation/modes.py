@@ -72,12 +72,12 @@ class Continuous:
 
     def start(self, loop: ClosedLoop, y0: LoopState, dtype):
         """The record at t = 0."""
-        return loop.rhs(jnp.zeros((), dtype), y0)[1]
+        return loop.once("rhs")(jnp.zeros((), dtype), y0)[1]
 
     def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
         t = k.astype(opts.dtype) * dt
         y_next, out = rk4_step_with_breaks(
-            loop.rhs, t, y, dt, loop.trajectory.breakpoints, loop.loops_stages
+            loop.once("rhs"), t, y, dt, loop.trajectory.breakpoints, loop.loops_stages
         )
         acc = update_accumulator(acc, out.e, out.tau, opts.eps, loop.saturated(out.tau, y.V))
         y_next = y_next._replace(ctrl=loop.after_period(y_next.ctrl, y_next.e))
@@ -85,7 +85,7 @@ class Continuous:
 
     def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
         """The record at the final time."""
-        return loop.rhs(t_n, y_n)[1]
+        return loop.once("rhs")(t_n, y_n)[1]
 
 
 @dataclass(frozen=True)
@@ -145,14 +145,14 @@ class Sampled:
 
     def start(self, loop: ClosedLoop, y0: LoopState, dtype):
         zero = jnp.zeros((), dtype)
-        out, _, ref, eta_dot = loop.sample(zero, y0, self._seen(loop, zero, y0, 0))
-        return loop.sample_record(zero, y0, out, ref, eta_dot)
+        out, _, ref, eta_dot = loop.once("sample")(zero, y0, self._seen(loop, zero, y0, 0))
+        return loop.once("sample_record")(zero, y0, out, ref, eta_dot)
 
     def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
         ts = self.ts
         substeps = int(round(ts / dt))
         t_k = k.astype(opts.dtype) * ts
-        out, ctrl_dot, ref, eta_dot = loop.sample(t_k, y, self._seen(loop, t_k, y, k))
+        out, ctrl_dot, ref, eta_dot = loop.once("sample")(t_k, y, self._seen(loop, t_k, y, k))
         # the measurement now takes the slot of the oldest, just read
         meas_n = ()
         if self.delay:
@@ -162,12 +162,13 @@ class Sampled:
                 now = loop.measurement(t_k, y)
             meas_n = jax.tree_util.tree_map(lambda b, x: b.at[slot].set(x), y.meas, now)
         saturated = loop.saturated(out.tau, y.V)  # the command is held over the period
+        plant_rhs = loop.once("plant_rhs")
 
         def substep(inner, j):
             plant, acc = inner
             t = t_k + j.astype(opts.dtype) * dt
             plant_n, _ = rk4_step_with_breaks(
-                lambda tt, yy: loop.plant_rhs(tt, yy, out.tau), t, plant, dt,
+                lambda tt, yy: plant_rhs(tt, yy, out.tau), t, plant, dt,
                 loop.trajectory.breakpoints, loop.loops_stages,
             )  # fmt: skip
             acc = update_accumulator(acc, loop.scored(t, y.ctrl, plant[0]), out.tau, opts.eps,
@@ -178,14 +179,14 @@ class Sampled:
         ((e_n, V_n, act_n), acc), _ = jax.lax.scan(substep, (plant0, acc), jnp.arange(substeps))
         ctrl_n = jax.tree_util.tree_map(lambda c, cd: c + ts * cd, y.ctrl, ctrl_dot)
         ctrl_n = loop.after_period(ctrl_n, e_n)
-        rec = loop.sample_record(t_k, y, out, ref, eta_dot) if opts.history else None
+        rec = loop.once("sample_record")(t_k, y, out, ref, eta_dot) if opts.history else None
         scored = loop.scored(t_k, y.ctrl, y.e)
         return LoopState(e_n, V_n, ctrl_n, act_n, meas_n), acc, scored, t_k, t_k + ts, rec
 
     def finish(self, loop: ClosedLoop, y_n: LoopState, t_n):
         k_n = jnp.round(t_n / self.ts).astype(jnp.int32) if self.delay else 0
-        out, _, ref, eta_dot = loop.sample(t_n, y_n, self._seen(loop, t_n, y_n, k_n))
-        return loop.sample_record(t_n, y_n, out, ref, eta_dot)
+        out, _, ref, eta_dot = loop.once("sample")(t_n, y_n, self._seen(loop, t_n, y_n, k_n))
+        return loop.once("sample_record")(t_n, y_n, out, ref, eta_dot)
 
 
 #: What a configuration's ``mode`` holds.

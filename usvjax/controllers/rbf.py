@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 
 import jax.numpy as jnp
+import numpy as np
 
 __all__ = [
     "INPUT_MAPS",
@@ -51,23 +52,25 @@ OPERATING_RANGES = (
 )
 
 
-def input_scale_of(input_map: str) -> jnp.ndarray:
-    """The (12,) scale s of an input map (module docstring).
+def input_scale_of(input_map: str) -> np.ndarray:
+    """The (12,) scale s of an input map (module docstring), on the host (a gain's
+    default, made before any program).
 
     Args:
         input_map: one of :data:`INPUT_MAPS`.
     """
     if input_map == "paper":
-        return jnp.ones(INPUT_SIZE)
+        return np.ones(INPUT_SIZE)
     if input_map == "errors":
-        return jnp.array([0.0] * 3 + [1.0] * 3 + [0.0] * 3 + [1.0] * 3)
+        return np.array([0.0] * 3 + [1.0] * 3 + [0.0] * 3 + [1.0] * 3)
     if input_map == "scaled":
-        return 1.0 / jnp.array([r for block in OPERATING_RANGES for r in block])
+        return 1.0 / np.array([r for block in OPERATING_RANGES for r in block])
     raise ValueError(f"unknown RBF input map {input_map!r}; choose one of {list(INPUT_MAPS)}")
 
 
-def default_centres(n: int = 5, input_map: str = "paper") -> jnp.ndarray:
-    """Centres as an (n, 12) array: c_j = (-1 + 0.5 (j - 1)) * ones(12), j = 1..n.
+def default_centres(n: int = 5, input_map: str = "paper") -> np.ndarray:
+    """Centres as an (n, 12) array: c_j = (-1 + 0.5 (j - 1)) * ones(12), j = 1..n, on
+    the host.
 
     In the mapped space ``s * p`` (module docstring); 0 in the components a map drops.
 
@@ -77,7 +80,7 @@ def default_centres(n: int = 5, input_map: str = "paper") -> jnp.ndarray:
     """
     if n < 1:
         raise ValueError(f"the RBF network needs at least one node, got n = {n}")
-    offsets = (-1.0 + 0.5 * jnp.arange(n, dtype=float))[:, None]
+    offsets = (-1.0 + 0.5 * np.arange(n, dtype=float))[:, None]
     return offsets * (input_scale_of(input_map)[None, :] > 0)
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from usvjax.controllers.base import Controller, ControllerOutput
 from usvjax.controllers.observer import (
@@ -40,6 +41,7 @@ from usvjax.controllers.rbf import (
     rbf_input,
 )
 from usvjax.validation import (
+    _concrete,
     as_float_array,
     broadcast3,
     check_fields_finite,
@@ -115,7 +117,8 @@ def validate_smc_gains(g: SMCGains) -> SMCGains:
     if scale.shape[-1:] != (INPUT_SIZE,):
         raise ValueError(f"RBF input_scale must have shape ({INPUT_SIZE},), got {scale.shape}")
     check_nonnegative(scale, "input_scale (RBF input map)")
-    if not bool(jnp.all(jnp.any(scale > 0, axis=-1))):
+    kept = _concrete(scale)  # on the host: jnp here would compile a program per operation
+    if kept is not None and not np.all(np.any(kept > 0, axis=-1)):
         raise ValueError("RBF input_scale must keep at least one input component (all are 0)")
     return g
 

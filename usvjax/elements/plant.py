@@ -25,6 +25,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from usvjax.elements.actuators import ForceLimit, ThrusterLag
 from usvjax.elements.allocation import Thrusters
@@ -240,7 +241,7 @@ def disturbance(
     """
     dm_scale = broadcast3(float(dm) if isinstance(dm, bool) else dm, "dm (d_m scale)")
     ds_scale = broadcast3(float(ds) if isinstance(ds, bool) else ds, "ds (d_s scale)")
-    phase = jnp.zeros((3, 2)) if ds_phase is None else as_float_array(ds_phase, "ds_phase")
+    phase = np.zeros((3, 2)) if ds_phase is None else as_float_array(ds_phase, "ds_phase")
     if phase.shape != (3, 2):
         raise ValueError(f"ds_phase must have shape (3, 2), got {phase.shape}")
     built = {"d_m": ModellingUncertainty(jnp.asarray(dm_scale)),

@@ -40,6 +40,7 @@ past them the spectrum means nothing (and ``H_s = 1e300`` overflows).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -125,7 +126,14 @@ def wave_components(
             ``"[environment.waves] "``).
     """
     n = check_sea(hs, tp, gamma, n, where)
-    along = jnp.asarray([math.cos(direction), math.sin(direction)])
+    along = np.asarray([math.cos(direction), math.sin(direction)])
+    return _realised(np.asarray(seed), hs, tp, along, mass, gamma, n, tuple(band))
+
+
+@functools.partial(jax.jit, static_argnames=("n", "band"))
+def _realised(seed, hs, tp, along, mass, gamma, n, band):
+    # the draws and the spectrum as one program (operation by operation, a sea made at
+    # the edge would be some 25 programs, each traced, lowered and compiled)
     return realise(jax.random.PRNGKey(seed), hs, tp, along, mass, gamma, n, band)
 
 

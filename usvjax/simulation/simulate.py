@@ -12,6 +12,7 @@ import functools
 from typing import Any, NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from usvjax.backend.compile import jit
@@ -48,7 +49,9 @@ def initial_state(trajectory: Trajectory | str) -> tuple[jnp.ndarray, jnp.ndarra
         trajectory: a :class:`~usvjax.guidance.trajectories.Trajectory` or its name.
     """
     trajectory = get_trajectory(trajectory)
-    return jnp.asarray(trajectory.eta0, dtype=float), jnp.asarray(trajectory.eta_dot0, dtype=float)
+    # from NumPy arrays: jnp.asarray of a tuple would compile a conversion
+    eta0, eta_dot0 = (np.asarray(v, dtype=float) for v in (trajectory.eta0, trajectory.eta_dot0))
+    return jnp.asarray(eta0), jnp.asarray(eta_dot0)
 
 
 @functools.lru_cache(maxsize=64)

@@ -17,7 +17,7 @@ import numpy as np
 from jax.typing import ArrayLike
 
 from usvjax.registry import Registry
-from usvjax.validation import as_float_array, check_fields_finite, check_positive
+from usvjax.validation import _concrete, as_float_array, check_fields_finite, check_positive
 from usvjax.vec3 import Vec3, Vec3Like, as_vec3
 from usvjax.vessels.base import Vessel
 
@@ -159,13 +159,14 @@ def validate_vessel(params: VesselParams, name: str = "vessel") -> VesselParams:
     check_fields_finite(params, f"{name}.")
     check_positive(params.m, f"{name}.m (mass)")
     check_positive(params.Iz, f"{name}.Iz (yaw inertia)")
-    from usvjax.vessels.matrices import mass_matrix  # the explicit form, for the checks
-
-    try:
-        m_body = np.asarray(mass_matrix(params))
-    except Exception:  # traced: nothing to check here
+    leaves = [_concrete(x) for x in params]
+    if any(x is None for x in leaves):  # traced: nothing to check here
         return params
-    m_body = m_body.reshape(-1, 3, 3)
+    # M' (8) on the host: jnp here would compile a program per operation
+    m11, m22, m23, m32, m33 = np.broadcast_arrays(*_mass_entries(VesselParams(*leaves)))
+    zero = np.zeros_like(m11)
+    m_body = np.stack([np.stack([m11, zero, zero], -1), np.stack([zero, m22, m23], -1),
+                       np.stack([zero, m32, m33], -1)], -2).reshape(-1, 3, 3)  # fmt: skip
     det = np.linalg.det(m_body)
     scale = np.max(np.abs(m_body), axis=(1, 2)) ** 3
     if np.any(np.abs(det) <= 1e-12 * scale):

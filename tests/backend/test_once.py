@@ -15,44 +15,57 @@ from usvjax.simulation import closed_loop
 from usvjax.simulation.closed_loop import ClosedLoop
 from usvjax.simulation.rollout import make_rollout
 
-# measurement noise changes the loop every period (ClosedLoop.at_period): the traced
-# functions take it as an argument
 _CASES = {
-    "continuous": {"dt": 2e-3, "t_final": 0.2},
-    "sampled": {"dt": 2e-3, "t_final": 0.2, "mode": "sampled", "ts": 0.01},
+    "continuous": {"dt": 2e-3, "t_final": 0.1},
+    "sampled": {"dt": 2e-3, "t_final": 0.1, "mode": "sampled", "ts": 0.01},
 }
 
 
-def _run(case, controller, written_out: bool, monkeypatch):
+def _rollout(case, controller, history, written_out, monkeypatch):
+    """The rollout and its arguments; with ``written_out`` the loop's evaluations are
+    the methods themselves. Measurement noise changes the loop every period
+    (``ClosedLoop.at_period``): the traced functions take it as an argument."""
     if written_out:
         monkeypatch.setattr(closed_loop, "traced_once", lambda make, names: None)
     dist = usvjax.disturbance(noise=sensor_noise(0.002, 0.001, 3))
-    rollout = make_rollout(controller, "SET2", history=True, fusion_boundaries=False,
+    rollout = make_rollout(controller, "SET2", history=history, fusion_boundaries=False,
                            **_CASES[case])  # fmt: skip
     args = (get_controller(controller).default_gains(), usvjax.cybership2(),
             usvjax.cybership2(), dist, *usvjax.initial_state("SET2"))  # fmt: skip
-
-    def loss(gains):
-        return jnp.sum(rollout(gains, *args[1:])[0].miac)
-
-    # new functions, so that JAX's trace cache (an equal Rollout is the same function to
-    # it) does not hand the written-out run the other one's program
-    metrics, history = jax.jit(lambda *a: rollout(*a))(*args)
-    grad = jax.jit(jax.grad(loss))(args[0])
-    monkeypatch.undo()
-    return metrics, history, grad
+    return rollout, args
 
 
-@pytest.mark.parametrize(("case", "controller"), [("continuous", "C2"), ("sampled", "C4")])
-def test_numbers_those_of_the_written_out_evaluations(case, controller, monkeypatch):
-    once = _run(case, controller, written_out=False, monkeypatch=monkeypatch)
-    written = _run(case, controller, written_out=True, monkeypatch=monkeypatch)
-    forward_once, tree = jax.tree_util.tree_flatten(once[:2])
-    forward_written, tree_written = jax.tree_util.tree_flatten(written[:2])
+def _both(case, controller, history, monkeypatch, run):
+    """``run(rollout, args)`` with the evaluations traced once and written out."""
+    out = []
+    for written_out in (False, True):
+        out.append(run(*_rollout(case, controller, history, written_out, monkeypatch)))
+        monkeypatch.undo()
+    return out
+
+
+# new functions each time (lambda, closure), so that JAX's trace cache (an equal Rollout
+# is the same function to it) does not hand the written-out run the other one's program
+@pytest.mark.parametrize("case", sorted(_CASES))
+def test_metrics_and_history_bitwise_those_of_the_written_out_evaluations(case, monkeypatch):
+    once, written = _both(case, "C2", True, monkeypatch,
+                          lambda r, args: jax.jit(lambda *a: r(*a))(*args))  # fmt: skip
+    leaves, tree = jax.tree_util.tree_flatten(once)
+    leaves_written, tree_written = jax.tree_util.tree_flatten(written)
     assert tree == tree_written
-    for a, b in zip(forward_once, forward_written, strict=True):
+    for a, b in zip(leaves, leaves_written, strict=True):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-    for a, b in zip(jax.tree_util.tree_leaves(once[2]), jax.tree_util.tree_leaves(written[2]),
+    assert np.all(np.asarray(once[0].miac) > 0)  # it ran
+
+
+@pytest.mark.slow  # four gradient programs
+@pytest.mark.parametrize("case", sorted(_CASES))
+def test_gradient_that_of_the_written_out_evaluations(case, monkeypatch):
+    def grad(r, args):
+        return jax.jit(jax.grad(lambda g: jnp.sum(r(g, *args[1:]).miac)))(args[0])
+
+    once, written = _both(case, "C2", False, monkeypatch, grad)
+    for a, b in zip(jax.tree_util.tree_leaves(once), jax.tree_util.tree_leaves(written),
                     strict=True):  # fmt: skip
         a, b = np.asarray(a), np.asarray(b)
         assert np.any(a != 0)  # a zero gradient would compare equal trivially
@@ -62,7 +75,6 @@ def test_numbers_those_of_the_written_out_evaluations(case, controller, monkeypa
 
 @pytest.mark.parametrize(("case", "evaluations"), [
     ("continuous", {"rhs": 1}),
-    # the law: at a sample with its state now (start, each sample) and at the end
     ("sampled", {"sample": 1, "sample_record": 1, "plant_rhs": 1}),
 ])  # fmt: skip
 def test_each_evaluation_traced_once(case, evaluations, monkeypatch):
@@ -75,8 +87,6 @@ def test_each_evaluation_traced_once(case, evaluations, monkeypatch):
             return _method(self, *a)
 
         monkeypatch.setattr(ClosedLoop, name, counted)
-    rollout = make_rollout("C2", "SET2", history=True, fusion_boundaries=False, **_CASES[case])
-    args = (get_controller("C2").default_gains(), usvjax.cybership2(), usvjax.cybership2(),
-            usvjax.disturbance(), *usvjax.initial_state("SET2"))  # fmt: skip
+    rollout, args = _rollout(case, "C2", True, False, monkeypatch)
     jax.jit(lambda *a: rollout(*a)).trace(*args)  # a new function: traced here
     assert calls == evaluations

@@ -8,8 +8,10 @@ each place traces and lowers the law, the vessel and every element again, and a 
 whose program is in the persistent cache spends most of its seconds there. As one
 ``jax.jit`` function per evaluation, each is traced once for its argument shapes and
 called where it is used. XLA inlines the calls before it optimises, so the compiled
-program computes the same operations: the numbers are bitwise those of the written-out
-copies (``tests/backend/test_once.py``).
+program computes the same operations: metrics and histories are bitwise those of the
+written-out copies, and a gradient equal to its last bits, the cotangent of an array a
+function captures being summed inside each call and then over the calls
+(``tests/backend/test_once.py``).
 """
 
 from __future__ import annotations

@@ -154,3 +154,36 @@ def test_the_horizon_of_a_metrics_only_run_compiles_nothing_and_is_that_run():
         for name in ("miac", "mean_abs_tau", "max_abs_e"):
             np.testing.assert_allclose(getattr(traced, name), getattr(scanned, name),
                                        rtol=1e-12, err_msg=f"{name} at {t_final}")  # fmt: skip
+
+
+def test_editing_a_variation_draws_with_the_same_program():
+    from usvjax.elements.sea_variation import SeaVariation
+    from usvjax.experiments.variation import VariationSpec, sample
+
+    def spec(r, hs, speed, level, **kw):
+        sea = SeaVariation(sea_states=[(0.0, 1.0), (hs, 1.3)], wave_components=8,
+                           current_speed=[0.0, speed], eta_std=0.004,
+                           noise_level=level)  # fmt: skip
+        return VariationSpec(r, sea=sea, **kw)
+
+    v, (e0, ed0) = usvjax.cybership2(), usvjax.initial_state("SET1")
+    # one program for the draw (a sea of this shape is this test's own)
+    assert _compiles(lambda: sample(spec(0.0, 0.05, 0.1, 1.0), v, e0, ed0, 3, np.arange(6))) == 1
+    first = sample(spec(0.0, 0.05, 0.1, 1.0), v, e0, ed0, 3, np.arange(6))
+    heavier, moved = v._replace(m=v.m * 1.5), np.asarray(e0) + 1.0
+    edited = spec(0.2, 0.08, 0.2, [0.5, 1.0], per_coefficient={"m": 0.05}, ds_scale=2.0,
+                  eta0_offset=(0.1, 0.1, 0.0))  # fmt: skip
+    assert _compiles(lambda: sample(edited, heavier, moved, ed0, 4, np.arange(6))) == 0
+    second = sample(edited, heavier, moved, ed0, 4, np.arange(6))
+    # the edits took effect: no spread draws the nominal, a positive one random phases
+    np.testing.assert_array_equal(first.plant.m, np.full(6, v.m))
+    np.testing.assert_array_equal(first.dist.ds_phase, np.zeros((6, 3, 2)))
+    assert np.all(np.abs(np.asarray(second.plant.m) / (1.5 * float(v.m)) - 1) <= 0.05)
+    assert np.ptp(np.asarray(second.dist.ds_phase)) > 1.0
+    assert np.all(np.asarray(second.dist.ds_scale) >= 2.0 * 0.8)
+    assert np.ptp(np.asarray(second.eta0)[:, 0]) > 0 and np.all(np.asarray(second.eta0)[:, 0] > 0)
+    # the second sea state's variance (H_s^2 / 16) moved with its H_s
+    amp = np.asarray(second.dist.waves.amplitude)[1]  # sample 1 meets sea state 1
+    np.testing.assert_allclose(0.5 * np.sum(amp**2), 0.08**2 / 16, rtol=0.3)
+    speeds = np.hypot(*np.asarray(second.dist.current)[:, :2].T)
+    assert np.all(speeds <= 0.2) and np.max(speeds) > 0.1

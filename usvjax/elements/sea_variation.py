@@ -26,16 +26,18 @@ positive, noise when a standard deviation is.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from usvjax.elements.current import current_velocity
 from usvjax.elements.sensors import SensorNoise
 from usvjax.elements.waves import check_sea, components, frequency_grid
 from usvjax.validation import integer, real
 
-__all__ = ["SeaVariation", "sea_sample", "sea_state_of"]
+__all__ = ["SeaVariation", "SeaStructure", "sea_split", "sea_sample", "sea_state_of"]
 
 #: At most this many sea states: a sample carries K n components (memory and
 #: multiply-adds grow with K), and the summary prints one row per sea state.
@@ -152,39 +154,79 @@ def sea_state_of(sea: SeaVariation | None, index):
     return jnp.asarray(index) % len(sea.sea_states)
 
 
+class SeaStructure(NamedTuple):
+    """What of a :class:`SeaVariation` the sampling program's shape depends on (its
+    numbers are :func:`sea_split`'s values): the sea-state and component counts, which
+    parts are present, and which directions are drawn."""
+
+    n_states: int
+    wave_components: int
+    random_wave_direction: bool
+    current: bool
+    random_current_direction: bool
+    noise: bool
+
+
+def sea_split(sea: SeaVariation) -> tuple[SeaStructure, dict]:
+    """``(structure, values)`` of ``sea``: the static part and the numbers (host arrays),
+    so that another H_s, T_p, direction, speed or noise level draws with the same program.
+
+    Args:
+        sea: the sea's variation.
+    """
+    structure = SeaStructure(
+        len(sea.sea_states), sea.wave_components, sea.wave_direction_deg is None,
+        sea.has_current, sea.current_direction_deg is None, sea.has_noise,
+    )  # fmt: skip
+    pairs = np.asarray(sea.sea_states, dtype=float).reshape(-1, 2)
+    values = {
+        "hs": pairs[:, 0],
+        "tp": pairs[:, 1],
+        "gamma": np.float64(sea.gamma),
+        "wave_direction_deg": np.float64(sea.wave_direction_deg or 0.0),
+        "current_speed": np.asarray(sea.current_speed, dtype=float),
+        "current_direction_deg": np.float64(sea.current_direction_deg or 0.0),
+        "eta_std": np.asarray(sea.eta_std, dtype=float),
+        "eta_dot_std": np.asarray(sea.eta_dot_std, dtype=float),
+        "noise_level": np.asarray(sea.noise_level, dtype=float),
+    }
+    return structure, values
+
+
 def _uniform(key, lo_hi):
-    lo, hi = lo_hi
+    lo, hi = lo_hi[0], lo_hi[1]
     return lo + (hi - lo) * jax.random.uniform(key)
 
 
-def _direction_draw(key, degrees):
-    if degrees is None:
+def _direction_draw(key, random: bool, degrees):
+    if random:
         return jax.random.uniform(key, maxval=2 * jnp.pi)
-    return jnp.deg2rad(jnp.asarray(degrees, dtype=float))
+    return jnp.deg2rad(degrees)
 
 
-def _union_waves(sea: SeaVariation, state, key, sea_key, mass, along):
+def _union_waves(structure: SeaStructure, values, state, key, sea_key, mass, along):
     """The sample's waves over every sea state's components, zero but those of ``state``."""
-    n = sea.wave_components
-    phases = jax.random.uniform(key, (len(sea.sea_states), n), maxval=2 * jnp.pi)
+    n = structure.wave_components
+    phases = jax.random.uniform(key, (structure.n_states, n), maxval=2 * jnp.pi)
     parts = []
-    for k, (hs, tp) in enumerate(sea.sea_states):
+    for k in range(structure.n_states):
+        hs, tp = values["hs"][k], values["tp"][k]
         omega, dw = frequency_grid(jax.random.fold_in(sea_key, k), tp, n)
         # H_s = 0 off the sample's own sea state: amplitudes and forces exactly zero
         own = jnp.where(state == k, hs, 0.0)
-        parts.append(components(omega, dw, phases[k], own, tp, along, mass, sea.gamma))
+        parts.append(components(omega, dw, phases[k], own, tp, along, mass, values["gamma"]))
     return parts[0]._replace(**{
         f: jnp.concatenate([getattr(p, f) for p in parts])
         for f in ("omega", "amplitude", "cos_phase", "sin_phase", "force")
     })  # fmt: skip
 
 
-def sea_sample(sea: SeaVariation, index, key, mass, sea_key) -> dict:
+def sea_sample(structure: SeaStructure, values: dict, index, key, mass, sea_key) -> dict:
     """The disturbance fields of one sample (``waves``, ``current``, ``noise``; those the
     sea leaves out are absent).
 
     Args:
-        sea: the sea's variation.
+        structure, values: the sea's variation (:func:`sea_split`; the values may be traced).
         index: the sample's index (traced).
         key: the sample's sea key.
         mass: the sample's true hull mass [kg] (the waves' load scales with it).
@@ -193,20 +235,19 @@ def sea_sample(sea: SeaVariation, index, key, mass, sea_key) -> dict:
     """
     k_waves, k_wdir, k_speed, k_cdir, k_level, k_noise = jax.random.split(key, 6)
     fields = {}
-    if sea.has_waves:
-        beta = _direction_draw(k_wdir, sea.wave_direction_deg)
+    if structure.n_states:
+        beta = _direction_draw(k_wdir, structure.random_wave_direction,
+                               values["wave_direction_deg"])  # fmt: skip
         along = jnp.stack([jnp.cos(beta), jnp.sin(beta)])
-        state = sea_state_of(sea, index)
-        fields["waves"] = _union_waves(sea, state, k_waves, sea_key, mass, along)
-    if sea.has_current:
-        speed = _uniform(k_speed, sea.current_speed)
-        beta = _direction_draw(k_cdir, sea.current_direction_deg)
+        state = jnp.asarray(index) % structure.n_states  # sea_state_of
+        fields["waves"] = _union_waves(structure, values, state, k_waves, sea_key, mass, along)
+    if structure.current:
+        speed = _uniform(k_speed, values["current_speed"])
+        beta = _direction_draw(k_cdir, structure.random_current_direction,
+                               values["current_direction_deg"])  # fmt: skip
         fields["current"] = jnp.stack(list(current_velocity(speed, beta)))
-    if sea.has_noise:
-        level = _uniform(k_level, sea.noise_level)
-        fields["noise"] = SensorNoise(
-            k_noise,
-            level * jnp.asarray(sea.eta_std, dtype=float),
-            level * jnp.asarray(sea.eta_dot_std, dtype=float),
-        )
+    if structure.noise:
+        level = _uniform(k_level, values["noise_level"])
+        fields["noise"] = SensorNoise(k_noise, level * values["eta_std"],
+                                      level * values["eta_dot_std"])  # fmt: skip
     return fields

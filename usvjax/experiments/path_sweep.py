@@ -150,8 +150,7 @@ def _program(cfg: PathSweepConfig):
     file_current = jnp.asarray(current_velocity(*sc.current), dtype=float)
     ds = sc.dist.ds_scale
 
-    @jax.jit
-    def draw(indices):
+    def draw(indices):  # one program per structure: the spreads are its arguments
         s = sample(cfg.variation, sc.plant, eta0, jnp.zeros(3), cfg.seed, indices)
         v_c = s.dist.current if s.dist.current is not None else jnp.broadcast_to(
             jnp.stack(list(file_current)), (indices.shape[0], 3))  # fmt: skip

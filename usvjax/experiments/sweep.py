@@ -257,8 +257,7 @@ def _build(cfg: SweepConfig, mesh: Mesh):
     eta0, eta_dot0 = jnp.asarray(where.eta0, float), jnp.asarray(where.eta_dot0, float)
     batch = NamedSharding(mesh, PartitionSpec("batch"))
 
-    @jax.jit
-    def draw(indices):
+    def draw(indices):  # one program per structure: the spreads are its arguments
         return sample(cfg.variation, nominal, eta0, eta_dot0, cfg.seed, indices, where.actuators)
 
     runners = {}

@@ -24,15 +24,17 @@ Fields the model does not draw (actuator limits, thrusters, thruster lag) come f
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass, field
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from usvjax.elements.plant import DisturbanceParams, disturbance
-from usvjax.elements.sea_variation import SeaVariation, sea_sample
+from usvjax.elements.sea_variation import SeaStructure, SeaVariation, sea_sample, sea_split
 from usvjax.validation import real
 from usvjax.vessels.hull import NONLINEAR_DAMPING, VesselParams, with_nonlinear_damping
 
@@ -151,6 +153,44 @@ class Samples(NamedTuple):
     eta_dot0: jnp.ndarray
 
 
+class _Structure(NamedTuple):
+    """What of a :class:`VariationSpec` the sampling program's shape depends on (its
+    numbers are :func:`_split`'s values)."""
+
+    distribution: str
+    nonlinear_damping: bool
+    random_phase: bool | None  # None: where the relative spread is positive
+    dm: bool
+    sea: SeaStructure | None
+
+
+def _split(spec: VariationSpec) -> tuple[_Structure, dict]:
+    """``(structure, values)`` of ``spec``: the static part, and its numbers as host
+    arrays (every spread resolved), the arguments of one program per structure."""
+    structure = _Structure(spec.distribution, spec.nonlinear_damping, spec.random_phase,
+                           spec.dm, None)  # fmt: skip
+    sea = None
+    if spec.sea is not None:
+        sea_structure, sea = sea_split(spec.sea)
+        structure = structure._replace(sea=sea_structure)
+    r = float(spec.relative)
+    values = {
+        "relative": np.float64(r),
+        "spread": {
+            name: np.float64(spec.per_coefficient.get(name, r))
+            for name in PERTURBED_FIELDS + MMG_FIELDS
+        },
+        "ds_scale": np.float64(spec.ds_scale),
+        "ds_spread": np.float64(r if spec.ds_scale_spread is None else spec.ds_scale_spread),
+        "dm_scale": np.float64(spec.dm_scale),
+        "dm_spread": np.float64(r if spec.dm_scale_spread is None else spec.dm_scale_spread),
+        "eta0_offset": np.asarray(spec.eta0_offset, dtype=float),
+        "eta_dot0_offset": np.asarray(spec.eta_dot0_offset, dtype=float),
+        "sea": sea,
+    }
+    return structure, values
+
+
 def _relative_draw(key, spread, distribution, shape=()):
     if distribution == "uniform":
         delta = jax.random.uniform(key, shape, minval=-1.0, maxval=1.0)
@@ -159,43 +199,66 @@ def _relative_draw(key, spread, distribution, shape=()):
     return jnp.maximum(1.0 + spread * delta, 0.05)
 
 
-def _one_sample(spec, nominal: VesselParams, eta0, eta_dot0, base, index, key, sea_key):
+def _one_sample(structure: _Structure, values, nominal, eta0, eta_dot0, base, index, key,
+                sea_key):  # fmt: skip
     names = varied_fields(nominal)
     keys = jax.random.split(key, len(names) + 6)
-    plant = with_nonlinear_damping(nominal) if spec.nonlinear_damping else nominal
-    fields = PERTURBED_FIELDS if spec.nonlinear_damping else LINEAR_FIELDS
+    plant = with_nonlinear_damping(nominal) if structure.nonlinear_damping else nominal
+    fields = PERTURBED_FIELDS if structure.nonlinear_damping else LINEAR_FIELDS
     fields = fields if isinstance(nominal, VesselParams) else names
+    distribution = structure.distribution
     updates = {}
     for k, name in zip(keys, names, strict=False):
         if name not in fields:
             continue
-        spread = spec.per_coefficient.get(name, spec.relative)
-        updates[name] = getattr(plant, name) * _relative_draw(k, spread, spec.distribution)
+        draw = _relative_draw(k, values["spread"][name], distribution)
+        updates[name] = getattr(plant, name) * draw
     plant = plant._replace(**updates)
     k_ds, k_phase, k_dm, k_eta, k_etad = keys[len(names) : len(names) + 5]
-    ds_spread = spec.relative if spec.ds_scale_spread is None else spec.ds_scale_spread
-    dm_spread = spec.relative if spec.dm_scale_spread is None else spec.dm_scale_spread
-    random_phase = spec.relative > 0 if spec.random_phase is None else spec.random_phase
-    ds_scale = spec.ds_scale * _relative_draw(k_ds, ds_spread, spec.distribution, (3,))
-    phase = (
-        jax.random.uniform(k_phase, (3, 2), minval=-jnp.pi, maxval=jnp.pi)
-        if random_phase
-        else jnp.zeros((3, 2))
-    )
+    ds_scale = values["ds_scale"] * _relative_draw(k_ds, values["ds_spread"], distribution, (3,))
+    phase = jax.random.uniform(k_phase, (3, 2), minval=-jnp.pi, maxval=jnp.pi)
+    if structure.random_phase is None:  # the default: random phases with any spread
+        phase = jnp.where(values["relative"] > 0, phase, 0.0)
+    elif not structure.random_phase:
+        phase = jnp.zeros((3, 2))
     dm_scale = (
-        spec.dm_scale * _relative_draw(k_dm, dm_spread, spec.distribution, (3,))
-        if spec.dm
+        values["dm_scale"] * _relative_draw(k_dm, values["dm_spread"], distribution, (3,))
+        if structure.dm
         else jnp.zeros(3)
     )
-    off_eta = jnp.asarray(spec.eta0_offset) * jax.random.uniform(k_eta, (3,), minval=-1, maxval=1)
-    off_etad = jnp.asarray(spec.eta_dot0_offset) * jax.random.uniform(
-        k_etad, (3,), minval=-1, maxval=1
-    )
+    off_eta = values["eta0_offset"] * jax.random.uniform(k_eta, (3,), minval=-1, maxval=1)
+    off_etad = values["eta_dot0_offset"] * jax.random.uniform(k_etad, (3,), minval=-1, maxval=1)
     dist = base._replace(dm_scale=dm_scale, ds_scale=ds_scale, ds_phase=phase)
-    if spec.sea is not None:
+    if structure.sea is not None:
         # the last key, unused before the sea existed: the other draws stay as they were
-        dist = dist._replace(**sea_sample(spec.sea, index, keys[-1], plant.m, sea_key))
+        sea = sea_sample(structure.sea, values["sea"], index, keys[-1], plant.m, sea_key)
+        dist = dist._replace(**sea)
     return plant, dist, eta0 + off_eta, eta_dot0 + off_etad
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _draw(structure: _Structure, values, nominal, eta0, eta_dot0, seed, indices, fixed):
+    """:func:`sample` as one program per structure: the spec's numbers, the vessel, the
+    initial state, the seed and the indices are its arguments."""
+    indices = jnp.asarray(indices, dtype=jnp.int32)
+    base = jax.random.PRNGKey(seed)
+    keys = jax.vmap(lambda i: jax.random.fold_in(base, i))(indices)
+    eta0 = jnp.asarray(eta0, dtype=float)
+    eta_dot0 = jnp.asarray(eta_dot0, dtype=float)
+    # the sea states' frequencies: a key no sample index reaches (indices < 2^31 - 1)
+    sea_key = jax.random.fold_in(base, 2**31 - 1)
+
+    def one(i, k):
+        return _one_sample(structure, values, nominal, eta0, eta_dot0, fixed, i, k, sea_key)
+
+    plant, dist, e0, ed0 = jax.vmap(one)(indices, keys)
+    return Samples(indices, plant, dist, e0, ed0)
+
+
+def _host(x):
+    # a list or a number becomes a NumPy array here: in the program, a list would be a
+    # tree of scalars, and jnp.asarray of one a program of its own
+    return x if isinstance(x, (jax.Array, np.ndarray)) else np.asarray(x)
 
 
 def sample(
@@ -208,6 +271,10 @@ def sample(
     fixed: DisturbanceParams | None = None,
 ) -> Samples:
     """Draw the samples ``indices`` (1-D int array) of the sweep with ``seed``.
+
+    One compiled program per structure of the spec (its distribution, which parts vary
+    and are present), the vessel's type and the number of indices: another spread,
+    scale, offset, sea state, vessel, initial state or seed compiles nothing.
 
     Args:
         spec: the variation model.
@@ -225,21 +292,11 @@ def sample(
     >>> s.plant.m.shape
     (4,)
     """
-    indices = jnp.asarray(indices, dtype=jnp.int32)
-    base = jax.random.PRNGKey(seed)
-    keys = jax.vmap(lambda i: jax.random.fold_in(base, i))(indices)
-    eta0 = jnp.asarray(eta0, dtype=float)
-    eta_dot0 = jnp.asarray(eta_dot0, dtype=float)
     if fixed is None:
         fixed = disturbance(dm=0.0, ds=0.0)
     elif not isinstance(fixed, DisturbanceParams):
         raise ValueError(f"fixed must be a DisturbanceParams or None, got {fixed!r}")
-
-    # the sea states' frequencies: a key no sample index reaches (indices < 2^31 - 1)
-    sea_key = jax.random.fold_in(base, 2**31 - 1)
-
-    def one(i, k):
-        return _one_sample(spec, nominal, eta0, eta_dot0, fixed, i, k, sea_key)
-
-    plant, dist, e0, ed0 = jax.vmap(one)(indices, keys)
-    return Samples(indices, plant, dist, e0, ed0)
+    structure, values = _split(spec)
+    seed = seed if isinstance(seed, jax.Array) else np.int32(seed)
+    return _draw(structure, values, nominal, _host(eta0), _host(eta_dot0), seed,
+                 _host(indices), fixed)  # fmt: skip

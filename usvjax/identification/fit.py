@@ -125,14 +125,14 @@ def equation_error(vessel, model: InputModel, logs: list[Log], names: tuple[str,
         coefficients)``.
     """
     keep = [_smooth_samples(g) for g in logs]
-    nu = jnp.asarray(np.vstack([g.nu[k] for g, k in zip(logs, keep, strict=True)]))
-    nu_dot = jnp.asarray(np.vstack([_nu_dot(g)[k] for g, k in zip(logs, keep, strict=True)]))
-    ins = jnp.asarray(np.vstack([g.inputs[k] for g, k in zip(logs, keep, strict=True)]))
+    nu = np.vstack([g.nu[k] for g, k in zip(logs, keep, strict=True)])
+    nu_dot = np.vstack([_nu_dot(g)[k] for g, k in zip(logs, keep, strict=True)])
+    ins = np.vstack([g.inputs[k] for g, k in zip(logs, keep, strict=True)])
     c0 = model.coefficients if coefficients is None else coefficients
     x0, scale = _scales(vessel, names, c0)
 
-    def residual(p, force_scale=1.0):
-        v, c = _with(vessel, names, jnp.asarray(x0) + jnp.asarray(scale) * p, c0)
+    def residual(p, vessel, c0, x0, scale, nu, nu_dot, ins, force_scale):
+        v, c = _with(vessel, names, x0 + scale * p, c0)
 
         def one(n, nd, u):
             n, nd = Vec3.of(n), Vec3.of(nd)
@@ -143,16 +143,19 @@ def equation_error(vessel, model: InputModel, logs: list[Log], names: tuple[str,
 
         return (jax.vmap(one)(nu, nu_dot, ins) / force_scale).ravel()
 
+    # the residual and its Jacobian as two programs, the data and the start their
+    # arguments (eagerly, each operation on the data would be a program of its own)
+    res, jac = jax.jit(residual), jax.jit(jax.jacfwd(residual))
+    data = (vessel, c0, x0, scale, nu, nu_dot, ins)
     # affine in VesselParams' coefficients (one step is the solution); a few Gauss-Newton
     # steps where the vessel's forces are not (MMG's propeller and rudder); each axis's
     # residual per its size at the start, so that surge does not outweigh yaw
     p = np.zeros(len(names))
-    start = np.asarray(residual(jnp.asarray(p))).reshape(-1, 3)
-    size = jnp.asarray(np.maximum(np.std(start, axis=0), 1e-9 * np.max(np.std(start, axis=0))))
+    start = np.asarray(res(p, *data, np.ones(3))).reshape(-1, 3)
+    size = np.maximum(np.std(start, axis=0), 1e-9 * np.max(np.std(start, axis=0)))
     linear = isinstance(vessel, VesselParams) and all(n in vessel._fields for n in names)
     for _ in range(1 if linear else 5):
-        f = lambda q: residual(q, size)  # noqa: E731
-        r0, J = f(jnp.asarray(p)), jax.jacfwd(f)(jnp.asarray(p))
+        r0, J = res(p, *data, size), jac(p, *data, size)
         p = p + np.linalg.lstsq(np.asarray(J), -np.asarray(r0), rcond=None)[0]
     return _with(vessel, names, jnp.asarray(x0 + scale * p), coefficients)
 

@@ -63,6 +63,8 @@ def test_samples_reproducible_from_seed_and_index():
     assert np.all((factors >= 0.8) & (factors <= 1.2)) and np.ptp(factors) > 0.05
     assert np.all(np.asarray(a.plant.Y_vv) != 0)  # nonlinear damping switched on
     assert np.all(np.asarray(a.plant.Y_rdot) == 0)  # a zero nominal stays zero
+    with pytest.raises(ValueError, match="seed must be <= 2147483647"):
+        sample(spec, v, e0, ed0, seed=2**31, indices=np.arange(2))
 
 
 def test_zero_variation_reproduces_nominal(tmp_path):

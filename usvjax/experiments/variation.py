@@ -36,6 +36,7 @@ from jax.typing import ArrayLike
 from usvjax.elements.plant import DisturbanceParams, disturbance
 from usvjax.elements.sea_variation import SeaStructure, SeaVariation, sea_sample, sea_split
 from usvjax.validation import real
+from usvjax.validation import seed as check_seed
 from usvjax.vessels.hull import NONLINEAR_DAMPING, VesselParams, with_nonlinear_damping
 
 __all__ = ["VariationSpec", "Samples", "sample", "PERTURBED_FIELDS", "MMG_FIELDS",
@@ -297,6 +298,7 @@ def sample(
     elif not isinstance(fixed, DisturbanceParams):
         raise ValueError(f"fixed must be a DisturbanceParams or None, got {fixed!r}")
     structure, values = _split(spec)
-    seed = seed if isinstance(seed, jax.Array) else np.int32(seed)
+    # a number is checked and goes in as the int32 the key takes; a JAX array as it is
+    seed = seed if isinstance(seed, jax.Array) else np.int32(check_seed(seed))
     return _draw(structure, values, nominal, _host(eta0), _host(eta_dot0), seed,
                  _host(indices), fixed)  # fmt: skip

@@ -162,11 +162,11 @@ def validate_vessel(params: VesselParams, name: str = "vessel") -> VesselParams:
     leaves = [_concrete(x) for x in params]
     if any(x is None for x in leaves):  # traced: nothing to check here
         return params
-    # M' (8) on the host: jnp here would compile a program per operation
-    m11, m22, m23, m32, m33 = np.broadcast_arrays(*_mass_entries(VesselParams(*leaves)))
-    zero = np.zeros_like(m11)
-    m_body = np.stack([np.stack([m11, zero, zero], -1), np.stack([zero, m22, m23], -1),
-                       np.stack([zero, m32, m33], -1)], -2).reshape(-1, 3, 3)  # fmt: skip
+    from usvjax.vessels.matrices import mass_matrix  # matrices imports this module
+
+    # M' (8) on the host (jnp here would compile a program per operation), batch first
+    m_body = mass_matrix(VesselParams(*leaves), xp=np)
+    m_body = np.moveaxis(m_body, (0, 1), (-2, -1)).reshape(-1, 3, 3)
     det = np.linalg.det(m_body)
     scale = np.max(np.abs(m_body), axis=(1, 2)) ** 3
     if np.any(np.abs(det) <= 1e-12 * scale):

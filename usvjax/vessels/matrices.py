@@ -39,11 +39,17 @@ def rotation_rate_skew(r: jnp.ndarray) -> jnp.ndarray:
     return jnp.stack([jnp.stack(tuple(c)) for c in columns], axis=1)
 
 
-def mass_matrix(p: VesselParams) -> jnp.ndarray:
-    """M' (8): rigid-body plus added mass, body frame."""
-    m11, m22, m23, m32, m33 = _mass_entries(p)
-    zero = jnp.zeros_like(m11)
-    return jnp.array([[m11, zero, zero], [zero, m22, m23], [zero, m32, m33]])
+def mass_matrix(p: VesselParams, xp=jnp) -> jnp.ndarray:
+    """M' (8): rigid-body plus added mass, body frame; for a batch, (3, 3, batch).
+
+    Args:
+        p: the vessel.
+        xp: the array module: ``jax.numpy``, or NumPy for the check on the host
+            (:func:`~usvjax.vessels.hull.validate_vessel`).
+    """
+    m11, m22, m23, m32, m33 = xp.broadcast_arrays(*_mass_entries(p))
+    zero = xp.zeros_like(m11)
+    return xp.array([[m11, zero, zero], [zero, m22, m23], [zero, m32, m33]])
 
 
 def mass_matrix_inverse(p: VesselParams) -> jnp.ndarray:

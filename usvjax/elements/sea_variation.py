@@ -127,6 +127,10 @@ class SeaVariation:
         object.__setattr__(self, "noise_level", _range(self.noise_level, "noise_level"))
 
     @property
+    def n_states(self) -> int:
+        return len(self.sea_states)
+
+    @property
     def has_waves(self) -> bool:
         return bool(self.sea_states)
 
@@ -142,16 +146,16 @@ class SeaVariation:
         return asdict(self)
 
 
-def sea_state_of(sea: SeaVariation | None, index):
+def sea_state_of(sea: SeaVariation | SeaStructure | None, index):
     """The sea state of sample ``index`` (``index mod K``), or -1 without sea states.
 
     Args:
-        sea: the sea's variation (None: none).
+        sea: the sea's variation, or its structure (:func:`sea_split`; None: none).
         index: sample indices (an int or an integer array).
     """
-    if sea is None or not sea.has_waves:
+    if sea is None or not sea.n_states:
         return jnp.full_like(jnp.asarray(index), -1)
-    return jnp.asarray(index) % len(sea.sea_states)
+    return jnp.asarray(index) % sea.n_states
 
 
 class SeaStructure(NamedTuple):
@@ -239,7 +243,7 @@ def sea_sample(structure: SeaStructure, values: dict, index, key, mass, sea_key)
         beta = _direction_draw(k_wdir, structure.random_wave_direction,
                                values["wave_direction_deg"])  # fmt: skip
         along = jnp.stack([jnp.cos(beta), jnp.sin(beta)])
-        state = jnp.asarray(index) % structure.n_states  # sea_state_of
+        state = sea_state_of(structure, index)
         fields["waves"] = _union_waves(structure, values, state, k_waves, sea_key, mass, along)
     if structure.current:
         speed = _uniform(k_speed, values["current_speed"])

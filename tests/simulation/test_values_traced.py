@@ -150,10 +150,31 @@ def test_the_horizon_of_a_metrics_only_run_compiles_nothing_and_is_that_run():
         assert _compiles(run) == 0
         traced = run()
         scanned = usvjax.simulate("C4", "SET2", t_final=t_final, dt=5e-3, mode="sampled",
-                                  ts=0.01, history=True).metrics  # fmt: skip
+                                  ts=0.01, history=True, traced_horizon=False).metrics  # fmt: skip
         for name in ("miac", "mean_abs_tau", "max_abs_e"):
             np.testing.assert_allclose(getattr(traced, name), getattr(scanned, name),
                                        rtol=1e-12, err_msg=f"{name} at {t_final}")  # fmt: skip
+
+
+def test_the_horizon_of_a_history_run_compiles_nothing_within_its_rows_and_is_that_run():
+    kw = {"dt": 1e-2, "mode": "sampled", "ts": 0.02}  # 0.02 s periods, 256 of them in a chunk
+    usvjax.simulate("C2", "SET2", t_final=0.5, **kw)  # compiles once: rows for 256 periods
+    for t_final, new in ((0.38, 0), (5.1, 0), (5.12, 0), (5.14, 1)):  # 256 periods, then 257
+
+        def run(t=t_final):
+            return usvjax.simulate("C2", "SET2", t_final=t, **kw)
+
+        assert _compiles(run) == new, t_final
+        traced = run()
+        scanned = usvjax.simulate("C2", "SET2", t_final=t_final, traced_horizon=False, **kw)
+        n = round(t_final / 0.02)
+        assert traced.history.t.shape == scanned.history.t.shape == (n + 1,)
+        np.testing.assert_array_equal(traced.history.t, scanned.history.t)
+        leaves = zip(jax.tree_util.tree_flatten_with_path(traced)[0],
+                     jax.tree_util.tree_leaves(scanned), strict=True)  # fmt: skip
+        for (path, a), b in leaves:
+            where = f"{jax.tree_util.keystr(path)} at {t_final}"
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=where)
 
 
 def test_editing_a_variation_draws_with_the_same_program():

@@ -29,12 +29,25 @@ from usvjax.simulation.scan import run_periods
 from usvjax.validation import float32_allowed, real
 from usvjax.vec3 import Vec3, as_vec3, to_array
 
-__all__ = ["Rollout", "make_rollout", "DIVERGENCE_THRESHOLD"]
+__all__ = ["Rollout", "make_rollout", "horizon_capacity", "DIVERGENCE_THRESHOLD"]
 
 #: A tracking error beyond this (m or rad) marks a rollout as diverged.
 DIVERGENCE_THRESHOLD = 1e3
 #: Periods per inner scan of a traced horizon (at most this many are run past it, idle).
 HORIZON_CHUNK = 256
+
+
+def horizon_capacity(n_periods: int, chunk: int = HORIZON_CHUNK) -> int:
+    """Periods a traced horizon's history has rows for: ``n_periods`` rounded up to a
+    power of two of chunks, so that every horizon up to twice as long (and any shorter)
+    shares one program, for at most twice the history's memory.
+
+    Args:
+        n_periods: the periods of the run (>= 1).
+        chunk: periods per inner scan.
+    """
+    chunks = max(1, -(-int(n_periods) // chunk))
+    return chunk * (1 << (chunks - 1).bit_length())
 
 
 @dataclass(frozen=True)
@@ -53,6 +66,9 @@ class Rollout:
         substeps: RK4 steps per period (``ts / dt``, or 1).
         history, divergence_threshold, abs_smoothing, checkpoint, fusion_boundaries:
             as in :func:`make_rollout`.
+        horizon_chunk: with a traced horizon, the periods of each inner scan.
+        horizon_capacity: with a traced horizon and a history, the periods the history
+            has rows for (:func:`horizon_capacity`).
         devices: ``"cpu"`` or ``"generic"``, the performance devices
             (:func:`~usvjax.backend.devices_for`).
     """
@@ -71,6 +87,7 @@ class Rollout:
     fusion_boundaries: bool = True
     devices: str = "cpu"
     horizon_chunk: int | None = None
+    horizon_capacity: int | None = None
 
     def __call__(self, gains, plant, model, dist, eta0, eta_dot0, trajectory_values=None,
                  n_periods=None) -> Any:  # fmt: skip
@@ -88,10 +105,13 @@ class Rollout:
                 a waypoint path's numbers as values, so another path of the same piece
                 count compiles nothing.
             n_periods: with ``horizon_chunk`` (a traced horizon), the number of periods
-                to run (a value: another horizon compiles nothing); None for ``n_steps``.
+                to run (a value: another horizon compiles nothing; at most
+                ``horizon_capacity`` with a history); None for ``n_steps``.
 
         Returns:
-            :class:`~usvjax.simulation.metrics.Metrics`, or ``(Metrics, History)`` with ``history``.
+            :class:`~usvjax.simulation.metrics.Metrics`, or ``(Metrics, History)`` with
+            ``history``; with a traced horizon the history has ``horizon_capacity + 1``
+            rows, of which the first ``n_periods + 1`` are the run's.
         """
         gains = split_per_axis_gains(gains)
         eta0 = as_vec3(jnp.asarray(eta0, dtype=float))
@@ -109,7 +129,7 @@ class Rollout:
         )  # fmt: skip
         y0 = loop.with_actuator_state(y0)
         opts = Options(dtype, self.history, self.divergence_threshold, self.abs_smoothing,
-                       self.checkpoint, self.horizon_chunk)  # fmt: skip
+                       self.checkpoint, self.horizon_chunk, self.horizon_capacity)  # fmt: skip
         n = self.n_steps
         if self.horizon_chunk is not None and n_periods is not None:
             n = jnp.asarray(n_periods, jnp.int32)
@@ -176,8 +196,9 @@ def make_rollout(
         backend: the platform the rollout is built for ("cpu", "gpu", "tpu"), which
             picks its performance devices (:func:`~usvjax.backend.devices_for`); None for
             JAX's default backend.
-        traced_horizon: metrics only: the number of periods is a call argument
-            (``n_periods``), so one program serves every horizon; not for reverse mode.
+        traced_horizon: the number of periods is a call argument (``n_periods``), so one
+            program serves every horizon (with ``history``, every horizon up to
+            :func:`horizon_capacity` of ``t_final``'s); not for reverse mode.
 
     Returns:
         A :class:`Rollout`; calling it gives :class:`~usvjax.simulation.metrics.Metrics`, or
@@ -202,9 +223,6 @@ def make_rollout(
     t_final = float(t_final)
     n_steps, substeps = mode.periods(t_final, dt)
     real(divergence_threshold, "divergence_threshold", positive=True)
-    if traced_horizon and history:
-        raise ValueError("traced_horizon is for metrics-only rollouts (a history's length "
-                         "is its shape)")  # fmt: skip
     eps = None
     if abs_smoothing is not None:
         if not isinstance(abs_smoothing, (tuple, list)) or len(abs_smoothing) != 3:
@@ -214,4 +232,5 @@ def make_rollout(
         controller, trajectory, mode, float(dt), t_final, n_steps, substeps, bool(history),
         float(divergence_threshold), eps, bool(checkpoint), bool(fusion_boundaries),
         devices_for(backend), HORIZON_CHUNK if traced_horizon else None,
+        horizon_capacity(n_steps) if traced_horizon and history else None,
     )  # fmt: skip

@@ -55,10 +55,12 @@ def _guard(y, y_next, e, t, t_next, diverged, t_div, threshold, ctx):
 def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts: Options):
     """The scan every mode shares: ``n_periods`` periods of ``mode``, guarded.
 
-    With ``opts.chunk`` (metrics only), ``n_periods`` is a traced value: a loop of
+    With ``opts.chunk``, ``n_periods`` is a traced value: a loop of
     ``ceil(n_periods / chunk)`` scans of ``chunk`` periods each, a period past the horizon
     leaving the carry as it is, so one program serves every horizon (forward mode only:
-    the loop's trip count is a value).
+    the loop's trip count is a value). A history then has ``opts.capacity + 1`` rows, its
+    shape: row ``n_periods`` is the record at the end and the rows after it are padding
+    (:func:`usvjax.simulation.simulate.simulate` cuts them off).
 
     Returns:
         ``((accumulator, record at 0, record at the end, diverged, t_diverged), history)``
@@ -89,14 +91,26 @@ def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts:
     carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, opts.dtype))
     if opts.chunk is None:
         (y_n, acc, diverged, t_div), recs = jax.lax.scan(step, carry0, jnp.arange(n_periods))
+    elif opts.history:
+        # a record of every period has the structure of the record at t = 0
+        row0, unravel = jax.flatten_util.ravel_pytree(out0)
+        rows = jnp.zeros((opts.capacity + 1, row0.size), row0.dtype)
+        (y_n, acc, diverged, t_div), rows = _traced_history(step, carry0, rows, n_periods,
+                                                            opts.chunk)  # fmt: skip
     else:
         (y_n, acc, diverged, t_div), recs = _traced_horizon(step, carry0, n_periods, opts.chunk)
-    if opts.history:
+    if opts.history and opts.chunk is None:
         recs = jax.vmap(unravel)(recs)
     t_n = jnp.asarray(n_periods, opts.dtype) * mode.period_length(dt)
     out_n = mode.finish(loop.at_period(n_periods), y_n, t_n)
-    hist = _append(recs, out_n) if opts.history else None
-    return (acc, out0, out_n, diverged, t_div), hist
+    if not opts.history:
+        return (acc, out0, out_n, diverged, t_div), None
+    if opts.chunk is None:
+        return (acc, out0, out_n, diverged, t_div), _append(recs, out_n)
+    # the record at the end in row n_periods, after the run's
+    last = jax.flatten_util.ravel_pytree(out_n)[0]
+    rows = jax.lax.dynamic_update_slice_in_dim(rows, last[None], n_periods, 0)
+    return (acc, out0, out_n, diverged, t_div), jax.vmap(unravel)(rows)
 
 
 def _traced_horizon(step, carry0, n_periods, chunk: int):
@@ -115,6 +129,25 @@ def _traced_horizon(step, carry0, n_periods, chunk: int):
     whole = n_periods // chunk
     carry = jax.lax.fori_loop(0, whole, plain, carry0)
     return jax.lax.scan(masked, carry, whole * chunk + jnp.arange(chunk))[0], None
+
+
+def _traced_history(step, carry0, rows, n_periods, chunk: int):
+    """``n_periods`` (traced) applications of ``step`` (:func:`run_periods`), their
+    records written into ``rows`` one chunk at a time; the periods past the horizon, in
+    the last chunk, leave the carry as it is and write rows past it."""
+
+    def masked(carry, k):
+        new, row = step(carry, k)
+        active = k < n_periods
+        return jax.tree_util.tree_map(lambda a, b: jnp.where(active, a, b), new, carry), row
+
+    def one_chunk(i, state):
+        carry, rows = state
+        carry, block = jax.lax.scan(masked, carry, i * chunk + jnp.arange(chunk))
+        return carry, jax.lax.dynamic_update_slice_in_dim(rows, block, i * chunk, 0)
+
+    trips = (n_periods + chunk - 1) // chunk
+    return jax.lax.fori_loop(0, trips, one_chunk, (carry0, rows))
 
 
 def _append(outs, last):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 from typing import Any, NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
@@ -23,7 +24,7 @@ from usvjax.guidance.trajectories import Trajectory, get_trajectory
 from usvjax.simulation.closed_loop import History
 from usvjax.simulation.metrics import Metrics
 from usvjax.simulation.modes import Continuous, Sampled, check_grid
-from usvjax.simulation.rollout import DIVERGENCE_THRESHOLD, make_rollout
+from usvjax.simulation.rollout import DIVERGENCE_THRESHOLD, horizon_capacity, make_rollout
 from usvjax.simulation.stability import check_step_size
 from usvjax.validation import (
     as_float_array,
@@ -102,7 +103,7 @@ def simulate(
     history: bool = True,
     check_dt: bool = True,
     allow_float32: bool = False,
-    traced_horizon: bool = False,
+    traced_horizon: bool | None = None,
 ) -> SimulationResult:
     """Validate the inputs, then run one jitted rollout.
 
@@ -123,9 +124,12 @@ def simulate(
             (:func:`check_step_size`).
         allow_float32: without ``jax_enable_x64``, run a controller that declares its
             float32 results inaccurate (``Controller.float32_ok`` false) anyway.
-        traced_horizon: with ``history=False``, make the horizon a value, so that
-            another ``t_final`` compiles nothing; each run then takes longer (a loop of
-            chunks; docs/performance.md), so it pays where many horizons are tried.
+        traced_horizon: make the horizon a value, so that another ``t_final`` compiles
+            nothing (with a history: any up to the history's rows,
+            :func:`~usvjax.simulation.rollout.horizon_capacity`, a power of two of 256
+            periods). None: for a history run, not for a metrics-only one, which then
+            takes longer (a loop of chunks; docs/performance.md), so it pays where many
+            horizons are tried.
 
     Returns:
         :class:`SimulationResult` ``(metrics, history)``; ``history`` is None unless asked.
@@ -162,11 +166,11 @@ def simulate(
     check_actuator_step(dist, dt)
     structure = trajectory.structure()  # its numbers are arguments (trajectory.values())
     n_periods, _ = mode.periods(t_final, float(dt))
-    if traced_horizon and history:
-        raise ValueError("traced_horizon needs history=False (a history's length is its shape)")
+    traced_horizon = history if traced_horizon is None else bool(traced_horizon)
     if traced_horizon:  # the horizon is a value: one program for every t_final
-        # the smallest horizon the grid and a delay allow stands in for it in the key
-        periods = 1 + getattr(mode, "delay", 0)
+        # the smallest horizon the grid and a delay allow stands in for it in the key,
+        # and for a history the periods it has rows for
+        periods = horizon_capacity(n_periods) if history else 1 + getattr(mode, "delay", 0)
         structure = structure.with_horizon(periods * mode.period_length(float(dt)))
         explicit = True
     elif explicit:  # the trajectory's own horizon (a path's length) is then not read
@@ -186,5 +190,12 @@ def simulate(
     # a weakly typed value (25.0 where the preset holds a float64 array) would compile
     # the same structure again
     args = strongly_typed((gains, plant, model, dist, eta0, eta_dot0, trajectory.values()))
-    out = fn(*args, jnp.asarray(n_periods, jnp.int32) if traced_horizon else None)
-    return SimulationResult(*out) if history else SimulationResult(out, None)
+    out = fn(*args, np.int32(n_periods) if traced_horizon else None)
+    if not history:
+        return SimulationResult(out, None)
+    metrics, hist = out
+    if traced_horizon:  # the run's rows, cut on the host: neither the slice of a shape
+        # nor the transfer back (device_put, not jnp.asarray) compiles a program
+        hist = jax.tree_util.tree_map(lambda a: jax.device_put(np.asarray(a)[: n_periods + 1]),
+                                      hist)  # fmt: skip
+    return SimulationResult(metrics, hist)

@@ -28,7 +28,8 @@ def workers(n_runs: int) -> int:
 
 
 def run_concurrently(
-    calls: Sequence[Callable[[], object]], on_done: Callable[[int, object, float], None]
+    calls: Sequence[Callable[[], object]],
+    on_done: Callable[[int, object, float], None] | None = None,
 ) -> list:
     """Run every ``calls[i]()`` on a pool of :func:`workers` threads; return the results
     in the calls' order.
@@ -36,7 +37,7 @@ def run_concurrently(
     Args:
         calls: functions of no arguments, each returning a pytree of arrays.
         on_done: called on this thread as ``on_done(i, result, seconds)`` when run ``i``
-            (0-based) is ready, in the order they finish.
+            (0-based) is ready, in the order they finish; None for no call.
     """
 
     def timed(call):
@@ -50,5 +51,6 @@ def run_concurrently(
         for future in as_completed(futures):
             i = futures[future]
             results[i], seconds = future.result()
-            on_done(i, results[i], seconds)
+            if on_done is not None:
+                on_done(i, results[i], seconds)
     return results

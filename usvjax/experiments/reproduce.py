@@ -8,6 +8,7 @@ that is what Table 3 compares.
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import sys
 import time
@@ -26,7 +27,7 @@ from usvjax.guidance.trajectories import get_trajectory
 from usvjax.simulation.metrics import AXES, format_value, status_line
 from usvjax.simulation.modes import Continuous, Mode, Sampled, as_mode, check_grid, record_with_mode
 from usvjax.simulation.simulate import simulate
-from usvjax.simulation.stability import check_step_size
+from usvjax.simulation.stability import check_step_size, closed_loop_eigenvalues
 from usvjax.validation import dtype_name, float32_allowed
 from usvjax.vessels.hull import PRESETS, make_vessel
 
@@ -75,14 +76,22 @@ class ReproduceConfig:
         check_gains_run(gains, controllers, "gains")
         model = make_vessel(self.preset)
         mode = as_mode(self.mode)
-        for tr in map(get_trajectory, PAPER_TRAJECTORIES):
+        trajectories = [get_trajectory(tr) for tr in PAPER_TRAJECTORIES]
+        for tr in trajectories:
             t_final = tr.t_final if self.t_final is None else self.t_final
             check_grid(self.dt, t_final, mode, explicit_horizon=self.t_final is not None)
-            for c in controllers:
-                float32_allowed(get_controller(c))
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")  # run_all reports the chatter warnings
-                    check_step_size(c, tr, resolve_gains(c, gains.get(c)), model, self.dt, mode)
+        for c in controllers:
+            float32_allowed(get_controller(c))
+        own = {c: resolve_gains(c, gains.get(c)) for c in controllers}
+        cases = [(c, tr, own[c]) for tr in trajectories for c in controllers]
+        # the checks' Jacobians (one program per controller) compile on every core; the
+        # checks below, in order, then read their eigenvalues
+        run_concurrently([functools.partial(closed_loop_eigenvalues, c, tr, g, model)
+                          for c, tr, g in cases])  # fmt: skip
+        for c, tr, g in cases:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # run_all reports the chatter warnings
+                check_step_size(c, tr, g, model, self.dt, mode)
         return replace(self, mode=mode, controllers=controllers, gains=gains or None)
 
     def to_dict(self) -> dict:

@@ -47,6 +47,7 @@ from usvjax.config.gains import (
 from usvjax.config.scenario import Scenario, Setting, apply_file, setting_of, tables_of
 from usvjax.controllers import get_controller
 from usvjax.experiments import sweep_store
+from usvjax.experiments.concurrent import run_concurrently
 from usvjax.experiments.runfiles import (
     atomic_write,
     check_manifest,
@@ -67,7 +68,7 @@ from usvjax.simulation.batching import (
 )
 from usvjax.simulation.modes import Continuous, Mode, check_grid, record_with_mode
 from usvjax.simulation.rollout import make_rollout
-from usvjax.simulation.stability import check_step_size
+from usvjax.simulation.stability import check_step_size, closed_loop_eigenvalues
 from usvjax.validation import dtype_name, float32_allowed, integer
 from usvjax.validation import seed as check_seed
 from usvjax.vessels.hull import PRESETS
@@ -154,12 +155,14 @@ class SweepConfig:
         t_final = traj.t_final if self.t_final is None else self.t_final
         mode = check_grid(self.dt, t_final, self.mode, explicit_horizon=self.t_final is not None)
         for name in controllers:
-            controller = get_controller(name)
-            float32_allowed(controller)
-            check_step_size(
-                controller, traj, resolve_gains(controller, gains.get(name)), nominal,
-                self.dt, mode,
-            )  # fmt: skip
+            float32_allowed(get_controller(name))
+        cases = {name: resolve_gains(name, gains.get(name)) for name in controllers}
+        # the checks' Jacobians (one program per controller) compile on every core; the
+        # checks below, in order, then read their eigenvalues
+        run_concurrently([functools.partial(closed_loop_eigenvalues, name, traj, g, nominal)
+                          for name, g in cases.items()])  # fmt: skip
+        for name, g in cases.items():
+            check_step_size(name, traj, g, nominal, self.dt, mode)
         return replace(
             self, trajectory=traj.name, mode=mode, controllers=controllers, n=n, chunk=chunk,
             gains=gains or None,

@@ -208,3 +208,12 @@ def test_editing_a_variation_draws_with_the_same_program():
     np.testing.assert_allclose(0.5 * np.sum(amp**2), 0.08**2 / 16, rtol=0.3)
     speeds = np.hypot(*np.asarray(second.dist.current)[:, :2].T)
     assert np.all(speeds <= 0.2) and np.max(speeds) > 0.1
+
+
+def test_a_horizon_past_the_history_rows_is_refused():
+    roll = usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0, history=True,
+                               traced_horizon=True)  # fmt: skip
+    assert roll.horizon_capacity == 256
+    g, v = usvjax.pid_gains(), usvjax.cybership2()
+    with pytest.raises(ValueError, match="n_periods = 257 .*256 periods"):
+        roll(g, v, v, usvjax.disturbance(), *usvjax.initial_state("SET1"), n_periods=257)

@@ -106,7 +106,8 @@ class Rollout:
                 count compiles nothing.
             n_periods: with ``horizon_chunk`` (a traced horizon), the number of periods
                 to run (a value: another horizon compiles nothing; at most
-                ``horizon_capacity`` with a history); None for ``n_steps``.
+                ``horizon_capacity`` with a history: a larger number is refused, or
+                under ``jax.jit`` runs ``horizon_capacity``); None for ``n_steps``.
 
         Returns:
             :class:`~usvjax.simulation.metrics.Metrics`, or ``(Metrics, History)`` with
@@ -132,7 +133,14 @@ class Rollout:
                        self.checkpoint, self.horizon_chunk, self.horizon_capacity)  # fmt: skip
         n = self.n_steps
         if self.horizon_chunk is not None and n_periods is not None:
+            rows = self.horizon_capacity
+            if rows is not None and not isinstance(n_periods, jax.core.Tracer):
+                if int(n_periods) > rows:
+                    raise ValueError(f"n_periods = {int(n_periods)} is past the history's "
+                                     f"rows for {rows} periods (horizon_capacity)")  # fmt: skip
             n = jnp.asarray(n_periods, jnp.int32)
+            if rows is not None:  # traced: past the rows runs as many periods as they hold
+                n = jnp.minimum(n, rows)
         raw, hist = run_periods(self.mode, loop, y0, self.dt, n, opts)
         metrics: Metrics = finish_metrics(raw, n * self.substeps, self.abs_smoothing)
         if not self.history:

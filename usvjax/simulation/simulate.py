@@ -103,7 +103,7 @@ def simulate(
     history: bool = True,
     check_dt: bool = True,
     allow_float32: bool = False,
-    traced_horizon: bool | None = None,
+    traced_horizon: bool = False,
 ) -> SimulationResult:
     """Validate the inputs, then run one jitted rollout.
 
@@ -127,9 +127,9 @@ def simulate(
         traced_horizon: make the horizon a value, so that another ``t_final`` compiles
             nothing (with a history: any up to the history's rows,
             :func:`~usvjax.simulation.rollout.horizon_capacity`, a power of two of 256
-            periods). None: for a history run, not for a metrics-only one, which then
-            takes longer (a loop of chunks; docs/performance.md), so it pays where many
-            horizons are tried.
+            periods). A metrics-only run then takes longer (a loop of chunks), a history
+            run compiles a tenth longer and holds up to twice the rows
+            (docs/performance.md): it pays where many horizons are tried.
 
     Returns:
         :class:`SimulationResult` ``(metrics, history)``; ``history`` is None unless asked.
@@ -166,7 +166,6 @@ def simulate(
     check_actuator_step(dist, dt)
     structure = trajectory.structure()  # its numbers are arguments (trajectory.values())
     n_periods, _ = mode.periods(t_final, float(dt))
-    traced_horizon = history if traced_horizon is None else bool(traced_horizon)
     if traced_horizon:  # the horizon is a value: one program for every t_final
         # the smallest horizon the grid and a delay allow stands in for it in the key,
         # and for a history the periods it has rows for

@@ -9,6 +9,7 @@ do not depend on the threads: each run is the same program on the same inputs.
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -16,7 +17,9 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import jax
 
-__all__ = ["workers", "run_concurrently"]
+from usvjax.simulation.stability import closed_loop_eigenvalues
+
+__all__ = ["workers", "run_concurrently", "eigenvalues_concurrently"]
 
 
 def workers(n_runs: int) -> int:
@@ -54,3 +57,18 @@ def run_concurrently(
             if on_done is not None:
                 on_done(i, results[i], seconds)
     return results
+
+
+def eigenvalues_concurrently(cases: Sequence[tuple], model) -> None:
+    """The step-size checks' closed-loop eigenvalues of ``cases``, computed on the pool
+    before the checks run in order: their Jacobians (one program per controller) then
+    compile on every core, and each check reads its eigenvalues back
+    (:func:`~usvjax.simulation.stability.closed_loop_eigenvalues` keeps them) or
+    computes them again with the compiled program.
+
+    Args:
+        cases: ``(controller, trajectory, gains)`` triples.
+        model: the vessel the checks linearise.
+    """
+    run_concurrently([functools.partial(closed_loop_eigenvalues, c, tr, g, model)
+                      for c, tr, g in cases])  # fmt: skip

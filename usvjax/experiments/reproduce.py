@@ -8,7 +8,6 @@ that is what Table 3 compares.
 from __future__ import annotations
 
 import csv
-import functools
 import io
 import sys
 import time
@@ -21,13 +20,13 @@ import numpy as np
 from usvjax.clock import since_process_start
 from usvjax.config.gains import check_gains_run, resolve_gains, validate_gain_overrides
 from usvjax.controllers import get_controller, paper_controllers
-from usvjax.experiments.concurrent import run_concurrently
+from usvjax.experiments.concurrent import eigenvalues_concurrently, run_concurrently
 from usvjax.experiments.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.guidance.trajectories import get_trajectory
 from usvjax.simulation.metrics import AXES, format_value, status_line
 from usvjax.simulation.modes import Continuous, Mode, Sampled, as_mode, check_grid, record_with_mode
 from usvjax.simulation.simulate import simulate
-from usvjax.simulation.stability import check_step_size, closed_loop_eigenvalues
+from usvjax.simulation.stability import check_step_size
 from usvjax.validation import dtype_name, float32_allowed
 from usvjax.vessels.hull import PRESETS, make_vessel
 
@@ -84,10 +83,7 @@ class ReproduceConfig:
             float32_allowed(get_controller(c))
         own = {c: resolve_gains(c, gains.get(c)) for c in controllers}
         cases = [(c, tr, own[c]) for tr in trajectories for c in controllers]
-        # the checks' Jacobians (one program per controller) compile on every core; the
-        # checks below, in order, then read their eigenvalues
-        run_concurrently([functools.partial(closed_loop_eigenvalues, c, tr, g, model)
-                          for c, tr, g in cases])  # fmt: skip
+        eigenvalues_concurrently(cases, model)
         for c, tr, g in cases:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # run_all reports the chatter warnings

@@ -9,7 +9,6 @@ the control forces and the controllers' estimates against the true disturbances.
 
 from __future__ import annotations
 
-import functools
 import math
 import sys
 import warnings
@@ -20,11 +19,11 @@ import numpy as np
 from usvjax._version import __version__
 from usvjax.config.gains import resolve_gains
 from usvjax.config.scenario import Scenario
-from usvjax.experiments.concurrent import run_concurrently
+from usvjax.experiments.concurrent import eigenvalues_concurrently, run_concurrently
 from usvjax.experiments.runfiles import atomic_write, prepare_output_folder, write_json
 from usvjax.simulation.metrics import AXES, status_line
 from usvjax.simulation.simulate import simulate
-from usvjax.simulation.stability import check_step_size, closed_loop_eigenvalues
+from usvjax.simulation.stability import check_step_size
 from usvjax.validation import dtype_name
 
 __all__ = ["run_scenario", "metrics_entry"]
@@ -88,11 +87,8 @@ def run_scenario(
         return run_replay(scenario, out, figures, quiet)
     # every controller's RK4 step size is checked before anything is written or compiled
     gains = {name: resolve_gains(name, scenario.gains.get(name)) for name in scenario.controllers}
-    # the checks' Jacobians (one program per controller) compile on every core; the
-    # checks below, in order, then read their eigenvalues
-    run_concurrently([functools.partial(closed_loop_eigenvalues, name, scenario.trajectory,
-                                        gains[name], scenario.model)
-                      for name in scenario.controllers])  # fmt: skip
+    eigenvalues_concurrently([(name, scenario.trajectory, gains[name])
+                              for name in scenario.controllers], scenario.model)  # fmt: skip
     caught = {}
     for name in scenario.controllers:
         with warnings.catch_warnings(record=True) as caught[name]:

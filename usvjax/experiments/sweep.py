@@ -47,7 +47,7 @@ from usvjax.config.gains import (
 from usvjax.config.scenario import Scenario, Setting, apply_file, setting_of, tables_of
 from usvjax.controllers import get_controller
 from usvjax.experiments import sweep_store
-from usvjax.experiments.concurrent import run_concurrently
+from usvjax.experiments.concurrent import eigenvalues_concurrently
 from usvjax.experiments.runfiles import (
     atomic_write,
     check_manifest,
@@ -68,7 +68,7 @@ from usvjax.simulation.batching import (
 )
 from usvjax.simulation.modes import Continuous, Mode, check_grid, record_with_mode
 from usvjax.simulation.rollout import make_rollout
-from usvjax.simulation.stability import check_step_size, closed_loop_eigenvalues
+from usvjax.simulation.stability import check_step_size
 from usvjax.validation import dtype_name, float32_allowed, integer
 from usvjax.validation import seed as check_seed
 from usvjax.vessels.hull import PRESETS
@@ -157,10 +157,7 @@ class SweepConfig:
         for name in controllers:
             float32_allowed(get_controller(name))
         cases = {name: resolve_gains(name, gains.get(name)) for name in controllers}
-        # the checks' Jacobians (one program per controller) compile on every core; the
-        # checks below, in order, then read their eigenvalues
-        run_concurrently([functools.partial(closed_loop_eigenvalues, name, traj, g, nominal)
-                          for name, g in cases.items()])  # fmt: skip
+        eigenvalues_concurrently([(name, traj, g) for name, g in cases.items()], nominal)
         for name, g in cases.items():
             check_step_size(name, traj, g, nominal, self.dt, mode)
         return replace(

@@ -157,18 +157,19 @@ def test_the_horizon_of_a_metrics_only_run_compiles_nothing_and_is_that_run():
 
 
 def test_the_horizon_of_a_history_run_compiles_nothing_within_its_rows_and_is_that_run():
-    # 0.02 s periods, 256 of them in a chunk
-    kw = {"dt": 1e-2, "mode": "sampled", "ts": 0.02, "traced_horizon": True}
-    usvjax.simulate("C2", "SET2", t_final=0.5, **kw)  # compiles once: rows for 256 periods
-    for t_final, new in ((0.38, 0), (5.1, 0), (5.12, 0), (5.14, 1)):  # 256 periods, then 257
+    # the grid and horizons of the metrics-only test above, whose reference runs (the
+    # horizon as structure) this test's compare with: 0.01 s periods, 256 in a chunk
+    kw = {"dt": 5e-3, "mode": "sampled", "ts": 0.01, "traced_horizon": True}
+    usvjax.simulate("C4", "SET2", t_final=0.5, **kw)  # compiles once: rows for 256 periods
+    for t_final, new in ((0.37, 0), (2.55, 0), (2.56, 0), (2.57, 1)):  # 256 periods, then 257
 
         def run(t=t_final):
-            return usvjax.simulate("C2", "SET2", t_final=t, **kw)
+            return usvjax.simulate("C4", "SET2", t_final=t, **kw)
 
         assert _compiles(run) == new, t_final
         traced = run()
-        scanned = usvjax.simulate("C2", "SET2", t_final=t_final, **(kw | {"traced_horizon": False}))
-        n = round(t_final / 0.02)
+        scanned = usvjax.simulate("C4", "SET2", t_final=t_final, **(kw | {"traced_horizon": False}))
+        n = round(t_final / 0.01)
         assert traced.history.t.shape == scanned.history.t.shape == (n + 1,)
         np.testing.assert_array_equal(traced.history.t, scanned.history.t)
         leaves = zip(jax.tree_util.tree_flatten_with_path(traced)[0],

@@ -1,5 +1,28 @@
-"""A short path-following mission on the Otter for the path sweep and tuning tests: two
-legs joined by a 5 m turn, LOS and ILOS, d_m and d_s off."""
+"""Scenario texts that several test modules run, so that they share compiled programs:
+a waypoint mission for C2 (``usvjax run``'s tests) and a short path-following mission on
+the Otter (the path sweep and tuning tests)."""
+
+#: C2 on three waypoints over 4 s, with a gain and an initial state to edit.
+MISSION = """
+[simulation]
+dt = 0.002
+t_final = 4.0
+
+[trajectory]
+kind = "waypoints"
+points = [[0.0, 0.0], [4.0, 0.0], [4.0, 6.0]]
+speed = 1.5
+turn_radius = 1.0
+
+[controllers]
+list = ["C2"]
+
+[gains.C2]
+Kd = 40.0
+
+[initial]
+eta = [0.1, -0.1, 0.0]
+"""
 
 
 def otter_mission(points, t_final: float, current_deg: float | None = None) -> str:

@@ -8,31 +8,12 @@ from pathlib import Path
 
 import pytest
 
+from tests.missions import MISSION
 from usvjax.cli import main
 from usvjax.config.scenario import load_scenario
 from usvjax.simulation.modes import Continuous
 
 ROOT = Path(__file__).resolve().parents[2]
-MISSION = """
-[simulation]
-dt = 0.002
-t_final = 4.0
-
-[trajectory]
-kind = "waypoints"
-points = [[0.0, 0.0], [4.0, 0.0], [4.0, 6.0]]
-speed = 1.5
-turn_radius = 1.0
-
-[controllers]
-list = ["C2"]
-
-[gains.C2]
-Kd = 40.0
-
-[initial]
-eta = [0.1, -0.1, 0.0]
-"""
 
 
 def _write(tmp_path, text, name="s.toml"):

@@ -18,8 +18,16 @@ def run_command(args, parser) -> int:
     from usvjax.experiments.runfiles import dumps
     from usvjax.experiments.scenario_run import run_scenario
 
-    scenario = load_scenario(args.scenario, allow_import=args.allow_import)
     out = args.out or str(Path("results") / Path(args.scenario).stem)
+    if args.watch:
+        if args.json:
+            raise ValueError("--watch prints a line per run and waits for edits: "
+                             "it takes no --json")  # fmt: skip
+        from usvjax.cli.watch import watch_scenario
+
+        return watch_scenario(args.scenario, out, figures=not args.no_figures,
+                              allow_import=args.allow_import)  # fmt: skip
+    scenario = load_scenario(args.scenario, allow_import=args.allow_import)
     entries = run_scenario(scenario, out, figures=not args.no_figures)
     if args.json:
         print(dumps(entries))

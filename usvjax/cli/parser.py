@@ -117,6 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=None, help="output folder (default: results/<name>)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--json", action="store_true", help="print the metrics JSON to stdout")
+    run.add_argument(
+        "--watch",
+        action="store_true",
+        help="stay and run again each time the file (or a vessel file or log it names) "
+        "changes: an edited value runs on the programs already compiled (Ctrl-C stops)",
+    )
 
     ide = sub.add_parser("identify", help="fit a vessel's coefficients to logged runs (TOML spec)")
     ide.add_argument("spec", help="the spec (usvjax.identification.spec)")

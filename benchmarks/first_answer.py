@@ -4,6 +4,10 @@ each a fresh process, with an empty and with a warm compilation cache, and the e
 
     python benchmarks/first_answer.py [--baseline DIR] [--rounds 1] [--skip-edits]
 
+The edit loop is measured twice: a fresh ``usvjax run`` per edit, and one ``usvjax run
+--watch`` process that sees each edit saved (seconds from the save to its "results in"
+line, the watch's polling included), without figures and, for a gain, with them.
+
 ``--baseline DIR``: a checkout of another commit (``git worktree add DIR COMMIT``), run
 in the same rounds, alternating with this one (``PYTHONPATH=DIR python -m usvjax``).
 A checkout without ``usvjax cache`` has no cache of its own: its "warm" row then points
@@ -40,8 +44,7 @@ def _has_cache_command(checkout: Path) -> bool:
     return (checkout / "usvjax" / "backend" / "cache.py").exists()
 
 
-def _run(checkout: Path, cache: Path, argv: list[str]) -> tuple[float, int]:
-    """Wall seconds of ``python -m usvjax *argv`` from ``checkout``, and the new entries."""
+def _env(checkout: Path, cache: Path) -> dict:
     env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_COMPILATION")}
     env["PYTHONPATH"] = str(checkout)
     if _has_cache_command(checkout):
@@ -50,6 +53,12 @@ def _run(checkout: Path, cache: Path, argv: list[str]) -> tuple[float, int]:
         env["JAX_COMPILATION_CACHE_DIR"] = str(cache)
         env["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
         env["JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES"] = "0"
+    return env
+
+
+def _run(checkout: Path, cache: Path, argv: list[str]) -> tuple[float, int]:
+    """Wall seconds of ``python -m usvjax *argv`` from ``checkout``, and the new entries."""
+    env = _env(checkout, cache)
     before = _entries(cache)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "usvjax", *argv], env=env, cwd=checkout,
@@ -104,6 +113,45 @@ def _edit_rows(checkout: Path, work: Path, cache: Path) -> list[tuple[str, float
     return rows
 
 
+def _has_watch(checkout: Path) -> bool:
+    return (checkout / "usvjax" / "cli" / "watch.py").exists()
+
+
+def _next_result(proc: subprocess.Popen) -> None:
+    """Read the watch's stderr up to its next "results in" line."""
+    for line in proc.stderr:
+        if line.startswith("results in"):
+            return
+        if "error:" in line:
+            raise SystemExit(f"error: usvjax run --watch: {line.strip()}")
+    raise SystemExit(f"error: usvjax run --watch ended (rc {proc.wait()})")
+
+
+def _watch_rows(checkout: Path, work: Path, cache: Path, figures: bool, edits) -> list:
+    """(what, seconds from the save to its results, new programs) per edit, in one
+    ``usvjax run --watch`` process."""
+    base = _mission(checkout)
+    path = work / "watched.toml"
+    path.write_text(base)
+    argv = [sys.executable, "-m", "usvjax", "run", str(path), "--watch",
+            "--out", str(work / "watched"), *([] if figures else ["--no-figures"])]  # fmt: skip
+    proc = subprocess.Popen(argv, env=_env(checkout, cache), cwd=checkout, text=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
+    rows = []
+    try:
+        _next_result(proc)
+        for what, old, new in edits:
+            before = _entries(cache)
+            t0 = time.perf_counter()
+            path.write_text(base.replace(old, new, 1))
+            _next_result(proc)
+            rows.append((what, time.perf_counter() - t0, _entries(cache) - before))
+    finally:
+        proc.terminate()  # SIGINT may be ignored: a background job's children inherit that
+        proc.wait(timeout=60)
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", default=None, help="a checkout of another commit")
@@ -135,6 +183,12 @@ def main(argv=None) -> int:
                     for what, wall, n in _edit_rows(checkout, work, cache):
                         print(f"round {r + 1} {label}: run after editing {what}: {wall:.1f} s, "
                               f"{n} new programs", flush=True)  # fmt: skip
+                if not args.skip_edits and _has_watch(checkout):
+                    for figures, edits in ((False, EDITS), (True, EDITS[:1])):
+                        for what, wall, n in _watch_rows(checkout, work, cache, figures, edits):
+                            print(f"round {r + 1} {label}: run --watch"
+                                  f"{'' if figures else ' --no-figures'}, editing {what}: "
+                                  f"{wall:.1f} s, {n} new programs", flush=True)  # fmt: skip
             finally:
                 shutil.rmtree(work, ignore_errors=True)
     return 0

@@ -21,6 +21,7 @@ each tuning run keeps its own folder under ``tune/`` and resumes.
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import time
 from dataclasses import asdict, dataclass, replace
@@ -34,6 +35,7 @@ from tuning.run import HELDOUT_SEED_OFFSET, tune
 from tuning.space import GainSpace
 from usvjax.config.gains import resolve_gains
 from usvjax.controllers.rbf import INPUT_MAPS
+from usvjax.experiments.concurrent import run_concurrently
 from usvjax.experiments.runfiles import check_manifest, dumps, prepare_output_folder, write_json
 from usvjax.experiments.variation import VariationSpec
 from usvjax.guidance.trajectories import get_trajectory
@@ -171,6 +173,14 @@ def _slug(*parts: str) -> str:
     return "_".join(p.replace(" ", "-").replace("+", "-") for p in parts)
 
 
+def _run_dir(out, traj: str, cond: str, name: str):
+    return None if out is None else out / "tune" / _slug(traj, cond, name)
+
+
+def _log_ready(names: list[str], t0: float, i: int, _, seconds: float) -> None:
+    _log(f"{names[i]} ({seconds:.0f} s; {time.perf_counter() - t0:.0f} s since the start)")
+
+
 def _tuned_gains(cfg, run_dir, traj, horizon, cond, controller, input_map, tuned):
     """The variant's gains: its defaults (with the input map), tuned if ``tuned`` names any."""
     base = resolve_gains(controller, {"input_map": input_map} if controller == "C4" else None)
@@ -224,16 +234,18 @@ def run_study(cfg: StudyConfig = StudyConfig(), out=None) -> dict:
     results = []
     for traj, horizon in zip(cfg.trajectories, cfg.tune_horizon, strict=True):
         for cond in cfg.conditions:
-            gains = {}
-            for k, (name, controller, input_map, tuned, _) in enumerate(variants):
-                _log(f"[{traj} {cond}] {k + 1}/{len(variants)} {name}"
-                     f" ({time.perf_counter() - t0:.0f} s)")  # fmt: skip
-                run_dir = None if out is None else out / "tune" / _slug(traj, cond, name)
-                gains[name] = _tuned_gains(cfg, run_dir, traj, horizon, cond, controller,
-                                           input_map, tuned)  # fmt: skip
-            for mode in cfg.modes:
-                results.append(_evaluate(cfg, traj, cond, mode, variants, gains))
-                _log(f"[{traj} {cond} {mode.name}] evaluated ({time.perf_counter() - t0:.0f} s)")
+            # the variants' tuning runs are independent, and so are the modes'
+            # evaluations: each on its own thread, so that two programs compile at once
+            tuning = [functools.partial(_tuned_gains, cfg, _run_dir(out, traj, cond, name), traj,
+                                        horizon, cond, controller, input_map, tuned)
+                      for name, controller, input_map, tuned, _ in variants]  # fmt: skip
+            names = [f"[{traj} {cond}] {v[0]}: gains ready" for v in variants]
+            ran = run_concurrently(tuning, functools.partial(_log_ready, names, t0))
+            gains = {v[0]: g for v, g in zip(variants, ran, strict=True)}
+            evaluations = [functools.partial(_evaluate, cfg, traj, cond, mode, variants, gains)
+                           for mode in cfg.modes]  # fmt: skip
+            names = [f"[{traj} {cond} {mode.name}] evaluated" for mode in cfg.modes]
+            results += run_concurrently(evaluations, functools.partial(_log_ready, names, t0))
     study = {"config": manifest, "conditions": results, "wall_s": time.perf_counter() - t0}
     if out is not None:
         write_json(out / "study.json", study)

@@ -3,10 +3,10 @@ process.
 
 A fresh ``usvjax run`` pays, before its first number, for importing JAX, parsing, and
 tracing and lowering every program, even when each is read back from the compilation
-cache (docs/performance.md, "The edit loop in one process"). A process that stays pays that once: an
-edited value runs on the programs it already holds, since the programs depend on
-structure only. An edit that changes the structure (another controller, the step count)
-compiles as a first run would.
+cache (docs/performance.md, "The edit loop in one process"). A process that stays pays
+that once: an edited value runs on the programs it already holds, since the programs
+depend on structure only. An edit that changes the structure (another controller, the
+step count) compiles as a first run would.
 """
 
 from __future__ import annotations

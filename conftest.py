@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 
 import jax
+import pytest
 
 jax.config.update("jax_enable_x64", True)
 
@@ -30,3 +31,16 @@ _settings = {
 for _name, _value in _settings.items():
     jax.config.update(_name, _value)
     os.environ[_name.upper()] = str(_value)  # inherited by every child process
+
+
+@pytest.fixture(scope="module")
+def no_stored_results():
+    """The step-size check's results kept on disk (usvjax.backend.memo) off, for tests
+    that count compilations: with them a check may or may not compile its Jacobian, as
+    another test (or worker, or run) has stored its inputs or not, and a count would
+    depend on that history."""
+    from usvjax.backend import memo
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(memo, "results_folder", lambda: None)
+        yield

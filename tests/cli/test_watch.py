@@ -11,6 +11,8 @@ from tests.missions import MISSION
 from usvjax.cli import main
 from usvjax.cli.watch import watch, watch_scenario, watched_files
 
+pytestmark = pytest.mark.usefixtures("no_stored_results")  # conftest.py: counts below
+
 _COMPILES: list[str] = []
 
 

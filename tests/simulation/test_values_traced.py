@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 import usvjax
-from usvjax.backend import memo
 from usvjax.elements.sensors import sensor_noise
 from usvjax.elements.waves import wave_components
 from usvjax.simulation.stability import closed_loop_eigenvalues
+
+pytestmark = pytest.mark.usefixtures("no_stored_results")  # conftest.py: counts below
 
 _EVENTS: list[str] = []
 
@@ -25,16 +26,6 @@ def _listener(event, duration, **kw):
 
 
 jax.monitoring.register_event_duration_secs_listener(_listener)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _no_stored_results():
-    """The step-size check's results kept on disk (usvjax.backend.memo) off: with them a
-    check may or may not compile its Jacobian, as another test (or worker, or run) has
-    stored its inputs or not, and a count here would depend on that history."""
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(memo, "results_folder", lambda: None)
-        yield
 
 
 def _compiles(fn, name=None):

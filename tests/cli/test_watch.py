@@ -112,6 +112,16 @@ def test_an_edited_value_reruns_on_the_programs_compiled_and_a_bad_edit_writes_n
     assert json.loads((fresh / "metrics.json").read_text())["C2"]["miac"] == metrics[1]
 
 
+def test_an_edit_of_the_dtype_is_refused_and_writes_nothing(tmp_path, capsys):
+    path, out = tmp_path / "s.toml", tmp_path / "out"
+    path.write_text(MISSION)
+    f32 = MISSION.replace("[simulation]\n", '[simulation]\ndtype = "float32"\n')
+    watch_scenario(path, out, figures=False, runs=2, sleep=_Editor(path, [f32]))
+    err = capsys.readouterr().err
+    assert "usvjax run: error: [simulation] dtype is 'float32' now" in err
+    assert json.loads((out / "scenario.json").read_text())["dtype"] == "float64"
+
+
 def test_ctrl_c_stops_the_watch_and_json_is_refused(tmp_path, capsys):
     path = tmp_path / "s.toml"
     path.write_text(MISSION)

@@ -115,7 +115,7 @@ def watch_scenario(
         0.
     """
     from usvjax.clock import since_process_start
-    from usvjax.config.scenario import load_scenario, scenario_dtype
+    from usvjax.config.scenario import load_scenario
     from usvjax.experiments.scenario_run import run_scenario
     from usvjax.validation import dtype_name
 
@@ -125,9 +125,9 @@ def watch_scenario(
     def once():
         t0 = time.perf_counter()
         scenario = load_scenario(path, allow_import=allow_import)
-        if (now := scenario_dtype(path)) != dtype:
-            raise ValueError(f"[simulation] dtype is {now!r} now and this process runs "
-                             f"{dtype!r}: start usvjax run again to change it")  # fmt: skip
+        if scenario.dtype != dtype:
+            raise ValueError(f"[simulation] dtype is {scenario.dtype!r} now and this process "
+                             f"runs {dtype!r}: start usvjax run again to change it")  # fmt: skip
         run_scenario(scenario, out, figures=figures)
         took = (f"{since_process_start():.1f} s since start" if first[0]
                 else f"{time.perf_counter() - t0:.1f} s for this edit")  # fmt: skip

@@ -4,24 +4,14 @@ they were, and Ctrl-C a clean stop."""
 
 import json
 
-import jax
 import pytest
 
+from tests.compiles import compiled
 from tests.missions import MISSION
 from usvjax.cli import main
 from usvjax.cli.watch import watch, watch_scenario, watched_files
 
 pytestmark = pytest.mark.usefixtures("no_stored_results")  # conftest.py: counts below
-
-_COMPILES: list[str] = []
-
-
-def _listener(event, duration, **kw):
-    if event == "/jax/core/compile/backend_compile_duration":  # cache hits included
-        _COMPILES.append(kw.get("fun_name", "?"))
-
-
-jax.monitoring.register_event_duration_secs_listener(_listener)
 
 
 class _Editor:
@@ -94,12 +84,12 @@ def test_an_edited_value_reruns_on_the_programs_compiled_and_a_bad_edit_writes_n
     def sleep(seconds):
         if editor.looks % 2 == 0:  # after a run: what it wrote, and what it compiled
             metrics.append(json.loads((out / "metrics.json").read_text())["C2"]["miac"])
-            compiles.append(len(_COMPILES))
+            compiles.append(compiled())
         editor(seconds)
 
     watch_scenario(path, out, figures=False, runs=3, sleep=sleep)
     metrics.append(json.loads((out / "metrics.json").read_text())["C2"]["miac"])
-    compiles.append(len(_COMPILES))
+    compiles.append(compiled())
     assert compiles[1] - compiles[0] == 0  # Kd 40 -> 45: no program compiled again
     assert metrics[1] != metrics[0]  # ... and the run was the edited file's
     assert metrics[2] == metrics[1]  # the bad edit wrote nothing

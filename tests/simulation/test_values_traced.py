@@ -11,30 +11,13 @@ import numpy as np
 import pytest
 
 import usvjax
+from tests.compiles import compiled
+from tests.compiles import compiles as _compiles
 from usvjax.elements.sensors import sensor_noise
 from usvjax.elements.waves import wave_components
 from usvjax.simulation.stability import closed_loop_eigenvalues
 
 pytestmark = pytest.mark.usefixtures("no_stored_results")  # conftest.py: counts below
-
-_EVENTS: list[str] = []
-
-
-def _listener(event, duration, **kw):
-    if event == "/jax/core/compile/backend_compile_duration":
-        _EVENTS.append(kw.get("fun_name", "?"))
-
-
-jax.monitoring.register_event_duration_secs_listener(_listener)
-
-
-def _compiles(fn, name=None):
-    """How many XLA compilations ``fn()`` (its result awaited) triggers (of programs
-    whose name contains ``name``, if given)."""
-    before = len(_EVENTS)
-    jax.block_until_ready(fn())
-    new = [e for e in _EVENTS[before:] if name is None or name in e]
-    return len(new)
 
 
 def _dist(hs=0.05, seed=1, eta_std=0.001):
@@ -94,9 +77,9 @@ def test_the_step_size_check_compiles_once_per_controller():
     for trajectory in ("SET2", mission):
         check = lambda t=trajectory: closed_loop_eigenvalues("C2", t, gains, v)  # noqa: E731
         # the Jacobian is the controller's; a new trajectory compiles its reference at 0
-        before = len(_EVENTS)
+        before = compiled()
         assert _compiles(check, "jacobian") == 0
-        assert len(_EVENTS) - before <= 1
+        assert compiled() - before <= 1
 
 
 _LEGS = [[0.0, 0.0], [10.0, 0.0], [10.0, 8.0], [2.0, 12.0]]

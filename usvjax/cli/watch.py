@@ -120,18 +120,19 @@ def watch_scenario(
     from usvjax.validation import dtype_name
 
     dtype = dtype_name()
-    first = [True]
+    first = True
 
     def once():
+        nonlocal first
         t0 = time.perf_counter()
         scenario = load_scenario(path, allow_import=allow_import)
         if scenario.dtype != dtype:
             raise ValueError(f"[simulation] dtype is {scenario.dtype!r} now and this process "
                              f"runs {dtype!r}: start usvjax run again to change it")  # fmt: skip
         run_scenario(scenario, out, figures=figures)
-        took = (f"{since_process_start():.1f} s since start" if first[0]
+        took = (f"{since_process_start():.1f} s since start" if first
                 else f"{time.perf_counter() - t0:.1f} s for this edit")  # fmt: skip
-        first[0] = False
+        first = False
         print(
             f"results in {out}/ ({took}); watching {path} for changes (Ctrl-C stops)",
             file=sys.stderr,

@@ -19,6 +19,19 @@ __all__ = ["paper_figures", "tracking_figure", "control_figure", "estimate_figur
 _AXIS_LABELS = ("x_e [m]", "y_e [m]", "psi_e [rad]")
 
 
+def _save(fig, path: Path, **margins) -> Path:
+    """Place the axes at fixed margins (fractions of the figure), write and close.
+
+    Fixed margins, not ``tight_layout``: measuring every tick label's extent to place
+    the axes took about 40 % of the figures' time (``benchmarks/figures.py``). The
+    margins leave room for the widest labels these figures draw.
+    """
+    fig.subplots_adjust(**margins)
+    save_figure(fig, path)
+    plt.close(fig)
+    return path
+
+
 def _decimate(hist, max_points: int = 4000):
     n = np.asarray(hist.t).shape[0]
     stride = max(1, n // max_points)
@@ -67,37 +80,42 @@ def tracking_figure(per_ctrl: dict, trajectory: str, path: Path, waypoints=None)
     err_axes[0].set_title(f"{trajectory}: tracking errors (b), log scale")
     err_axes[0].legend(ncol=4, fontsize=8)
     err_axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
-    return path
+    return _save(fig, path, left=0.06, right=0.98, bottom=0.08, top=0.95, wspace=0.2, hspace=0.25)
+
+
+def _differs(delivered, commanded) -> bool:
+    """Whether the delivered force differs from the command by more than rounding: with
+    no element in the way the two are the same force, evaluated apart, and a few ulps
+    apart."""
+    if delivered is None or delivered.shape != commanded.shape:
+        return False
+    scale = np.max(np.abs(commanded), axis=0, initial=0.0)
+    return bool(np.any(np.abs(delivered - commanded) > 1e-9 * scale))
 
 
 def control_figure(res, name: str, trajectory: str, path: Path) -> Path:
-    """Figs 5/9: control inputs tau (body frame); with actuator limits, the commanded and
-    the delivered tau and the time in saturation."""
+    """Figs 5/9: control inputs tau (body frame); where actuators deliver another force
+    (limits, thruster dynamics), the commanded and the delivered tau, and the fraction of
+    the steps whose command the actuators could not deliver (the rollout's own count,
+    ``Metrics.saturated_fraction``)."""
     h = _decimate(res.history)
     delivered = h.get("tau_delivered")
-    limited = delivered is not None and delivered.shape == h["tau"].shape
-    limited = limited and bool(np.any(np.abs(delivered) < np.abs(h["tau"])))
+    both = _differs(delivered, h["tau"])
+    saturated = np.asarray(res.metrics.saturated_fraction, dtype=float).reshape(-1)
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for j, (ax, lab) in enumerate(
         zip(axes, ("tau_x [N]", "tau_y [N]", "tau_n [N m]"), strict=True)
     ):
-        ax.plot(h["t"], h["tau"][:, j], lw=0.8, label="commanded" if limited else None)
-        if limited:
-            frac = np.mean(np.abs(delivered[:, j]) < np.abs(h["tau"][:, j]))
-            ax.plot(h["t"], delivered[:, j], lw=0.8, color="tab:red",
-                    label=f"delivered ({100 * frac:.0f} % of the time saturated)")  # fmt: skip
+        ax.plot(h["t"], h["tau"][:, j], lw=0.8, label="commanded" if both else None)
+        if both:
+            label = f"delivered ({100 * saturated[j]:.0f} % of the steps saturated)"
+            ax.plot(h["t"], delivered[:, j], lw=0.8, color="tab:red", label=label)
             ax.legend(fontsize=8)
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
     axes[0].set_title(f"{trajectory}: control input of {name}")
     axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
-    return path
+    return _save(fig, path, left=0.12, right=0.97, bottom=0.08, top=0.95, hspace=0.12)
 
 
 #: How the figures name the paper's estimates; any other is drawn under its own name.
@@ -137,10 +155,7 @@ def estimate_figure(res, name: str, trajectory: str, path: Path, estimate: str) 
     axes[0, 1].set_title("truth - estimate")
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    fig.tight_layout()
-    save_figure(fig, path)
-    plt.close(fig)
-    return path
+    return _save(fig, path, left=0.07, right=0.98, bottom=0.08, top=0.95, wspace=0.2, hspace=0.12)
 
 
 #: File-name stems of the paper's estimate figures.
@@ -196,10 +211,7 @@ def path_following_figures(histories: dict, waypoints, name: str, folder: Path) 
         ax.plot(eta[:, 0], eta[:, 1], color=law.color, lw=1, label=law.label or kind)
     ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{name}: path following", aspect="equal")
     ax.legend()
-    fig.tight_layout()
-    paths = [folder / "path.png"]
-    save_figure(fig, paths[0])
-    plt.close(fig)
+    paths = [_save(fig, folder / "path.png", left=0.13, right=0.97, bottom=0.1, top=0.94)]
     fig, ax = plt.subplots(figsize=(8, 3.5))
     for kind, (t, _, cross, _) in histories.items():
         law = get_guidance_law(kind)
@@ -209,8 +221,5 @@ def path_following_figures(histories: dict, waypoints, name: str, folder: Path) 
     ax.set(xlabel="t [s]", ylabel="cross-track error y_e [m]", title=f"{name}: cross-track error")
     ax.grid(True, alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    paths.append(folder / "cross_track.png")
-    save_figure(fig, paths[1])
-    plt.close(fig)
+    paths.append(_save(fig, folder / "cross_track.png", left=0.1, right=0.97, bottom=0.15, top=0.9))
     return paths

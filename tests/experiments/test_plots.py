@@ -64,6 +64,11 @@ def test_a_clipped_force_is_drawn_with_the_rollouts_saturated_fraction(drawn):
     assert legends[2][1] == "delivered (0 % of the steps saturated)"
 
 
+def test_a_diverged_run_has_no_saturated_fraction(drawn):
+    clipped = _result(lambda tau: np.clip(tau, -20.0, 20.0), saturated=(np.nan,) * 3)
+    assert drawn(clipped)[0] == ["commanded", "delivered"]
+
+
 def test_differs_needs_the_same_shape():
     tau = np.ones((4, 3))
     assert not plots._differs(None, tau)

@@ -108,7 +108,9 @@ def control_figure(res, name: str, trajectory: str, path: Path) -> Path:
     ):
         ax.plot(h["t"], h["tau"][:, j], lw=0.8, label="commanded" if both else None)
         if both:
-            label = f"delivered ({100 * saturated[j]:.0f} % of the steps saturated)"
+            label = "delivered"  # a diverged run has no fraction (NaN)
+            if np.isfinite(saturated[j]):
+                label += f" ({100 * saturated[j]:.0f} % of the steps saturated)"
             ax.plot(h["t"], delivered[:, j], lw=0.8, color="tab:red", label=label)
             ax.legend(fontsize=8)
         ax.set_ylabel(lab)

@@ -1,6 +1,7 @@
 """Seconds to trace and compile one short rollout, and its gradient, per controller and SET.
 
-    python benchmarks/compile_time.py [--controllers C2,C4] [--trajectories SET1,SET2] [--json]
+    python benchmarks/compile_time.py [--controllers C2,C4] [--trajectories SET1,SET2]
+                                      [--checkpoint] [--json]
 
 What bounds the test suite's time: each distinct program compiles once, and a test of a
 model family builds its own. Every configuration is timed in a fresh process (nothing
@@ -23,9 +24,9 @@ import json, sys, time
 import jax
 jax.config.update("jax_enable_x64", True)
 import usvjax
-ctrl, traj = sys.argv[1], sys.argv[2]
+ctrl, traj, checkpoint = sys.argv[1], sys.argv[2], sys.argv[3] == "1"
 gains = {"C1": usvjax.linear_gains, "C2": usvjax.pid_gains}.get(ctrl, usvjax.smc_gains)()
-rollout = usvjax.make_rollout(ctrl, traj, dt=2e-3, t_final=0.2)
+rollout = usvjax.make_rollout(ctrl, traj, dt=2e-3, t_final=0.2, checkpoint=checkpoint)
 v = usvjax.cybership2()
 rest = (v, v, usvjax.disturbance(), *usvjax.initial_state(traj))
 row = {"controller": ctrl, "trajectory": traj}
@@ -44,12 +45,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="C2,C4")
     ap.add_argument("--trajectories", default="SET1,SET2")
+    ap.add_argument("--checkpoint", action="store_true",
+                    help="make_rollout(checkpoint=True): jax.checkpoint each step")  # fmt: skip
     ap.add_argument("--json", action="store_true", help="print the rows as JSON only")
     args = ap.parse_args(argv)
     rows = []
     for ctrl in args.controllers.split(","):
         for traj in args.trajectories.split(","):
-            row = fresh_row(_CHILD, ctrl, traj, label=f"{ctrl} on {traj}")
+            row = fresh_row(
+                _CHILD, ctrl, traj, str(int(args.checkpoint)), label=f"{ctrl} on {traj}"
+            )
             if row is None:
                 return 2
             rows.append(row)

@@ -23,8 +23,9 @@ def _save(fig, path: Path, **margins) -> Path:
     """Place the axes at fixed margins (fractions of the figure), write and close.
 
     Fixed margins, not ``tight_layout``: measuring every tick label's extent to place
-    the axes took about 40 % of the figures' time (``benchmarks/figures.py``). The
-    margins leave room for the widest labels these figures draw.
+    the axes took a fifth to a third of the figures' time (``benchmarks/figures.py``,
+    docs/performance.md). The margins leave room for the widest labels these figures
+    draw.
     """
     fig.subplots_adjust(**margins)
     save_figure(fig, path)

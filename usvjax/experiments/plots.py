@@ -23,7 +23,7 @@ def _save(fig, path: Path, **margins) -> Path:
     """Place the axes at fixed margins (fractions of the figure), write and close.
 
     Fixed margins, not ``tight_layout``: measuring every tick label's extent to place
-    the axes took a fifth to a third of the figures' time (``benchmarks/figures.py``,
+    the axes took a sixth to a third of the figures' time (``benchmarks/figures.py``,
     docs/performance.md). The margins leave room for the widest labels these figures
     draw.
     """

@@ -13,7 +13,8 @@ import usvjax
 from usvjax.cli import main
 from usvjax.elements.sensors import noise_sample, sensor_noise
 
-ROLLOUT = usvjax.make_rollout("C2", "SET1", dt=2e-3, t_final=4.0)
+# jitted: called eagerly, each call traced, lowered and loaded its scan again (0.6-0.7 s)
+ROLLOUT = jax.jit(usvjax.make_rollout("C2", "SET1", dt=2e-3, t_final=4.0))
 GAINS, PLANT = usvjax.pid_gains(), usvjax.cybership2()
 ETA0, ETA_DOT0 = usvjax.initial_state("SET1")
 

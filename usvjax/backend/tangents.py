@@ -11,8 +11,10 @@ through the closed loop's right-hand side in every RK4 stage, and as many again 
 step split at a joint of the reference, whose aux starts as zeros.
 
 Given a tangent at its start wherever the inputs it names have one, the loop converges
-in its first pass: a C4 gradient on SET2 traces in about a quarter to a half less time
-(docs/performance.md, ``benchmarks/compile_time.py``). The gradient is the same to the
+in its first pass: a C4 gradient on SET2 traces in about a third less time
+(docs/performance.md, ``benchmarks/compile_time.py``). A rollout with a
+``jax.checkpoint`` of each step (the tuning loss) linearises its step once already and
+gains nothing. The gradient is the same to the
 bit: the added tangents are zeros, which the fixed point would have found for the parts
 that gain a tangent; the few that never do (three scalars of a C4 rollout's carry) carry
 a zero tangent they would otherwise not have. In a program without differentiation it

@@ -10,8 +10,6 @@ readably; how they run fast lives here and only here:
 - :mod:`usvjax.backend.compile`: ``jit`` with the backend's compiler options;
 - :func:`loops_stages`: RK4's stages as a loop over one compiled right-hand side;
 - :mod:`usvjax.backend.once`: the closed loop's evaluations traced once per rollout;
-- :mod:`usvjax.backend.tangents`: a loop's carry with tangents from its first trip, so
-  that reverse mode linearises a rollout's step once;
 - :mod:`usvjax.backend.runtime`: the XLA:CPU option that compiles a small loop as one
   kernel, set in ``XLA_FLAGS`` when usvjax is imported, before JAX's CPU client starts;
 - :mod:`usvjax.backend.memo`: small results (the step-size check's eigenvalues) kept

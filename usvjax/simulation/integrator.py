@@ -11,8 +11,6 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from usvjax.backend.tangents import with_tangents
-
 __all__ = ["rk4_step", "rk4_step_with_breaks"]
 
 
@@ -128,6 +126,4 @@ def rk4_step_with_breaks(
 
         return jax.lax.cond((i == 0) | split, run, lambda carry: carry, carry), None
 
-    # the aux's tangents from the first part on: one pass of reverse mode's fixed point
-    # through the step, not two (usvjax.backend.tangents)
-    return jax.lax.scan(part, with_tangents((y, _zeros(aux_shape)), y), jnp.arange(2))[0]
+    return jax.lax.scan(part, (y, _zeros(aux_shape)), jnp.arange(2))[0]

@@ -12,7 +12,6 @@ import jax.flatten_util
 import jax.numpy as jnp
 from jax.ad_checkpoint import checkpoint_name
 
-from usvjax.backend.tangents import with_tangents
 from usvjax.simulation.closed_loop import ClosedLoop, LoopState
 from usvjax.simulation.metrics import init_accumulator
 from usvjax.simulation.modes import Options
@@ -89,9 +88,6 @@ def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts:
 
     if opts.checkpoint:
         step = _checkpointed(step)
-    # tangents from the first trip under a gradient with respect to the gains: reverse
-    # mode's fixed point then linearises the body once (usvjax.backend.tangents)
-    y0, acc0 = with_tangents((y0, acc0), loop.gains)
     carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, opts.dtype))
     if opts.chunk is None:
         (y_n, acc, diverged, t_div), recs = jax.lax.scan(step, carry0, jnp.arange(n_periods))

@@ -1,7 +1,7 @@
 """Seconds to trace and compile one short rollout, and its gradient, per controller and SET.
 
     python benchmarks/compile_time.py [--controllers C2,C4] [--trajectories SET1,SET2]
-                                      [--checkpoint] [--boundaries] [--ts TS] [--no-compile]
+                                      [--checkpoint] [--no-boundaries] [--ts TS] [--no-compile]
                                       [--baseline DIR] [--rounds 1] [--json]
 
 What bounds the test suite's time: each distinct program compiles once, and a test of a
@@ -10,14 +10,14 @@ cached, no persistent cache), float64, continuous mode, dt = 2e-3 to t = 0.2 s (
 horizon changes the compile time little: the scan body is the program). "trace" is
 ``jax.jit(f).trace`` (tracing and, for the gradient, differentiation), "lower" its
 lowering to MLIR, "compile" XLA's ``.compile()``; the gradient is of the summed MIAC
-with respect to the gains. ``--boundaries`` builds the rollout with fusion boundaries, as
-the tuning loss and sweeps do (``make_rollout``'s default); without it, as
+with respect to the gains. The rollout has fusion boundaries, as the tuning loss and
+sweeps build it (``make_rollout``'s default); ``--no-boundaries`` builds it without, as
 ``usvjax.simulate`` does; ``--ts TS`` runs it in sampled mode (a zero-order hold of TS
 seconds, as the tuning loss does). ``--no-compile`` skips XLA (the tracing figures only).
 
 ``--baseline DIR``: a checkout of another commit (``git worktree add DIR COMMIT``), run in
-the same rounds, alternating with this one (``PYTHONPATH=DIR``); each row then also
-prints the gradient's bits' digest, which is the same where the two compute the same.
+the same rounds, alternating with this one (``PYTHONPATH=DIR``). With compilation each
+row prints the gradient's bits' digest, the same where two checkouts compute the same.
 """
 
 from __future__ import annotations
@@ -85,8 +85,8 @@ def main(argv=None) -> int:
     ap.add_argument("--trajectories", default="SET1,SET2")
     ap.add_argument("--checkpoint", action="store_true",
                     help="make_rollout(checkpoint=True): jax.checkpoint each step")  # fmt: skip
-    ap.add_argument("--boundaries", action="store_true",
-                    help="make_rollout(fusion_boundaries=True), as tuning and sweeps")  # fmt: skip
+    ap.add_argument("--no-boundaries", action="store_true",
+                    help="make_rollout(fusion_boundaries=False), as usvjax.simulate")  # fmt: skip
     ap.add_argument("--ts", type=float, help="sampled mode with this sample period [s]")
     ap.add_argument("--no-compile", action="store_true", help="trace and lower only")
     ap.add_argument("--baseline", metavar="DIR", type=Path,
@@ -99,7 +99,7 @@ def main(argv=None) -> int:
     if args.baseline is not None and not (args.baseline / "usvjax").is_dir():
         ap.error(f"--baseline {args.baseline}: no usvjax/ package there")
     checkouts = [("", ROOT)] + ([("baseline ", args.baseline.resolve())] if args.baseline else [])
-    flags = [str(int(f)) for f in (args.checkpoint, args.boundaries, not args.no_compile)]
+    flags = [str(int(f)) for f in (args.checkpoint, not args.no_boundaries, not args.no_compile)]
     flags.append("-" if args.ts is None else repr(args.ts))
     rows = []
     for _ in range(args.rounds):

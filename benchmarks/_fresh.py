@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 
-def fresh_row(code: str, *argv: str, label: str, env=None, cwd=None) -> dict | None:
+def fresh_row(code: str, *argv: str, label: str, env=None, cwd=None, python=None) -> dict | None:
     """The JSON object ``code`` prints last, run as ``python -c code *argv``; None (the
     child's last error line printed to stderr, prefixed by ``label``) when it fails.
 
@@ -16,9 +16,10 @@ def fresh_row(code: str, *argv: str, label: str, env=None, cwd=None) -> dict | N
         *argv: its command-line arguments.
         label: names the case in the error line.
         env, cwd: the child's environment and folder (None: this process's).
+        python: the child's interpreter (None: this one).
     """
-    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
-                          env=env, cwd=cwd)  # fmt: skip
+    proc = subprocess.run([python or sys.executable, "-c", code, *argv], capture_output=True,
+                          text=True, env=env, cwd=cwd)  # fmt: skip
     if proc.returncode != 0:
         lines = proc.stderr.strip().splitlines() or ["(no output)"]
         print(f"error: {label}: {lines[-1]}", file=sys.stderr)

@@ -11,10 +11,10 @@ one. Each row is the median over the rounds, then the smallest and largest.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import subprocess
 import sys
+
+from _fresh import fresh_row
 
 #: Each import is timed on its own, after the ones before it in the list (so "jax" is the
 #: seconds jax adds to NumPy and ml_dtypes already imported).
@@ -33,15 +33,7 @@ print(json.dumps(out))
 """
 
 
-def _row(python: str) -> dict:
-    proc = subprocess.run([python, "-c", _CHILD, *_MODULES], capture_output=True, text=True)
-    if proc.returncode != 0:
-        lines = proc.stderr.strip().splitlines() or ["(no output)"]
-        raise SystemExit(f"error: {python}: {lines[-1]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
-
-
-def main(argv=None) -> None:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--vs", metavar="PYTHON", help="another interpreter, alternating")
     ap.add_argument("--rounds", type=int, default=5)
@@ -52,7 +44,10 @@ def main(argv=None) -> None:
     rows = {p: [] for p in pythons}
     for _ in range(args.rounds):
         for p in pythons:
-            rows[p].append(_row(p))
+            row = fresh_row(_CHILD, *_MODULES, label=p, python=p)
+            if row is None:
+                return 2
+            rows[p].append(row)
     for p in pythons:
         versions = rows[p][0]["versions"]
         print(f"{p}: " + ", ".join(f"{k} {v}" for k, v in versions.items()))
@@ -62,7 +57,8 @@ def main(argv=None) -> None:
                 f"  {name:<12} {statistics.median(secs):6.3f} s"
                 f"  ({min(secs):.3f} to {max(secs):.3f}, {args.rounds} fresh processes)"
             )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

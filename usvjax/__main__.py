@@ -1,5 +1,3 @@
-import sys
+from usvjax.cli.app import entry
 
-from usvjax.cli import main
-
-sys.exit(main())
+entry()

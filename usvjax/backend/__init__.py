@@ -12,6 +12,8 @@ readably; how they run fast lives here and only here:
 - :mod:`usvjax.backend.once`: the closed loop's evaluations traced once per rollout;
 - :mod:`usvjax.backend.runtime`: the XLA:CPU option that compiles a small loop as one
   kernel, set in ``XLA_FLAGS`` when usvjax is imported, before JAX's CPU client starts;
+- :mod:`usvjax.backend.shutdown`: a finished command's exit, without freeing its compiled
+  programs one by one;
 - :mod:`usvjax.backend.memo`: small results (the step-size check's eigenvalues) kept
   beside the compilation cache, keyed by their inputs' bits and usvjax's sources.
 

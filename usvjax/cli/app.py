@@ -4,12 +4,13 @@ subcommand; a bad value is one line on stderr and exit code 2, never a traceback
 from __future__ import annotations
 
 import sys
+from typing import NoReturn
 
 from usvjax.cli.commands import COMMANDS
 from usvjax.cli.flags import explicit_flags
 from usvjax.cli.parser import build_parser
 
-__all__ = ["main"]
+__all__ = ["entry", "main"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,5 +48,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def entry() -> NoReturn:
+    """The ``usvjax`` command (and ``python -m usvjax``): :func:`main`, then the exit of
+    :func:`~usvjax.backend.shutdown.exit_process`, which does not free the compiled
+    programs one by one. :func:`main` itself returns, for callers in a running process."""
+    from usvjax.backend.shutdown import exit_process
+
+    exit_process(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

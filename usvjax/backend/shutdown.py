@@ -1,0 +1,50 @@
+"""Ending a finished ``usvjax`` command without freeing its compiled programs one by one.
+
+At interpreter exit JAX's ``atexit`` handler clears its caches, and each compiled
+program's executable, HLO module and buffer assignment is destroyed in turn: 0.25-0.3 s
+of a warm ``usvjax run scenarios/waypoints.toml`` and about 0.4 s of ``usvjax
+reproduce`` (docs/performance.md, "What a process pays after its last line"). The memory
+goes back to the operating system whole when the process ends, so the command's entry
+point skips that one handler, as a compiler's driver skips freeing its data at exit
+(clang's ``-disable-free``). Every other exit handler still runs, the streams are
+flushed, and the exit status is the command's.
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import sys
+import threading
+from typing import NoReturn
+
+__all__ = ["exit_process"]
+
+
+def _flush() -> bool:
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a closed pipe or stream: Python's own exit reports it
+        return False
+    return True
+
+
+def exit_process(code: int) -> NoReturn:
+    """End the process with status ``code``, skipping JAX's clean-up of its caches.
+
+    Where that is not plainly safe (another Python thread still runs, or a stream fails
+    to flush), it leaves through ``sys.exit`` as usual.
+
+    Args:
+        code: the exit status.
+    """
+    if threading.active_count() > 1 or not _flush():
+        sys.exit(code)
+    from jax._src import api  # private: JAX offers no public way to skip its clean-up
+
+    atexit.unregister(api.clean_up)
+    atexit._run_exitfuncs()  # every other handler, last registered first, as at exit
+    if not _flush():
+        sys.exit(code)
+    os._exit(code)

@@ -59,6 +59,18 @@ def test_reproduce_reports_divergence(tmp_path, capsys):
     assert "DIVERGED" in capsys.readouterr().err
 
 
+def test_run_all_hands_over_each_trajectory_once_its_runs_are_done():
+    from usvjax.experiments.reproduce import ReproduceConfig, run_all
+
+    # the rollouts of the test above (a history run's length is structure)
+    cfg = ReproduceConfig(t_final=3.0, dt=2e-3, figures=False, controllers=("C2",)).validate()
+    handed = []
+    results = run_all(cfg, True, on_trajectory=lambda tr, per: handed.append((tr, per)))
+    assert sorted(tr for tr, _ in handed) == ["SET1", "SET2"]
+    for tr, per_ctrl in handed:
+        assert list(per_ctrl) == ["C2"] and per_ctrl["C2"] is results[tr]["C2"]
+
+
 @pytest.mark.parametrize(
     "args,match",
     [

@@ -14,7 +14,9 @@ from usvjax.controllers import controller_color
 from usvjax.experiments.runfiles import save_figure
 from usvjax.guidance.laws import get_guidance_law
 
-__all__ = ["paper_figures", "tracking_figure", "control_figure", "estimate_figure"]
+__all__ = [
+    "paper_figures", "trajectory_figures", "tracking_figure", "control_figure", "estimate_figure",
+]  # fmt: skip
 
 _AXIS_LABELS = ("x_e [m]", "y_e [m]", "psi_e [rad]")
 
@@ -165,8 +167,36 @@ def estimate_figure(res, name: str, trajectory: str, path: Path, estimate: str) 
 _ESTIMATE_FILES = {"d_s_hat": "observer", "d_m_hat": "rbfnn"}
 
 
+def trajectory_figures(trajectory: str, per_ctrl: dict, out: Path) -> list[Path]:
+    """Write one trajectory's figures of section V that the controllers run allow: the
+    tracking figure of every controller, C4's (or the first controller's) control input
+    and the estimates it keeps.
+
+    Args:
+        trajectory: the trajectory's name (``"SET1"``), for the titles and file names.
+        per_ctrl: ``{controller: SimulationResult with history}``.
+        out: the folder.
+
+    Returns:
+        The paths written.
+    """
+    out = Path(out)
+    paths = [tracking_figure(per_ctrl, trajectory, out / f"{trajectory}_tracking.png")]
+    focus = "C4" if "C4" in per_ctrl else next(iter(per_ctrl))
+    res = per_ctrl[focus]
+    paths.append(control_figure(res, focus, trajectory, out / f"{trajectory}_control_{focus}.png"))
+    estimates = res.history.estimates if isinstance(res.history.estimates, dict) else {}
+    for est in estimates:
+        if est.endswith("_hat") and est.removesuffix("_hat") in res.history._fields:
+            stem = _ESTIMATE_FILES.get(est, est)
+            path = out / f"{trajectory}_{stem}_{focus}.png"
+            paths.append(estimate_figure(res, focus, trajectory, path, est))
+    return paths
+
+
 def paper_figures(results: dict, out: Path) -> list[Path]:
-    """Write every figure of section V that the controllers run allow.
+    """Write every figure of section V that the controllers run allow
+    (:func:`trajectory_figures` of each trajectory).
 
     Args:
         results: ``{trajectory: {controller: SimulationResult with history}}``.
@@ -175,22 +205,7 @@ def paper_figures(results: dict, out: Path) -> list[Path]:
     Returns:
         The paths written.
     """
-    out = Path(out)
-    paths = []
-    for trajectory, per_ctrl in results.items():
-        paths.append(tracking_figure(per_ctrl, trajectory, out / f"{trajectory}_tracking.png"))
-        focus = "C4" if "C4" in per_ctrl else next(iter(per_ctrl))
-        res = per_ctrl[focus]
-        paths.append(
-            control_figure(res, focus, trajectory, out / f"{trajectory}_control_{focus}.png")
-        )
-        estimates = res.history.estimates if isinstance(res.history.estimates, dict) else {}
-        for est in estimates:
-            if est.endswith("_hat") and est.removesuffix("_hat") in res.history._fields:
-                stem = _ESTIMATE_FILES.get(est, est)
-                path = out / f"{trajectory}_{stem}_{focus}.png"
-                paths.append(estimate_figure(res, focus, trajectory, path, est))
-    return paths
+    return [p for tr, per_ctrl in results.items() for p in trajectory_figures(tr, per_ctrl, out)]
 
 
 def path_following_figures(histories: dict, waypoints, name: str, folder: Path) -> list[Path]:

@@ -101,13 +101,20 @@ def _progress(msg: str, quiet: bool = False) -> None:
         print(msg, file=sys.stderr, flush=True)
 
 
-def run_all(cfg: ReproduceConfig, quiet: bool = False):
+def run_all(cfg: ReproduceConfig, quiet: bool = False, on_trajectory=None):
     """Simulate every (trajectory, controller); return results with histories.
 
     The runs are independent programs, run concurrently (:mod:`usvjax.experiments.concurrent`),
     each line printed when its result is ready. The step-size check and its warnings
     come first, in order, on this thread (``warnings`` is global state, not a thing
     for threads to share).
+
+    Args:
+        cfg: the validated experiment.
+        quiet: no progress lines on stderr.
+        on_trajectory: called on this thread as ``on_trajectory(trajectory, per_ctrl)``
+            (``per_ctrl`` in ``cfg.controllers``' order) as soon as a trajectory's runs are
+            all done, while the other trajectory's still run; None for no call.
     """
     plant = make_vessel(cfg.preset)
     runs = [(tr, c) for tr in PAPER_TRAJECTORIES for c in cfg.controllers]
@@ -127,18 +134,20 @@ def run_all(cfg: ReproduceConfig, quiet: bool = False):
             check_dt=False,  # checked above
         )  # fmt: skip
 
+    ready: dict[str, dict[str, object]] = {tr: {} for tr in PAPER_TRAJECTORIES}
+
     def done(i, res, seconds):
         m = res.metrics
         status = status_line(bool(m.diverged), float(m.t_diverged), np.asarray(m.miac))
         tr_name, c_name = runs[i]
         _progress(f"[{i + 1}/{len(runs)}] {tr_name} {c_name}: {status}  ({seconds:.1f} s)",
                   quiet)  # fmt: skip
+        ready[tr_name][c_name] = res
+        if on_trajectory is not None and len(ready[tr_name]) == len(cfg.controllers):
+            on_trajectory(tr_name, {c: ready[tr_name][c] for c in cfg.controllers})
 
-    out = run_concurrently([call(*run) for run in runs], done)
-    results: dict[str, dict[str, object]] = {tr: {} for tr in PAPER_TRAJECTORIES}
-    for (tr_name, c_name), res in zip(runs, out, strict=True):
-        results[tr_name][c_name] = res
-    return results
+    run_concurrently([call(*run) for run in runs], done)
+    return {tr: {c: ready[tr][c] for c in cfg.controllers} for tr in PAPER_TRAJECTORIES}
 
 
 def miac_table(results) -> dict:
@@ -266,16 +275,18 @@ def reproduce(cfg: ReproduceConfig, quiet: bool = False, print_tables: bool = Tr
     cfg = cfg.validate()
     out = prepare_output_folder(cfg.out)
     t0 = time.perf_counter()
-    results = run_all(cfg, quiet)
+
+    def draw(trajectory, per_ctrl):
+        # on this thread, while the other trajectory's rollouts run on the pool's
+        from usvjax.experiments import plots
+
+        paths = plots.trajectory_figures(trajectory, per_ctrl, out)
+        _progress(f"wrote {len(paths)} figures of {trajectory} to {out}", quiet)
+
+    results = run_all(cfg, quiet, on_trajectory=draw if cfg.figures else None)
     miac = miac_table(results)
     write_json(out / "miac.json", miac)
     tables = write_tables(miac, out, cfg)
-    if cfg.figures:
-        from usvjax.experiments import plots
-
-        _progress("writing figures ...", quiet)
-        paths = plots.paper_figures(results, out)
-        _progress(f"wrote {len(paths)} figures to {out}", quiet)
     wall = time.perf_counter() - t0
     meta = cfg.to_dict() | {"dtype": dtype_name(), "wall_time_s": wall}
     write_json(out / "config.json", meta)

@@ -109,13 +109,15 @@ def run_scenario(
         )  # fmt: skip
 
     def done(i, res, seconds):
-        if quiet:
-            return
-        for w in caught[names[i]]:
-            print(f"      warning ({names[i]}): {w.message}", file=sys.stderr)
-        e = metrics_entry(res.metrics, res.history)
-        status = status_line(e["diverged"], e["t_diverged"], e["miac"])
-        print(f"[{i + 1}/{len(names)}] {names[i]}: {status}  ({seconds:.1f} s)", file=sys.stderr)
+        if not quiet:
+            for w in caught[names[i]]:
+                print(f"      warning ({names[i]}): {w.message}", file=sys.stderr)
+            e = metrics_entry(res.metrics, res.history)
+            status = status_line(e["diverged"], e["t_diverged"], e["miac"])
+            print(f"[{i + 1}/{len(names)}] {names[i]}: {status}  ({seconds:.1f} s)",
+                  file=sys.stderr)  # fmt: skip
+        if folder is not None and figures:  # while the other controllers' rollouts run
+            _controller_figures(scenario, names[i], res, folder)
 
     ran = run_concurrently([call(name) for name in names], done)
     results = dict(zip(names, ran, strict=True))
@@ -123,7 +125,7 @@ def run_scenario(
     if folder is not None:
         _write(scenario, folder, entries, _csv(entries))
         if figures:
-            _figures(scenario, results, folder)
+            _tracking_figure(scenario, results, folder)
     return entries
 
 
@@ -149,17 +151,23 @@ def _follow(scenario: Scenario, out, figures: bool, quiet: bool) -> dict:
     return entries
 
 
-def _figures(scenario: Scenario, results: dict, folder: Path) -> list[Path]:
+def _tracking_figure(scenario: Scenario, results: dict, folder: Path) -> Path:
+    """Every controller's track and errors (``tracking.png``), the waypoints marked."""
+    from usvjax.experiments import plots
+
+    points = scenario.source.get("trajectory", {}).get("points")
+    return plots.tracking_figure(results, scenario.trajectory.name, folder / "tracking.png",
+                                 points)  # fmt: skip
+
+
+def _controller_figures(scenario: Scenario, c: str, res, folder: Path) -> list[Path]:
+    """One controller's control input (``control_<c>.png``) and each estimate it keeps
+    (``estimate_<c>_<estimate>.png``)."""
     from usvjax.experiments import plots
 
     name = scenario.trajectory.name
-    points = scenario.source.get("trajectory", {}).get("points")
-    paths = [plots.tracking_figure(results, name, folder / "tracking.png", points)]
-    for c, res in results.items():
-        paths.append(plots.control_figure(res, c, name, folder / f"control_{c}.png"))
-        estimates = res.history.estimates if isinstance(res.history.estimates, dict) else {}
-        for est in estimates:
-            paths.append(
-                plots.estimate_figure(res, c, name, folder / f"estimate_{c}_{est}.png", est)
-            )
+    paths = [plots.control_figure(res, c, name, folder / f"control_{c}.png")]
+    estimates = res.history.estimates if isinstance(res.history.estimates, dict) else {}
+    for est in estimates:
+        paths.append(plots.estimate_figure(res, c, name, folder / f"estimate_{c}_{est}.png", est))
     return paths

@@ -34,12 +34,12 @@ def exit_process(code: int) -> NoReturn:
     """End the process with status ``code``, skipping JAX's clean-up of its caches.
 
     Where that is not plainly safe (another Python thread still runs, or a stream fails
-    to flush), it leaves through ``sys.exit`` as usual.
+    to flush), or ``code`` is not a number, it leaves through ``sys.exit`` as usual.
 
     Args:
         code: the exit status.
     """
-    if threading.active_count() > 1 or not _flush():
+    if not isinstance(code, int) or threading.active_count() > 1 or not _flush():
         sys.exit(code)
     from jax._src import api  # private: JAX offers no public way to skip its clean-up
 

@@ -4,6 +4,9 @@ each a fresh process, with an empty and with a warm compilation cache, and the e
 
     python benchmarks/first_answer.py [--baseline DIR] [--rounds 1] [--skip-edits]
 
+The reproduce rows run it without figures (``--no-figures``) from an empty and from the
+warm cache, then with its figures (the default) from the warm cache.
+
 The edit loop is measured twice: a fresh ``usvjax run`` per edit, and one ``usvjax run
 --watch`` process that sees each edit saved (seconds from the save to its "results in"
 line, the watch's polling included), without figures and, for a gain, with them.
@@ -176,9 +179,11 @@ def main(argv=None) -> int:
             try:
                 cold, n_cold = _run(checkout, cache, [*rep, "--out", str(work / "a")])
                 warm, n_warm = _run(checkout, cache, [*rep, "--out", str(work / "b")])
+                drawn, n_drawn = _run(checkout, cache, ["reproduce", "--json", "--out",
+                                                        str(work / "c")])  # fmt: skip
                 print(f"round {r + 1} {label}: reproduce empty cache {cold:.1f} s "
-                      f"({n_cold} programs), warm {warm:.1f} s ({n_warm} new)",
-                      flush=True)  # fmt: skip
+                      f"({n_cold} programs), warm {warm:.1f} s ({n_warm} new), warm with "
+                      f"figures {drawn:.1f} s ({n_drawn} new)", flush=True)  # fmt: skip
                 if not args.skip_edits:
                     for what, wall, n in _edit_rows(checkout, work, cache):
                         print(f"round {r + 1} {label}: run after editing {what}: {wall:.1f} s, "

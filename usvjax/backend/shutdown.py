@@ -30,21 +30,32 @@ def _flush() -> bool:
     return True
 
 
+def _jax_clean_up():
+    """JAX's exit handler, or None where this JAX version names it otherwise."""
+    try:
+        from jax._src import api  # private: JAX offers no public way to skip its clean-up
+    except ImportError:
+        return None
+    return getattr(api, "clean_up", None)
+
+
 def exit_process(code: int) -> NoReturn:
     """End the process with status ``code``, skipping JAX's clean-up of its caches.
 
-    Where that is not plainly safe (another Python thread still runs, or a stream fails
-    to flush), or ``code`` is not a number, it leaves through ``sys.exit`` as usual.
+    Where that is not plainly safe (another Python thread still runs, a stream fails to
+    flush, this Python or JAX lacks the handlers it expects), or ``code`` is not a
+    number, it leaves through ``sys.exit`` as usual.
 
     Args:
         code: the exit status.
     """
-    if not isinstance(code, int) or threading.active_count() > 1 or not _flush():
+    clean_up = _jax_clean_up()
+    run_handlers = getattr(atexit, "_run_exitfuncs", None)  # CPython's, undocumented
+    if (not isinstance(code, int) or clean_up is None or run_handlers is None
+            or threading.active_count() > 1 or not _flush()):  # fmt: skip
         sys.exit(code)
-    from jax._src import api  # private: JAX offers no public way to skip its clean-up
-
-    atexit.unregister(api.clean_up)
-    atexit._run_exitfuncs()  # every other handler, last registered first, as at exit
+    atexit.unregister(clean_up)
+    run_handlers()  # every other handler, last registered first, as at exit
     if not _flush():
         sys.exit(code)
     os._exit(code)

@@ -1,9 +1,9 @@
 """Ending a finished ``usvjax`` command without freeing its compiled programs one by one.
 
 At interpreter exit JAX's ``atexit`` handler clears its caches, and each compiled
-program's executable, HLO module and buffer assignment is destroyed in turn: 0.25-0.3 s
-of a warm ``usvjax run scenarios/waypoints.toml`` and about 0.4 s of ``usvjax
-reproduce`` (docs/performance.md, "What a process pays after its last line"). The memory
+program's executable, HLO module and buffer assignment is destroyed in turn, a part of
+every warm command's seconds (docs/performance.md, "What a process pays after its last
+line", has the figures and their commands). The memory
 goes back to the operating system whole when the process ends, so the command's entry
 point skips that one handler, as a compiler's driver skips freeing its data at exit
 (clang's ``-disable-free``). Every other exit handler still runs, the streams are

@@ -135,10 +135,13 @@ def _log_miac_fn(cfg: FitConfig, sampling, observer_start):
     controllers = [get_controller(c) for c in CONTROLLERS]
     if observer_start == "Z_zero":
         controllers = [c if c.name in ("C1", "C2") else _z_zero_init(c) for c in controllers]
+    # no fusion boundaries: a forward-mode Jacobian of a single rollout is not the wide
+    # batch they pay in, and with them the program took twice as long to compile
     rollouts = [
-        make_rollout(c, traj, dt=cfg.dt, t_final=cfg.t_final, mode=mode, ts=sampling)
+        make_rollout(c, traj, dt=cfg.dt, t_final=cfg.t_final, mode=mode, ts=sampling,
+                     fusion_boundaries=False)
         for c in controllers
-    ]
+    ]  # fmt: skip
     eta0, eta_dot0 = initial_state(traj)
     defaults = [c.default_gains() for c in controllers]
     key = jax.random.PRNGKey(cfg.noise_seed)

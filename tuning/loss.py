@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -33,10 +34,13 @@ from usvjax.experiments.variation import Samples, VariationSpec, sample
 from usvjax.simulation.batching import batch_mesh, shard_batch, shared_wave_frequencies
 from usvjax.simulation.modes import Mode, Sampled, check_grid, record_with_mode
 from usvjax.simulation.rollout import Rollout, make_rollout
-from usvjax.validation import real
-from usvjax.vessels.hull import PRESETS
+from usvjax.validation import real, strongly_typed
+from usvjax.vessels.hull import PRESETS, VesselParams
 
-__all__ = ["TuningSetup", "LossParts", "make_loss", "draw_batch", "batch_metrics", "evaluate"]
+__all__ = [
+    "TuningSetup", "LossParts", "LossData", "Loss", "make_loss", "draw_batch", "batch_metrics",
+    "evaluate",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -99,14 +103,14 @@ def draw_batch(scenario: TuningSetup, seed: int, size: int) -> Samples:
                   jnp.arange(size), fixed=where.actuators)  # fmt: skip
 
 
-def _scenario_rollout(space: GainSpace, scenario: TuningSetup, eps, checkpoint: bool) -> Rollout:
+def _scenario_rollout(space: GainSpace, scenario: TuningSetup, checkpoint: bool) -> Rollout:
+    # the loss's smoothing eps is a value of each call (Rollout's ``smoothing``)
     return make_rollout(
         space.controller,
         scenario.setting().trajectory,
         dt=scenario.dt,
         t_final=scenario.t_final,
         mode=scenario.mode,
-        abs_smoothing=eps,
         checkpoint=checkpoint,
     )
 
@@ -122,12 +126,16 @@ def _batched(rollout: Rollout):
     """
     devices = jax.local_devices()
 
-    def run(gains, plants, model, dists, eta0s, eta_dot0s):
+    def run(gains, plants, model, dists, eta0s, eta_dot0s, smoothing=None):
         n = eta0s.shape[0]
         copies = jax.tree_util.tree_map(lambda g: jnp.broadcast_to(g, (n, *jnp.shape(g))), gains)
         # a batch of the variation model's seas shares its wave frequencies
         dists, dist_axes = shared_wave_frequencies(dists)
-        batched = jax.vmap(rollout, in_axes=(0, 0, None, dist_axes, 0, 0))
+
+        def one(*args):
+            return rollout(*args, smoothing=smoothing)
+
+        batched = jax.vmap(one, in_axes=(0, 0, None, dist_axes, 0, 0))
         if len(devices) > 1 and n % len(devices) == 0:
             # every device takes an equal share of the batch (all cores on a CPU, where
             # usvjax.devices gives one device per core); shard_map's transpose sums
@@ -138,10 +146,6 @@ def _batched(rollout: Rollout):
     return run
 
 
-def _batched_rollout(space: GainSpace, scenario: TuningSetup, eps, checkpoint: bool):
-    return _batched(_scenario_rollout(space, scenario, eps, checkpoint))
-
-
 @functools.lru_cache(maxsize=16)
 def _exact_program(rollout: Rollout, devices: tuple):
     # One compiled exact-metrics program per configuration (a Rollout compares by
@@ -150,9 +154,100 @@ def _exact_program(rollout: Rollout, devices: tuple):
 
 
 def _exact(space: GainSpace, scenario: TuningSetup):
-    return _exact_program(
-        _scenario_rollout(space, scenario, None, False), tuple(jax.local_devices())
-    )
+    return _exact_program(_scenario_rollout(space, scenario, False), tuple(jax.local_devices()))
+
+
+class LossData(NamedTuple):
+    """Every number of a tuning loss: the arguments of its programs (:class:`Loss`)."""
+
+    base: Any  # the gain pytree: the gains not tuned, and where the tuned ones start
+    batch: Samples
+    model: VesselParams  # the controller's nominal vessel
+    miac0: jnp.ndarray  # (3,) batch-mean MIAC at the starting gains
+    tau0: jnp.ndarray  # (3,) batch-mean |tau| there
+    eps: jnp.ndarray  # (3,) the |e| smoothing of MIAC~
+    weights: jnp.ndarray  # (3,) w_j
+    effort_weight: jnp.ndarray  # () lambda
+
+
+@dataclass(frozen=True, eq=False)
+class Loss:
+    """``loss(theta) -> (loss, LossParts)``: :attr:`fn` at the values :attr:`data`.
+
+    ``fn(theta, data)`` is pure and depends on the structure alone: the controller, which
+    gains are tuned and their bounds, the scenario's rollout, the batch size and ``cvar``.
+    A process builds one per structure, so runs with another seed, batch of the same size,
+    starting gains, smoothing or weights share its programs (:meth:`value_and_grad`,
+    :meth:`value`, :meth:`values`), and JAX's persistent cache shares them across
+    processes.
+    """
+
+    fn: Callable[[Any, LossData], tuple]
+    data: LossData
+
+    def __call__(self, theta):
+        return self.fn(theta, self.data)
+
+    def value_and_grad(self):
+        """``theta -> ((loss, LossParts), d loss / d theta)``, compiled once per structure."""
+        program = _program(self.fn, "value_and_grad")
+        return lambda theta: program(theta, self.data)
+
+    def value(self):
+        """``theta -> loss``, compiled once per structure."""
+        program = _program(self.fn, "value")
+        return lambda theta: program(theta, self.data)
+
+    def values(self):
+        """``thetas (k, n) -> losses (k,)``, one batched call, compiled once per structure."""
+        program = _program(self.fn, "values")
+        return lambda thetas: program(thetas, self.data)
+
+
+_TRANSFORMS = {
+    "value_and_grad": lambda fn: jax.value_and_grad(fn, has_aux=True),
+    "value": lambda fn: lambda theta, data: fn(theta, data)[0],
+    "values": lambda fn: jax.vmap(lambda theta, data: fn(theta, data)[0], in_axes=(0, None)),
+}
+
+
+def _program(fn, kind: str):
+    # kept on the structure's function: it lives as long as the process builds that loss
+    programs = fn.__dict__.setdefault("_usvjax_programs", {})
+    if kind not in programs:
+        programs[kind] = jit(_TRANSFORMS[kind](fn))
+    return programs[kind]
+
+
+#: One loss function per structure (:func:`_loss_fn`), for this process's lifetime.
+_LOSS_FNS: dict = {}
+
+
+def _loss_fn(space: GainSpace, rollout: Rollout, n_worst: int):
+    """The pure ``fn(theta, data)`` of this structure (:class:`Loss`), built once."""
+    # what fn reads of the space besides its base (data.base stands in for that)
+    key = (
+        space.controller, space.tuned, jax.tree_util.tree_structure(space.base),
+        tuple((k, tuple(map(float, v))) for k, v in sorted(space.bounds.items())),
+        rollout, n_worst,
+    )  # fmt: skip
+    if key in _LOSS_FNS:
+        return _LOSS_FNS[key]
+    run = _batched(rollout)
+
+    def fn(theta, data: LossData):
+        # the space's starting gains are values: data.base in place of space.base
+        gains = replace(space, base=data.base).to_gains(theta)
+        b = data.batch
+        m = run(gains, b.plant, data.model, b.dist, b.eta0, b.eta_dot0, smoothing=data.eps)
+        tracking = jnp.sum(data.weights * m.smooth_miac / data.miac0, axis=1)
+        effort = jnp.mean(m.mean_abs_tau / data.tau0, axis=1)
+        per_sample = tracking + data.effort_weight * effort
+        worst = jnp.sort(per_sample)[-n_worst:]
+        loss = jnp.mean(worst)
+        return loss, LossParts(loss, per_sample, m.miac, m.smooth_miac, m.mean_abs_tau, m.diverged)
+
+    return _LOSS_FNS.setdefault(key, fn)
 
 
 def make_loss(
@@ -166,7 +261,8 @@ def make_loss(
     cvar: float | None = None,
     checkpoint: bool = True,
 ):
-    """Return ``(loss_fn, info)``: ``loss_fn(theta) -> (loss, LossParts)``, pure and unjitted.
+    """Return ``(loss, info)``: the :class:`Loss` ``loss(theta) -> (loss, LossParts)``, pure
+    and unjitted, its programs one per structure (every number here is a value of it).
 
     ``info`` holds the normalisers (MIAC0, |tau|0, eps) measured at the initial gains.
 
@@ -202,22 +298,15 @@ def make_loss(
     miac0 = np.mean(np.asarray(m0.miac), axis=0)
     tau0 = np.mean(np.asarray(m0.mean_abs_tau), axis=0)
     eps = tuple(float(smoothing * x) for x in miac0)
-    rollout = _batched_rollout(space, scenario, eps, checkpoint)
-    w = jnp.asarray(weights, dtype=float)
     n_worst = (
         batch.index.shape[0] if cvar is None else max(1, math.ceil(cvar * batch.index.shape[0]))
     )
-
-    def loss_fn(theta):
-        gains = space.to_gains(theta)
-        m = rollout(gains, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
-        tracking = jnp.sum(w * m.smooth_miac / miac0, axis=1)
-        effort = jnp.mean(m.mean_abs_tau / tau0, axis=1)
-        per_sample = tracking + effort_weight * effort
-        worst = jnp.sort(per_sample)[-n_worst:]
-        loss = jnp.mean(worst)
-        return loss, LossParts(loss, per_sample, m.miac, m.smooth_miac, m.mean_abs_tau, m.diverged)
-
+    rollout = _scenario_rollout(space, scenario, checkpoint)
+    # strongly typed: a gain given as a Python number would otherwise compile again
+    data = strongly_typed(LossData(space.base, batch, model, *(
+        jnp.asarray(np.asarray(v, dtype=float)) for v in (miac0, tau0, eps, weights, effort_weight)
+    )))  # fmt: skip
+    loss = Loss(_loss_fn(space, rollout, n_worst), data)
     info = {
         "miac0": miac0.tolist(),
         "effort0": tau0.tolist(),
@@ -228,7 +317,7 @@ def make_loss(
         "cvar": cvar,
         "batch": int(batch.index.shape[0]),
     }
-    return loss_fn, info
+    return loss, info
 
 
 def batch_metrics(space: GainSpace, scenario: TuningSetup, batch: Samples, theta):

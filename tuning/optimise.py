@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from tuning.loss import Loss
 from usvjax import jit
 from usvjax.experiments.runfiles import (
     UnreadableFile,
@@ -144,10 +145,14 @@ def _load_state(path: Path, theta0, opt_state0, manifest):
 def _jitted_value_and_grad(loss_fn):
     """``jit(value_and_grad(loss_fn))``, built once per loss function.
 
-    A resumed or repeated run on the same loss then traces and compiles nothing again.
-    Kept on the function itself (a cycle the garbage collector frees with it), not in a
-    global cache that would keep every loss and its batch alive.
+    A :class:`~tuning.loss.Loss` gives its program of one structure (another seed or
+    batch of the same size compiles nothing). Any other function: a resumed or repeated
+    run on the same loss traces and compiles nothing again; the program is kept on the
+    function itself (a cycle the garbage collector frees with it), not in a global cache
+    that would keep every loss and its batch alive.
     """
+    if isinstance(loss_fn, Loss):
+        return loss_fn.value_and_grad()
     cached = getattr(loss_fn, "_usvjax_value_and_grad", None)
     if cached is not None:
         return cached
@@ -244,7 +249,10 @@ def adam_tune(
 
 
 def _population_loss(loss_fn):
-    batched = jit(jax.vmap(lambda th: loss_fn(th)[0]))
+    if isinstance(loss_fn, Loss):
+        batched = loss_fn.values()
+    else:
+        batched = jit(jax.vmap(lambda th: loss_fn(th)[0]))
 
     def evaluate(thetas):
         values = np.asarray(batched(jnp.asarray(np.stack(thetas))))

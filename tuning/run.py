@@ -14,7 +14,7 @@ import usvjax
 from tuning.loss import TuningSetup, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, adam_tune, cmaes_tune, random_search
 from tuning.space import GainSpace
-from usvjax import check_step_size, jit
+from usvjax import check_step_size
 from usvjax.config.gains import gains_to_json
 from usvjax.experiments.runfiles import (
     check_manifest,
@@ -152,7 +152,7 @@ def tune(
     out = None if out is None else prepare_output_folder(out)
     if out is not None and not check_manifest(out / MANIFEST, manifest, "tuning run"):
         write_json(out / MANIFEST, manifest)
-    heldout_loss = jit(lambda th: heldout_loss_fn(th)[0])
+    heldout_loss = heldout_loss_fn.value()
     theta0 = space.initial()
 
     histories = {}
@@ -191,7 +191,7 @@ def tune(
         theta = jnp.asarray(h.best_theta)
         after = evaluate(space, scenario, test, theta)
         results[name] = {
-            "train_loss_initial": h.loss[0] if name == "adam" else float(loss_fn(theta0)[0]),
+            "train_loss_initial": h.loss[0] if name == "adam" else float(loss_fn.value()(theta0)),
             "train_loss_final": h.best_loss[-1],
             "heldout_loss_initial": float(heldout_loss(theta0)),
             "heldout_loss_final": float(heldout_loss(theta)),

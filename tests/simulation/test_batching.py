@@ -272,6 +272,22 @@ def test_boundaries_do_not_change_the_gradient():
     np.testing.assert_allclose(smooth_miac(True), smooth_miac(False), rtol=1e-10)
 
 
+def test_smoothing_as_a_value_is_the_built_in_one():
+    """A call's ``smoothing`` (values: another eps compiles nothing) gives the numbers of
+    the same eps built in (``abs_smoothing``); anything but 3 values is refused."""
+    eps = (1e-4, 2e-4, 5e-5)
+    kw = {"dt": 1e-2, "t_final": 0.5}
+    args = (usvjax.pid_gains(), usvjax.cybership2(), usvjax.cybership2(), usvjax.disturbance(),
+            *usvjax.initial_state("SET1"))  # fmt: skip
+    built = jax.jit(usvjax.make_rollout("C2", "SET1", abs_smoothing=eps, **kw))(*args)
+    plain = usvjax.make_rollout("C2", "SET1", **kw)
+    given = jax.jit(lambda e: plain(*args, smoothing=e))(jnp.asarray(eps))
+    np.testing.assert_allclose(given.smooth_miac, built.smooth_miac, rtol=1e-15)
+    assert np.all(np.asarray(given.smooth_miac) < np.asarray(given.miac))
+    with pytest.raises(ValueError, match="smoothing must be 3 values"):
+        plain(*args, smoothing=jnp.ones(2))
+
+
 def _batched_value_and_grad(ctrl, checkpoint=True, n=6, threshold=None):
     """Compiled value-and-grad of a batch's summed smoothed MIAC w.r.t. shared gains."""
     kwargs = {} if threshold is None else {"divergence_threshold": threshold}

@@ -2,13 +2,16 @@
 
 import json
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from tuning.loss import TuningSetup, draw_batch, evaluate, make_loss
+from tests.compiles import compiles
+from tuning.loss import TuningSetup, batch_metrics, draw_batch, evaluate, make_loss
 from tuning.optimise import AdamConfig, adam_tune
 from tuning.space import GainSpace
+from usvjax.controllers import get_controller
 from usvjax.experiments.variation import VariationSpec
 from usvjax.simulation.modes import Sampled
 
@@ -67,6 +70,30 @@ def test_initial_loss_is_normalised(small_loss):
     # three tracking terms at ~1 (smoothing takes <= 1 %) plus the effort term at 1
     assert 3.95 < float(loss) <= 4.0 + 1e-12
     assert all(e > 0 for e in info["eps"])
+
+
+def test_another_seed_start_smoothing_and_weights_compile_nothing(small_loss):
+    """A tuning run's numbers are values of its programs: another batch of the same size,
+    other starting gains, smoothing and weights reuse the gradient program, and it gives
+    that setup's own loss (a stale constant would give the first one's)."""
+    space, _, loss_fn, _ = small_loss
+    jax.block_until_ready(_value_and_grad(loss_fn)(space.initial()))
+    space2 = GainSpace.create("C4", base=get_controller("C4").default_gains(Kv=80.0, xi=90.0))
+    batch2 = draw_batch(SMALL, 5, 3)
+    out = {}
+
+    def second():
+        loss2, _ = make_loss(space2, SMALL, batch2, weights=(2.0, 1.0, 1.0), effort_weight=0.5,
+                             smoothing=0.01)  # fmt: skip
+        out["value"] = _value_and_grad(loss2)(space2.initial())
+        return out["value"]
+
+    assert compiles(second) == 0
+    (loss, parts), _ = out["value"]
+    exact = batch_metrics(space2, SMALL, batch2, space2.initial())
+    np.testing.assert_allclose(parts.miac, exact.miac, rtol=1e-12)
+    # 2 + 1 + 1 tracking terms at ~1 (smoothing takes <= 1 %) plus 0.5 x the effort at 1
+    assert 4.45 < float(loss) <= 4.5 + 1e-12
 
 
 def test_few_adam_iterations_lower_the_training_loss(small_loss):
@@ -203,6 +230,7 @@ import json, jax
 jax.config.update("jax_enable_x64", True)
 from tuning.loss import TuningSetup, draw_batch, make_loss
 from tuning.space import GainSpace
+from usvjax.controllers import get_controller
 from usvjax.experiments.variation import VariationSpec
 from usvjax.simulation.modes import Sampled
 scenario = TuningSetup(trajectory="SET1", mode=Sampled(0.01), dt=2e-3, t_final=0.2,

@@ -43,7 +43,8 @@ MAX_STEPS = 10**8
 
 
 class Options(NamedTuple):
-    """What every mode's scan needs besides the loop (static)."""
+    """What every mode's scan needs besides the loop (static, but for ``eps``, which may
+    be traced values)."""
 
     dtype: Any
     history: bool

@@ -90,7 +90,7 @@ class Rollout:
     horizon_capacity: int | None = None
 
     def __call__(self, gains, plant, model, dist, eta0, eta_dot0, trajectory_values=None,
-                 n_periods=None) -> Any:  # fmt: skip
+                 n_periods=None, smoothing=None) -> Any:  # fmt: skip
         """Metrics (and with ``history`` the :data:`~usvjax.simulation.closed_loop.History`).
 
         Args:
@@ -108,6 +108,8 @@ class Rollout:
                 to run (a value: another horizon compiles nothing; at most
                 ``horizon_capacity`` with a history: a larger number is refused, or
                 under ``jax.jit`` runs ``horizon_capacity``); None for ``n_steps``.
+            smoothing: None (``abs_smoothing``), or the per-axis eps of
+                ``Metrics.smooth_miac`` as values, (3,): another eps compiles nothing.
 
         Returns:
             :class:`~usvjax.simulation.metrics.Metrics`, or ``(Metrics, History)`` with
@@ -129,8 +131,15 @@ class Rollout:
             self.fusion_boundaries, self.devices,
         )  # fmt: skip
         y0 = loop.with_actuator_state(y0)
-        opts = Options(dtype, self.history, self.divergence_threshold, self.abs_smoothing,
-                       self.checkpoint, self.horizon_chunk, self.horizon_capacity)  # fmt: skip
+        eps = self.abs_smoothing
+        if smoothing is not None:
+            smoothing = jnp.asarray(smoothing, dtype)
+            if smoothing.shape != (3,):
+                raise ValueError(f"smoothing must be 3 values (one per axis), got shape "
+                                 f"{smoothing.shape}")  # fmt: skip
+            eps = tuple(smoothing)
+        opts = Options(dtype, self.history, self.divergence_threshold, eps, self.checkpoint,
+                       self.horizon_chunk, self.horizon_capacity)  # fmt: skip
         n = self.n_steps
         if self.horizon_chunk is not None and n_periods is not None:
             rows = self.horizon_capacity
@@ -142,7 +151,7 @@ class Rollout:
             if rows is not None:  # traced: past the rows runs as many periods as they hold
                 n = jnp.minimum(n, rows)
         raw, hist = run_periods(self.mode, loop, y0, self.dt, n, opts)
-        metrics: Metrics = finish_metrics(raw, n * self.substeps, self.abs_smoothing)
+        metrics: Metrics = finish_metrics(raw, n * self.substeps, eps)
         if not self.history:
             return metrics
         # Vec3 fields of (N + 1,) arrays -> (N + 1, 3) arrays, once, at the end

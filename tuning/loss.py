@@ -182,11 +182,16 @@ class Loss:
     processes.
     """
 
-    fn: Callable[[Any, LossData], tuple]
-    data: LossData
+    fn: Callable[[Any, Any], tuple]
+    data: Any  # LossData (a guidance law's loss: tuning.path_tune.PathLossData)
 
     def __call__(self, theta):
         return self.fn(theta, self.data)
+
+    def jitted(self):
+        """``theta -> (loss, parts)``, compiled once per structure."""
+        program = _program(self.fn, "call")
+        return lambda theta: program(theta, self.data)
 
     def value_and_grad(self):
         """``theta -> ((loss, LossParts), d loss / d theta)``, compiled once per structure."""
@@ -205,6 +210,7 @@ class Loss:
 
 
 _TRANSFORMS = {
+    "call": lambda fn: fn,
     "value_and_grad": lambda fn: jax.value_and_grad(fn, has_aux=True),
     "value": lambda fn: lambda theta, data: fn(theta, data)[0],
     "values": lambda fn: jax.vmap(lambda theta, data: fn(theta, data)[0], in_axes=(0, None)),

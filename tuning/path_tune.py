@@ -20,12 +20,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 import usvjax
+from tuning.loss import Loss
 from tuning.optimise import AdamConfig, adam_tune
 from usvjax.config.scenario import as_scenario
 from usvjax.elements.current import current_velocity
@@ -41,7 +43,7 @@ from usvjax.experiments.runfiles import (
 from usvjax.experiments.variation import VariationSpec, sample
 from usvjax.guidance.laws import get_guidance_law
 from usvjax.guidance.path_following import LAW_GAINS, follow_path, path_of
-from usvjax.validation import dtype_name, integer, real
+from usvjax.validation import dtype_name, integer, real, strongly_typed
 from usvjax.validation import seed as check_seed
 
 __all__ = ["TUNABLE", "draw_vessels", "path_loss", "tune_guidance"]
@@ -77,9 +79,22 @@ def draw_vessels(file, variation: VariationSpec, seed: int, size: int):
     return s, v_c
 
 
+class PathLossData(NamedTuple):
+    """The numbers of a guidance law's loss: the arguments of its programs
+    (:class:`~tuning.loss.Loss`), so that another seed compiles nothing."""
+
+    plant: Any  # the batch's vessels
+    ds_scale: jnp.ndarray  # (batch,) d_s scales
+    current: jnp.ndarray  # (batch, 2) earth-frame currents [m/s]
+    eta0: jnp.ndarray  # (batch, 3) initial poses
+    scale: jnp.ndarray  # (3,) the batch means at the starting values
+    effort_weight: jnp.ndarray  # () w
+
+
 def path_loss(file, kind: str, batch, tuned: tuple[str, ...], effort_weight: float = 0.1):
-    """``(loss_fn, theta0)``: ``loss_fn(theta) -> (loss, per-sample (cross, tau_X, tau_N))``
-    of the module docstring, pure (jit and grad apply), and the starting log-values.
+    """``(loss, theta0)``: the :class:`~tuning.loss.Loss` ``loss(theta) -> (loss,
+    per-sample (cross, tau_X, tau_N))`` of the module docstring, pure (jit and grad apply),
+    and the starting log-values.
 
     Args:
         file: the :class:`~usvjax.config.scenario.Scenario` (or a file's tables), with
@@ -105,27 +120,29 @@ def path_loss(file, kind: str, batch, tuned: tuple[str, ...], effort_weight: flo
                         tuned=dict(zip(tuned, values, strict=True)))  # fmt: skip
         return jnp.stack([m.mean_abs_cross_track, m.mean_abs_tau[0], m.mean_abs_tau[2]])
 
-    def raw(theta):
+    def raw(theta, d: PathLossData):
         values = jnp.exp(theta)
-        return jax.vmap(one, in_axes=(None, 0, 0, 0, 0))(values, s.plant, s.dist.ds_scale,
-                                                           v_c, s.eta0)  # fmt: skip
+        return jax.vmap(one, in_axes=(None, 0, 0, 0, 0))(values, d.plant, d.ds_scale,
+                                                           d.current, d.eta0)  # fmt: skip
+
+    def fn(theta, d: PathLossData):
+        parts = raw(theta, d) / d.scale
+        per_sample = parts[:, 0] + d.effort_weight * 0.5 * (parts[:, 1] + parts[:, 2])
+        return jnp.mean(per_sample), parts * d.scale
 
     theta0 = jnp.log(jnp.asarray([float(getattr(spec, f)) for f in tuned]))
-    start = np.asarray(jax.jit(raw)(theta0))
+    data = strongly_typed(PathLossData(
+        s.plant, s.dist.ds_scale, v_c, s.eta0, jnp.ones(3), jnp.asarray(float(effort_weight)),
+    ))  # fmt: skip
+    start = np.asarray(jax.jit(raw)(theta0, data))
     if not np.all(np.isfinite(start)):
         raise ValueError(f"the {kind} law's starting values diverge on part of the batch")
-    scale = jnp.asarray(np.mean(start, axis=0))
-
-    def loss_fn(theta):
-        parts = raw(theta) / scale
-        per_sample = parts[:, 0] + effort_weight * 0.5 * (parts[:, 1] + parts[:, 2])
-        return jnp.mean(per_sample), parts * scale
-
-    return loss_fn, theta0
+    data = data._replace(scale=jnp.asarray(np.mean(start, axis=0)))
+    return Loss(fn, data), theta0
 
 
-def _evaluate(loss_fn, theta) -> dict:
-    loss, parts = jax.jit(loss_fn)(theta)
+def _evaluate(loss_fn: Loss, theta) -> dict:
+    loss, parts = loss_fn.jitted()(theta)
     parts = np.asarray(parts)
     ok = np.all(np.isfinite(parts), axis=1)
     return {"loss": float(loss), "mean_abs_cross_track": float(np.mean(parts[ok, 0])),

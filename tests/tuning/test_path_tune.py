@@ -52,6 +52,19 @@ def test_tuning_lowers_the_loss_and_writes_a_guidance_table(tmp_path):
         tune_guidance(FILE, tmp_path / "t", **(kwargs | {"iters": 5}))
 
 
+@pytest.mark.slow  # two path-following losses traced and lowered: ~5 s warm, ~8 s cold
+def test_another_seed_lowers_to_the_same_program():
+    """The vessels are values of the loss's program: another seed's batch lowers to the
+    same program, which JAX's persistent cache then serves to the next run (a batch baked
+    in as constants would change it)."""
+    texts = []
+    for seed in (0, 1):
+        batch = draw_vessels(FILE, VariationSpec(0.1), seed, 2)
+        loss, theta0 = path_loss(FILE, "ilos", batch, TUNED, effort_weight=0.5)
+        texts.append(jax.jit(loss.fn).lower(theta0, loss.data).as_text())
+    assert texts[0] == texts[1]
+
+
 def test_bad_requests_fail_in_one_line(tmp_path, capsys):
     with pytest.raises(ValueError, match="los does not read kappa"):
         tune_guidance(FILE, tmp_path / "a", kind="los", tuned=("kappa",))

@@ -29,6 +29,7 @@ import numpy as np
 
 from tuning.space import GainSpace
 from usvjax import jit
+from usvjax.backend import boundaries_pay
 from usvjax.config.scenario import Scenario, Setting, apply_file, setting_of, tables_of
 from usvjax.experiments.variation import Samples, VariationSpec, sample
 from usvjax.simulation.batching import batch_mesh, shard_batch, shared_wave_frequencies
@@ -103,7 +104,9 @@ def draw_batch(scenario: TuningSetup, seed: int, size: int) -> Samples:
                   jnp.arange(size), fixed=where.actuators)  # fmt: skip
 
 
-def _scenario_rollout(space: GainSpace, scenario: TuningSetup, checkpoint: bool) -> Rollout:
+def _scenario_rollout(
+    space: GainSpace, scenario: TuningSetup, checkpoint: bool, boundaries: bool = True
+) -> Rollout:
     # the loss's smoothing eps is a value of each call (Rollout's ``smoothing``)
     return make_rollout(
         space.controller,
@@ -112,6 +115,7 @@ def _scenario_rollout(space: GainSpace, scenario: TuningSetup, checkpoint: bool)
         t_final=scenario.t_final,
         mode=scenario.mode,
         checkpoint=checkpoint,
+        fusion_boundaries=boundaries,
     )
 
 
@@ -153,8 +157,10 @@ def _exact_program(rollout: Rollout, devices: tuple):
     return jit(_batched(rollout))
 
 
-def _exact(space: GainSpace, scenario: TuningSetup):
-    return _exact_program(_scenario_rollout(space, scenario, False), tuple(jax.local_devices()))
+def _exact(space: GainSpace, scenario: TuningSetup, batch: int):
+    # forward only: the boundaries where the batch is wide enough for them to pay
+    rollout = _scenario_rollout(space, scenario, False, boundaries_pay(batch))
+    return _exact_program(rollout, tuple(jax.local_devices()))
 
 
 class LossData(NamedTuple):
@@ -291,7 +297,7 @@ def make_loss(
     for w_j in weights:
         real(w_j, "weights", nonnegative=True)
     model = scenario.setting().nominal
-    exact = _exact(space, scenario)
+    exact = _exact(space, scenario, batch.index.shape[0])
     m0 = exact(space.base, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
     diverged = np.asarray(m0.diverged)
     if bool(np.any(diverged)):
@@ -336,7 +342,7 @@ def batch_metrics(space: GainSpace, scenario: TuningSetup, batch: Samples, theta
         theta: the unconstrained gains.
     """
     model = scenario.setting().nominal
-    fn = _exact(space, scenario)
+    fn = _exact(space, scenario, batch.index.shape[0])
     gains = space.to_gains(jnp.asarray(theta))
     return fn(gains, batch.plant, model, batch.dist, batch.eta0, batch.eta_dot0)
 

@@ -9,6 +9,7 @@ readably; how they run fast lives here and only here:
 - :mod:`usvjax.backend.trig`: float64 sin/cos as vectorisable polynomials;
 - :mod:`usvjax.backend.compile`: ``jit`` with the backend's compiler options;
 - :func:`loops_stages`: RK4's stages as a loop over one compiled right-hand side;
+- :func:`boundaries_pay`: from which batch a forward rollout places the boundaries;
 - :mod:`usvjax.backend.once`: the closed loop's evaluations traced once per rollout;
 - :mod:`usvjax.backend.runtime`: the XLA:CPU option that compiles a small loop as one
   kernel, set in ``XLA_FLAGS`` when usvjax is imported, before JAX's CPU client starts;
@@ -35,11 +36,12 @@ from usvjax.backend.context import (  # noqa: E402
     PLAIN,
     GenericContext,
     StepContext,
+    boundaries_pay,
     devices_for,
     loops_stages,
 )  # fmt: skip
 
 __all__ = [
-    "GENERIC", "PLAIN", "GenericContext", "StepContext", "compiler_options", "devices_for", "jit",
-    "loops_stages",
+    "GENERIC", "PLAIN", "GenericContext", "StepContext", "boundaries_pay", "compiler_options",
+    "devices_for", "jit", "loops_stages",
 ]  # fmt: skip

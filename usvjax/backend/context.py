@@ -135,3 +135,23 @@ def loops_stages(devices: str, boundaries: bool) -> bool:
     if devices not in ("cpu", "generic"):
         raise ValueError(f"devices must be 'cpu' or 'generic', got {devices!r}")
     return devices == "cpu" and not boundaries
+
+
+#: The smallest batch whose vmapped forward rollout runs faster with fusion boundaries
+#: on XLA:CPU (:func:`boundaries_pay`).
+BOUNDARIES_MIN_BATCH = 16
+
+
+def boundaries_pay(batch: int) -> bool:
+    """Whether a forward rollout ``vmap``-ed over ``batch`` members should place fusion
+    boundaries (and inline RK4's stages, :func:`loops_stages`) on XLA:CPU.
+
+    From 16 members they speed it up; below, the program without them runs as fast or
+    faster and compiles in about 60 % of the time. C4 on SET1, dt = 2e-3, 10 s, float64,
+    with / without: 4 members 0.29 / 0.16 s a run, 9.3 / 6.6 s to compile; 16 members
+    0.21 / 0.35 s, 9.8 / 5.3 s; 32 members 0.33 / 0.44 s, 9.6 / 5.7 s (docs/performance.md).
+
+    Args:
+        batch: the members of the ``vmap``.
+    """
+    return int(batch) >= BOUNDARIES_MIN_BATCH

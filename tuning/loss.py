@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
@@ -231,8 +232,11 @@ def _program(fn, kind: str):
     return programs[kind]
 
 
-#: One loss function per structure (:func:`_loss_fn`), for this process's lifetime.
+#: One loss function per structure (:func:`_loss_fn`), the latest few (each holds its
+#: compiled programs).
 _LOSS_FNS: dict = {}
+_MAX_LOSS_FNS = 16
+_LOSS_FNS_LOCK = threading.Lock()  # a study builds its variants' losses on threads
 
 
 def _loss_fn(space: GainSpace, rollout: Rollout, n_worst: int):
@@ -243,8 +247,9 @@ def _loss_fn(space: GainSpace, rollout: Rollout, n_worst: int):
         tuple((k, tuple(map(float, v))) for k, v in sorted(space.bounds.items())),
         rollout, n_worst,
     )  # fmt: skip
-    if key in _LOSS_FNS:
-        return _LOSS_FNS[key]
+    with _LOSS_FNS_LOCK:
+        if key in _LOSS_FNS:
+            return _LOSS_FNS[key]
     run = _batched(rollout)
 
     def fn(theta, data: LossData):
@@ -259,7 +264,10 @@ def _loss_fn(space: GainSpace, rollout: Rollout, n_worst: int):
         loss = jnp.mean(worst)
         return loss, LossParts(loss, per_sample, m.miac, m.smooth_miac, m.mean_abs_tau, m.diverged)
 
-    return _LOSS_FNS.setdefault(key, fn)
+    with _LOSS_FNS_LOCK:
+        if key not in _LOSS_FNS and len(_LOSS_FNS) >= _MAX_LOSS_FNS:
+            del _LOSS_FNS[next(iter(_LOSS_FNS))]  # the oldest
+        return _LOSS_FNS.setdefault(key, fn)
 
 
 def make_loss(

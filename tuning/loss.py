@@ -197,23 +197,23 @@ class Loss:
 
     def jitted(self):
         """``theta -> (loss, parts)``, compiled once per structure."""
-        program = _program(self.fn, "call")
-        return lambda theta: program(theta, self.data)
+        return self._bound("call")
 
     def value_and_grad(self):
         """``theta -> ((loss, LossParts), d loss / d theta)``, compiled once per structure."""
-        program = _program(self.fn, "value_and_grad")
-        return lambda theta: program(theta, self.data)
+        return self._bound("value_and_grad")
 
     def value(self):
         """``theta -> loss``, compiled once per structure."""
-        program = _program(self.fn, "value")
-        return lambda theta: program(theta, self.data)
+        return self._bound("value")
 
     def values(self):
         """``thetas (k, n) -> losses (k,)``, one batched call, compiled once per structure."""
-        program = _program(self.fn, "values")
-        return lambda thetas: program(thetas, self.data)
+        return self._bound("values")
+
+    def _bound(self, kind: str):
+        program = _program(self.fn, kind)
+        return lambda theta: program(theta, self.data)
 
 
 _TRANSFORMS = {

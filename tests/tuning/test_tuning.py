@@ -230,7 +230,6 @@ import json, jax
 jax.config.update("jax_enable_x64", True)
 from tuning.loss import TuningSetup, draw_batch, make_loss
 from tuning.space import GainSpace
-from usvjax.controllers import get_controller
 from usvjax.experiments.variation import VariationSpec
 from usvjax.simulation.modes import Sampled
 scenario = TuningSetup(trajectory="SET1", mode=Sampled(0.01), dt=2e-3, t_final=0.2,

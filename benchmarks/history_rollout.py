@@ -38,7 +38,8 @@ print(json.dumps({"first_s": first, "run_s": best}))
 
 def _row(checkout: Path, ctrl: str, traj: str) -> dict:
     env = {**os.environ, "PYTHONPATH": str(checkout), "USVJAX_CACHE_DIR": ""}
-    proc = subprocess.run([sys.executable, "-c", _CHILD, ctrl, traj], env=env,
+    # in the checkout: ``python -c`` puts the working folder before PYTHONPATH
+    proc = subprocess.run([sys.executable, "-c", _CHILD, ctrl, traj], env=env, cwd=checkout,
                           capture_output=True, text=True)  # fmt: skip
     if proc.returncode != 0:
         raise SystemExit(f"error: {checkout}: {proc.stderr.strip().splitlines()[-1:]}")

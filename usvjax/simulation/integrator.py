@@ -9,6 +9,7 @@ handled by splitting the step there, which keeps RK4's fourth order.
 from __future__ import annotations
 
 import jax
+import jax.flatten_util
 import jax.numpy as jnp
 
 __all__ = ["rk4_step", "rk4_step_with_breaks"]
@@ -53,19 +54,22 @@ def rk4_step(f, t, y, dt, loop_stages: bool = False, aux_shape=None):
     c, b6 = jnp.asarray(_C, dtype), jnp.asarray(_B6, dtype)
     c_next = jnp.asarray(_C[1:] + (0.0,), dtype)
     aux0 = _zeros(jax.eval_shape(f, t, y)[1] if aux_shape is None else aux_shape)
+    # the aux (a history's record: some 25 scalars) as one carried vector: on XLA:CPU a
+    # loop pays per carried value and trip
+    aux0, unravel = jax.flatten_util.ravel_pytree(aux0)
 
     def stage(carry, i):
         y_i, acc, aux = carry
         k, aux_i = f(t + c[i] * dt, y_i)
         first = i == 0
         acc = tree_map(lambda a, kk: jnp.where(first, kk, a + b6[i] * kk), acc, k)
-        aux = tree_map(lambda a, a_i: jnp.where(first, a_i, a), aux, aux_i)
+        aux = jnp.where(first, jax.flatten_util.ravel_pytree(aux_i)[0], aux)
         y_i = tree_map(lambda y0, kk: y0 + (c_next[i] * dt) * kk, y, k)
         return (y_i, acc, aux), None
 
     acc0 = tree_map(jnp.zeros_like, y)
     (_, acc, aux), _ = jax.lax.scan(stage, (y, acc0, aux0), jnp.arange(4))
-    return tree_map(lambda y0, a: y0 + (dt / 6.0) * a, y, acc), aux
+    return tree_map(lambda y0, a: y0 + (dt / 6.0) * a, y, acc), unravel(aux)
 
 
 def _zeros(shapes):
@@ -117,13 +121,16 @@ def rk4_step_with_breaks(
     ends = jnp.stack([jnp.where(split, b, t + dt), t + dt])
     aux_shape = jax.eval_shape(f, t, y)[1]
 
+    flat0, unravel = jax.flatten_util.ravel_pytree(_zeros(aux_shape))  # as in rk4_step
+
     def part(carry, i):
         def run(carry):
             y, aux = carry
             y_next, aux_i = rk4_step(f, starts[i], y, ends[i] - starts[i], loop_stages, aux_shape)
-            aux = jax.tree_util.tree_map(lambda a, b: jnp.where(i == 0, b, a), aux, aux_i)
+            aux = jnp.where(i == 0, jax.flatten_util.ravel_pytree(aux_i)[0], aux)
             return y_next, aux
 
         return jax.lax.cond((i == 0) | split, run, lambda carry: carry, carry), None
 
-    return jax.lax.scan(part, (y, _zeros(aux_shape)), jnp.arange(2))[0]
+    y_next, flat = jax.lax.scan(part, (y, flat0), jnp.arange(2))[0]
+    return y_next, unravel(flat)

@@ -27,7 +27,7 @@ import jax
 import jax.flatten_util
 import jax.numpy as jnp
 
-from usvjax.simulation.closed_loop import ClosedLoop, LoopState
+from usvjax.simulation.closed_loop import ClosedLoop, LoopState, StepOutput
 from usvjax.simulation.integrator import rk4_step_with_breaks
 from usvjax.simulation.metrics import update_accumulator
 from usvjax.validation import real
@@ -55,6 +55,17 @@ class Options(NamedTuple):
     capacity: int | None = None  # a traced horizon's history: periods it has rows for
 
 
+def _scored_only(rhs):
+    """``rhs`` whose record keeps only what the metrics and the guard read (``e``,
+    ``tau``): the step's loops carry the record (:mod:`usvjax.simulation.integrator`)."""
+
+    def f(t, y):
+        y_dot, out = rhs(t, y)
+        return y_dot, StepOutput(None, None, None, None, out.e, out.tau, None, None, None)
+
+    return f
+
+
 @dataclass(frozen=True)
 class Continuous:
     """The controller inside the right-hand side; one RK4 step of ``dt`` per period."""
@@ -78,8 +89,9 @@ class Continuous:
 
     def period(self, loop: ClosedLoop, y, acc, k, dt, opts: Options):
         t = k.astype(opts.dtype) * dt
+        rhs = loop.once("rhs") if opts.history else _scored_only(loop.once("rhs"))
         y_next, out = rk4_step_with_breaks(
-            loop.once("rhs"), t, y, dt, loop.trajectory.breakpoints, loop.loops_stages
+            rhs, t, y, dt, loop.trajectory.breakpoints, loop.loops_stages
         )
         acc = update_accumulator(acc, out.e, out.tau, opts.eps, loop.saturated(out.tau, y.V))
         y_next = y_next._replace(ctrl=loop.after_period(y_next.ctrl, y_next.e))

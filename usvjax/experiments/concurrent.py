@@ -23,11 +23,20 @@ __all__ = ["workers", "run_concurrently", "eigenvalues_concurrently"]
 
 
 def workers(n_runs: int) -> int:
-    """Threads for ``n_runs`` runs: one per core, at most one per run
-    (``USVJAX_THREADS`` overrides the core count; 1 runs them in turn)."""
+    """Threads for ``n_runs`` runs: one per core, at most one per run, and one per run
+    where the runs are one more than the cores (``USVJAX_THREADS=N``: at most N; 1 runs
+    them in turn).
+
+    Why one more: a run traces on the GIL, then reads or compiles and runs its program
+    in XLA without it. On one thread too few, the last run waits for a whole run to end
+    while the cores are not both busy (``usvjax run``'s three controllers on two cores:
+    ``docs/performance.md``); with more runs the pool stays busy anyway.
+    """
     wanted = os.environ.get("USVJAX_THREADS", "")
-    n = int(wanted) if wanted.isdigit() and int(wanted) > 0 else os.cpu_count() or 1
-    return max(1, min(n, n_runs))
+    if wanted.isdigit() and int(wanted) > 0:
+        return max(1, min(int(wanted), n_runs))
+    cores = os.cpu_count() or 1
+    return n_runs if n_runs == cores + 1 else max(1, min(cores, n_runs))
 
 
 def run_concurrently(

@@ -168,7 +168,7 @@ class Sim:
         self.xi = np.full(3, 100.0)
         self.H = np.full(3, 0.1309)
         self.delta, self.Delta, self.b = 0.1, 0.1, 10.0
-        self.centres = [np.full(12, -1 + 0.5 * j) for j in range(5)]
+        self.centres = np.array([np.full(12, -1 + 0.5 * j) for j in range(5)])
         if traj == "SET1":
             self.eta0 = np.array([0.0, 0.0, math.pi / 4])
             self.eta_dot0 = np.array([3 * math.cos(math.pi / 4), 3 * math.sin(math.pi / 4), 0.0])
@@ -202,12 +202,13 @@ class Sim:
         qd = (self.traj(t) if ref is None else ref)[0]
         return np.concatenate([x[0:3] + qd, x[3:]])
 
-    def control(self, t, x):
-        """(tau, controller-state derivative, e) at time t from the state vector x."""
+    def control(self, t, x, ref=None):
+        """(tau, controller-state derivative, e) at time t from the state vector x
+        (``ref``: the reference at t, if computed)."""
         eta, V = x[0:3], x[3:6]
         R = Rot(eta[2])
         eta_dot = R @ V
-        qd, qd_dot, qd_ddot = self.traj(t)
+        qd, qd_dot, qd_ddot = self.traj(t) if ref is None else ref
         e = eta - qd
         e_dot = eta_dot - qd_dot
         if self.ctrl == "C2":
@@ -221,29 +222,29 @@ class Sim:
         M0 = R @ self.M @ R.T
         C0 = R @ (Cor(self.mm, V) - self.M @ S) @ R.T
         D0 = R @ self.D @ R.T
-        s = np.zeros(3)
-        for i in range(3):
-            s[i] = self.K[i] * e[i] + e_dot[i]
+        s = self.K * e + e_dot
         rho = M0 @ (self.K * e_dot - qd_ddot) - C0 @ (qd_dot - self.K * e) - D0 @ eta_dot
         ds_hat = Z + eta_dot / self.H
-        sat = np.array([max(-1.0, min(1.0, si / self.Delta)) for si in s])
+        sat = np.clip(s / self.Delta, -1.0, 1.0)
         if self.ctrl == "C4":
             p = np.concatenate([qd_dot, e_dot, qd, e])
-            h = np.array([math.exp(-np.dot(p - c, p - c) / self.b**2) for c in self.centres])
+            d = p - self.centres  # one row per node
+            h = np.exp(-np.sum(d * d, axis=1) / self.b**2)
             dm_hat = W @ h
             W_dot = np.outer(s, h) / self.delta
         else:
             dm_hat = np.zeros(3)
             W_dot = np.zeros((3, 5))
         Rtau = -(rho + self.Kv * s + dm_hat + self.xi * sat + ds_hat)
-        L = np.diag(1.0 / self.H) @ np.linalg.inv(M0)
+        # diag(1/H) M0^-1, with M0^-1 = R M^-1 R^T (R is a rotation)
+        L = (R @ self.Minv @ R.T) / self.H[:, None]
         Z_dot = L @ (C0 @ eta_dot + D0 @ eta_dot - Rtau) - L @ ds_hat
         return R.T @ Rtau, np.concatenate([Z_dot, W_dot.ravel()]), e
 
-    def plant(self, t, eta, V, tau):
+    def plant(self, t, eta, V, tau, ref=None):
         R = Rot(eta[2])
         eta_dot = R @ V
-        qd, qd_dot, _ = self.traj(t)
+        qd, qd_dot, _ = self.traj(t) if ref is None else ref
         d = np.zeros(3)
         if self.dm:
             d = d + dist_m(eta, eta_dot, qd, qd_dot)
@@ -254,15 +255,15 @@ class Sim:
 
     def rhs(self, t, x):
         """d/dt of the integrated state vector, and e."""
-        ref = self.traj(t) if self.coordinates == "error" else None  # evaluated once
+        ref = self.traj(t)  # evaluated once
         x = self.to_pose(t, x, ref)
-        tau, cdot, e = self.control(t, x)
+        tau, cdot, e = self.control(t, x, ref)
         eta_dot, V_dot = self.plant_rates(t, x[0:3], x[3:6], tau, ref)
         return np.concatenate([eta_dot, V_dot, cdot]), e
 
     def plant_rates(self, t, eta, V, tau, ref=None):
         """d/dt of the integrated plant state (eta or e, V) at the pose (eta, V)."""
-        eta_dot, V_dot = self.plant(t, eta, V, tau)
+        eta_dot, V_dot = self.plant(t, eta, V, tau, ref)
         if self.coordinates == "error":
             eta_dot = eta_dot - (self.traj(t) if ref is None else ref)[1]
         return eta_dot, V_dot
@@ -322,7 +323,7 @@ class Sim:
                 abs_e.append(np.abs(self.tracking_error(t, eta)))
 
                 def plant(t, q, V, tau):
-                    ref = self.traj(t) if self.coordinates == "error" else None
+                    ref = self.traj(t)
                     eta = self.to_pose(t, np.concatenate([q, V]), ref)[0:3]
                     return self.plant_rates(t, eta, V, tau, ref)
 

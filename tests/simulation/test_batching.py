@@ -75,7 +75,9 @@ def test_vmap_over_initial_states():
 @pytest.mark.parametrize("mode", ["continuous", "sampled"])
 def test_jit_equals_no_jit(mode):
     kw = dict(mode=mode, ts=1e-2) if mode == "sampled" else {}
-    rollout = usvjax.make_rollout("C4", "SET2", dt=DT, t_final=0.1, **kw)
+    # 20 steps (4 samples): every step runs the same code, and operation by operation a
+    # C4 step takes about 0.7 s
+    rollout = usvjax.make_rollout("C4", "SET2", dt=DT, t_final=0.04, **kw)
     args = (
         usvjax.smc_gains(),
         usvjax.cybership2(),

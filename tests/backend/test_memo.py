@@ -69,13 +69,45 @@ def test_nothing_is_kept_while_the_compilation_cache_is_off(monkeypatch):
 
 
 def test_the_step_size_check_reads_back_the_eigenvalues_it_computed(folder):
-    """The closed-loop eigenvalues kept for C4 on SET2 are bitwise those computed; a
-    waypoint path, another gain and another controller each have their own."""
+    """The closed-loop eigenvalues kept for C4 on SET2 (under the trajectory's values and
+    under its reference at t = 0) are bitwise those computed; another gain and another
+    controller each have their own."""
     model = usvjax.cybership2()
     computed = usvjax.closed_loop_eigenvalues("C4", "SET2", usvjax.smc_gains(), model)
     read = usvjax.closed_loop_eigenvalues("C4", "SET2", usvjax.smc_gains(), model)
-    assert read.tobytes() == computed.tobytes() and len(list(folder.iterdir())) == 1
+    assert read.tobytes() == computed.tobytes()
+    kinds = sorted(json.loads(p.read_text())["kind"] for p in folder.iterdir())
+    assert len(kinds) == 2 and all(k.startswith("closed-loop eigenvalues: C4 (") for k in kinds)
+    assert kinds[0].endswith(" at a reference") and " on " in kinds[1]
     usvjax.closed_loop_eigenvalues("C4", "SET2", usvjax.smc_gains(Kv=30.0), model)
     usvjax.closed_loop_eigenvalues("C3", "SET2", usvjax.get_controller("C3").default_gains(),
                                    model)  # fmt: skip
-    assert len(list(folder.iterdir())) == 3
+    assert len(list(folder.iterdir())) == 6
+
+
+def _mission(points):
+    return usvjax.waypoint_trajectory(points, 1.0, 2.0, name="edit loop")
+
+
+def test_a_path_moved_past_its_start_reads_back_the_eigenvalues(folder, monkeypatch):
+    """The Jacobian reads the trajectory only at t = 0: moving a later waypoint (the first
+    leg's heading kept) finds the eigenvalues kept, turning the first leg computes them
+    again, and each is bitwise the eigenvalues computed with nothing kept."""
+    from usvjax.simulation import stability
+
+    made, jacobian = [], stability._closed_loop_jacobian
+    monkeypatch.setattr(stability, "_closed_loop_jacobian",
+                        lambda c: made.append(c.name) or jacobian(c))  # fmt: skip
+    model, gains = usvjax.cybership2(), usvjax.smc_gains()
+    legs = [[0.0, 0.0], [10.0, 0.0], [10.0, 8.0], [2.0, 12.0]]
+    moved = [[0.0, 0.0], [10.5, 0.0], [10.0, 9.0], [2.0, 12.0]]
+    turned = [[0.0, 0.0], [10.0, 1.0], [10.0, 8.0], [2.0, 12.0]]
+    first = usvjax.closed_loop_eigenvalues("C4", _mission(legs), gains, model)
+    again = usvjax.closed_loop_eigenvalues("C4", _mission(moved), gains, model)
+    assert made == ["C4"] and again.tobytes() == first.tobytes()
+    other = usvjax.closed_loop_eigenvalues("C4", _mission(turned), gains, model)
+    assert made == ["C4", "C4"]
+    monkeypatch.setattr(memo, "results_folder", lambda: None)
+    for points, kept in ((moved, again), (turned, other)):
+        fresh = usvjax.closed_loop_eigenvalues("C4", _mission(points), gains, model)
+        assert fresh.tobytes() == kept.tobytes()

@@ -241,10 +241,11 @@ class Sim:
         Z_dot = L @ (C0 @ eta_dot + D0 @ eta_dot - Rtau) - L @ ds_hat
         return R.T @ Rtau, np.concatenate([Z_dot, W_dot.ravel()]), e
 
-    def plant(self, t, eta, V, tau, ref=None):
+    def plant(self, t, eta, V, tau, ref):
+        """(eta_dot, V_dot) at the pose (eta, V) under tau (``ref``: the reference at t)."""
         R = Rot(eta[2])
         eta_dot = R @ V
-        qd, qd_dot, _ = self.traj(t) if ref is None else ref
+        qd, qd_dot, _ = ref
         d = np.zeros(3)
         if self.dm:
             d = d + dist_m(eta, eta_dot, qd, qd_dot)
@@ -261,11 +262,12 @@ class Sim:
         eta_dot, V_dot = self.plant_rates(t, x[0:3], x[3:6], tau, ref)
         return np.concatenate([eta_dot, V_dot, cdot]), e
 
-    def plant_rates(self, t, eta, V, tau, ref=None):
-        """d/dt of the integrated plant state (eta or e, V) at the pose (eta, V)."""
+    def plant_rates(self, t, eta, V, tau, ref):
+        """d/dt of the integrated plant state (eta or e, V) at the pose (eta, V)
+        (``ref``: the reference at t)."""
         eta_dot, V_dot = self.plant(t, eta, V, tau, ref)
         if self.coordinates == "error":
-            eta_dot = eta_dot - (self.traj(t) if ref is None else ref)[1]
+            eta_dot = eta_dot - ref[1]
         return eta_dot, V_dot
 
     def joint_in(self, t, dt):

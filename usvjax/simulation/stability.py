@@ -76,24 +76,24 @@ def closed_loop_eigenvalues(
     # the reference at t = 0 reads neither the horizon nor the name
     shape = replace(trajectory.structure(), name="", t_final=1.0)
 
+    def reference():
+        return _reference_at_zero(shape)(trajectory.values())
+
     def at(ref0):
         jac = _closed_loop_jacobian(controller)(gains, model, ref0)
         return np.linalg.eigvals(np.asarray(jac, dtype=float))
 
-    def eigenvalues():
-        return at(_reference_at_zero(shape)(trajectory.values()))
-
     ref = _own_reference(shape)
     code = [_code_name(controller.law), _code_name(controller.init)]
     if ref is None or not all(c.startswith("usvjax.") for c in code):
-        return eigenvalues()
+        return at(reference())
     # usvjax's own code only, since the key holds its sources (usvjax.backend.memo)
     law = f"{controller.name} ({', '.join(code)}, velocity {controller.velocity})"
 
     def on_the_reference():
         # The Jacobian reads the trajectory only at t = 0: a path edited past its
         # start (a later waypoint moved) finds the result kept for its reference there.
-        ref0 = _reference_at_zero(shape)(trajectory.values())
+        ref0 = reference()
         return memoized(f"closed-loop eigenvalues: {law} at a reference", (gains, model, ref0),
                         lambda: at(ref0))  # fmt: skip
 

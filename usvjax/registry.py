@@ -16,7 +16,9 @@ extended, and they need no configuration file of usvjax's own.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
+import sys
 import warnings
 from collections.abc import Iterator, Mapping
 from typing import Generic, TypeVar
@@ -24,6 +26,16 @@ from typing import Generic, TypeVar
 __all__ = ["Registry"]
 
 T = TypeVar("T")
+
+
+@functools.lru_cache(maxsize=4)
+def _entry_points(path: tuple[str, ...]) -> importlib.metadata.EntryPoints:
+    """Every installed distribution's entry points, all groups, read once per
+    ``sys.path`` (``path``): each ``entry_points(group=...)`` call reads every
+    distribution's metadata again, and the five registries load together on a
+    command's first lookups. Another ``sys.path`` (a plugin folder added) reads again."""
+    del path  # the cache key: what importlib.metadata searches
+    return importlib.metadata.entry_points()
 
 
 class Registry(Mapping, Generic[T]):
@@ -79,7 +91,7 @@ class Registry(Mapping, Generic[T]):
         if self._loaded:
             return
         self._loaded = True
-        for ep in importlib.metadata.entry_points(group=self.group):
+        for ep in _entry_points(tuple(sys.path)).select(group=self.group):
             try:
                 obj = ep.load()
                 if self._key(ep.name) not in self._items:

@@ -76,6 +76,14 @@ def linearise(params: VesselParams, u0=3.0, psi0=0.0, T0=10.0, x_delta_r=X_DELTA
     >>> round(float(lin.a_u), 6)  # X_u / (m - X_udot) = -0.72253 / 25.8
     -0.028005
     """
+    return _linearise(params, u0, psi0, T0, x_delta_r)
+
+
+@jax.jit
+def _linearise(params, u0, psi0, T0, x_delta_r) -> LinearModel:
+    # One program for every vessel and operating point (they are its arguments): run
+    # operation by operation, the Jacobians and the assembly below compile some 150
+    # small programs, seconds before the first answer even from a warm cache.
     dtype = jnp.result_type(float)
     V0 = jnp.array([u0, 0.0, 0.0], dtype=dtype)
     psi0 = jnp.asarray(psi0, dtype=dtype)

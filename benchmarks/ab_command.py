@@ -37,6 +37,7 @@ def timed_run(command: str) -> tuple[float, float, float]:
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
+    # os.wait4 reaped the child: Popen is told its status, or it would wait for it again
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise SystemExit(f"error: exit {proc.returncode}: {command}")

@@ -195,20 +195,19 @@ class Sim:
         """e from the integrated position part q (eta, or e itself)."""
         return q - self.traj(t)[0] if self.coordinates == "pose" else q
 
-    def to_pose(self, t, x, ref=None):
-        """The pose-coordinates state vector (``ref``: the reference at t, if computed)."""
+    def to_pose(self, t, x, ref):
+        """The pose-coordinates state vector (``ref``: the reference at t)."""
         if self.coordinates == "pose":
             return x
-        qd = (self.traj(t) if ref is None else ref)[0]
-        return np.concatenate([x[0:3] + qd, x[3:]])
+        return np.concatenate([x[0:3] + ref[0], x[3:]])
 
-    def control(self, t, x, ref=None):
+    def control(self, t, x, ref):
         """(tau, controller-state derivative, e) at time t from the state vector x
-        (``ref``: the reference at t, if computed)."""
+        (``ref``: the reference at t)."""
         eta, V = x[0:3], x[3:6]
         R = Rot(eta[2])
         eta_dot = R @ V
-        qd, qd_dot, qd_ddot = self.traj(t) if ref is None else ref
+        qd, qd_dot, qd_ddot = ref
         e = eta - qd
         e_dot = eta_dot - qd_dot
         if self.ctrl == "C2":
@@ -318,7 +317,8 @@ class Sim:
         abs_e = []
         for k in range(n):
             tk = k * ts
-            tau, cdot, _ = self.control(tk, self.to_pose(tk, x))
+            ref = self.traj(tk)  # evaluated once for the sample
+            tau, cdot, _ = self.control(tk, self.to_pose(tk, x, ref), ref)
             eta, V = x[0:3].copy(), x[3:6].copy()  # e in place of eta in error coordinates
             for j in range(sub):
                 t = tk + j * dt

@@ -51,9 +51,13 @@ def main(argv: list[str] | None = None) -> int:
 def entry() -> NoReturn:
     """The ``usvjax`` command (and ``python -m usvjax``): :func:`main`, then the exit of
     :func:`~usvjax.backend.shutdown.exit_process`, which does not free the compiled
-    programs one by one. :func:`main` itself returns, for callers in a running process."""
+    programs one by one. :func:`main` itself returns, for callers in a running process.
+    The command owns its process, so it also sets the garbage collector for tracing
+    (:func:`~usvjax.backend.heap.settle_heap`), once its imports are done."""
+    from usvjax.backend.heap import settle_heap
     from usvjax.backend.shutdown import exit_process
 
+    settle_heap()
     exit_process(main())
 
 

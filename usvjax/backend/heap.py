@@ -1,0 +1,31 @@
+"""Python's cyclic garbage collector, set for a process that traces programs.
+
+Tracing and lowering a program allocates many short-lived objects (jaxpr equations,
+MLIR operations), so the collector's youngest generation fills every 700 allocations,
+and its older collections walk every object JAX's import left alive (some 150,000),
+none of which is garbage. :func:`settle_heap` moves the objects alive when it is called
+into the permanent generation (``gc.freeze``), which no collection walks, and collects
+the youngest generation less often. Reference counting still frees every acyclic object
+at once; only cycles wait longer. Numbers never depend on it.
+
+The ``usvjax`` command, which owns its process, calls it once its imports are done;
+importing usvjax never does, as a library leaves its caller's collector alone. The
+figures are in ``docs/performance.md`` ("What a process pays before its first line");
+the test suite measured no difference and keeps Python's defaults.
+"""
+
+from __future__ import annotations
+
+import gc
+
+__all__ = ["settle_heap"]
+
+# allocations between collections of generation 0, and collections of one generation
+# between collections of the next; CPython's defaults are (700, 10, 10)
+_THRESHOLDS = (20_000, 20, 100)
+
+
+def settle_heap() -> None:
+    """Freeze the objects alive now and collect the young generation less often."""
+    gc.freeze()
+    gc.set_threshold(*_THRESHOLDS)

@@ -15,6 +15,8 @@ readably; how they run fast lives here and only here:
   kernel, set in ``XLA_FLAGS`` when usvjax is imported, before JAX's CPU client starts;
 - :mod:`usvjax.backend.shutdown`: a finished command's exit, without freeing its compiled
   programs one by one;
+- :mod:`usvjax.backend.heap`: the garbage collector set for a process that traces, by
+  the ``usvjax`` command (never by importing usvjax);
 - :mod:`usvjax.backend.memo`: small results (the step-size check's eigenvalues) kept
   beside the compilation cache, keyed by their inputs' bits and usvjax's sources.
 

@@ -20,7 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from first_answer import _mission
+from first_answer import _mission, _next_result
 
 
 def _rss_mib(pid: int) -> int:
@@ -43,21 +43,16 @@ def watch_rss(checkout: Path, work: Path, edits: int, cache: Path | None) -> lis
             "--out", str(work / "out")]  # fmt: skip
     proc = subprocess.Popen(argv, cwd=checkout, env=env, text=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)  # fmt: skip
-
-    def next_result() -> int:
-        for line in proc.stderr:
-            if "results in" in line:
-                return _rss_mib(proc.pid)
-        raise SystemExit(f"error: {checkout}: the watch ended (status {proc.wait()})")
-
     try:
-        rss = [next_result()]
+        _next_result(proc)
+        rss = [_rss_mib(proc.pid)]
         for i in range(edits):
             scenario.write_text(text.replace("Kv = 100.0", f"Kv = {101.0 + i}"))
-            rss.append(next_result())
+            _next_result(proc)
+            rss.append(_rss_mib(proc.pid))
     finally:
         proc.terminate()
-        proc.wait()
+        proc.wait(timeout=60)
     return rss
 
 

@@ -1,4 +1,5 @@
-"""XLA compiler options for the rollout programs, and ``jit`` with them.
+"""XLA compiler options for the rollout programs, ``jit`` with them, and
+:func:`call_in_turn`, which lets one thread at a time trace.
 
 On CPUs with AVX-512, XLA:CPU emits 256-bit vector loops unless told otherwise. The
 rollout programs are long chains of elementwise loops over the batch, and 512-bit
@@ -9,11 +10,12 @@ LLVM, which cannot use vectors wider than the CPU has. Other backends get no opt
 from __future__ import annotations
 
 import functools
+import threading
 from collections.abc import Callable
 
 import jax
 
-__all__ = ["compiler_options", "jit"]
+__all__ = ["compiler_options", "jit", "call_in_turn"]
 
 
 @functools.cache
@@ -32,3 +34,29 @@ def jit(fn: Callable, **kwargs) -> Callable:
         **kwargs: passed to :func:`jax.jit`.
     """
     return jax.jit(fn, compiler_options=compiler_options() or None, **kwargs)
+
+
+# reentrant: whatever a tracing calls may take its turn again on the same thread
+_TRACING = threading.RLock()
+
+
+def call_in_turn(fn, *args):
+    """``fn(*args)`` for a :func:`jit` function, its tracing and lowering taken in turn.
+
+    Tracing and lowering are Python, so threads that trace at once only share the GIL
+    and all reach XLA late; under one lock the first program goes to XLA (a cache read or
+    a compilation, then its run, neither of which holds the GIL) while the next is
+    traced. The call then finds the compiled program in ``fn``'s cache: nothing is
+    traced or compiled twice. Arguments that are themselves traced (``fn`` called inside
+    another transformation) go straight to ``fn``.
+
+    Args:
+        fn: a jitted function (:func:`jit`).
+        *args: its arguments.
+    """
+    if any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(args)):
+        return fn(*args)
+    with _TRACING:
+        lowered = fn.lower(*args)
+    lowered.compile()
+    return fn(*args)

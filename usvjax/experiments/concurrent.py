@@ -2,8 +2,10 @@
 
 XLA releases the GIL while a program compiles and while it runs, so the eight rollouts
 of ``usvjax reproduce`` (or the controllers of ``usvjax run``) keep every core busy when
-each runs on its own thread; Python's share (tracing) still takes turns. Each result is
-awaited on its thread, so a reported time is the run's time to its result. The numbers
+each runs on its own thread; Python's share (tracing) still takes turns, a whole
+program at a time (:func:`~usvjax.backend.compile.call_in_turn`), so that the first
+program reaches XLA while the next is traced. Each result is awaited on its thread, so a
+reported time is the run's time to its result. The numbers
 do not depend on the threads: each run is the same program on the same inputs.
 """
 

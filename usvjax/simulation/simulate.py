@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
 
-from usvjax.backend.compile import jit
+from usvjax.backend.compile import call_in_turn, jit
 from usvjax.controllers import Controller, get_controller
 from usvjax.elements.allocation import check_tracking
 from usvjax.elements.plant import DisturbanceParams, check_actuator_step, disturbance
@@ -189,7 +189,7 @@ def simulate(
     # a weakly typed value (25.0 where the preset holds a float64 array) would compile
     # the same structure again
     args = strongly_typed((gains, plant, model, dist, eta0, eta_dot0, trajectory.values()))
-    out = fn(*args, np.int32(n_periods) if traced_horizon else None)
+    out = call_in_turn(fn, *args, np.int32(n_periods) if traced_horizon else None)
     if not history:
         return SimulationResult(out, None)
     metrics, hist = out

@@ -19,6 +19,7 @@ import jax.flatten_util
 import jax.numpy as jnp
 import numpy as np
 
+from usvjax.backend.compile import call_in_turn
 from usvjax.backend.memo import memoized
 from usvjax.controllers import Controller, get_controller
 from usvjax.elements.plant import disturbance
@@ -80,7 +81,7 @@ def closed_loop_eigenvalues(
         return _reference_at_zero(shape)(trajectory.values())
 
     def at(ref0):
-        jac = _closed_loop_jacobian(controller)(gains, model, ref0)
+        jac = call_in_turn(_closed_loop_jacobian(controller), gains, model, ref0)
         return np.linalg.eigvals(np.asarray(jac, dtype=float))
 
     ref = _own_reference(shape)

@@ -5,8 +5,8 @@ of ``usvjax reproduce`` (or the controllers of ``usvjax run``) keep every core b
 each runs on its own thread; Python's share (tracing) still takes turns, a whole
 program at a time (:func:`~usvjax.backend.compile.call_in_turn`), so that the first
 program reaches XLA while the next is traced. Each result is awaited on its thread, so a
-reported time is the run's time to its result. The numbers
-do not depend on the threads: each run is the same program on the same inputs.
+reported time is the run's time to its result. The numbers do not depend on the threads:
+each run is the same program on the same inputs.
 """
 
 from __future__ import annotations

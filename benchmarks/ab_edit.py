@@ -8,19 +8,19 @@ folder) on the mission with a ``Kv`` no run before it used, so that, as after a 
 edit, the step-size check's eigenvalues are new (its Jacobian's program read from the
 cache and run) and the rollouts' programs come from the cache. The two checkouts share
 the user's compilation cache (``usvjax cache info``); the first pair is not counted.
-Prints each side's median and minimum seconds and the median of the pairs' ratios.
+Prints each side's seconds and the ratio pair by pair (minimum, median, maximum), timed
+as ``ab_command.py`` times a command.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
-import subprocess
+import shlex
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from ab_command import _row, timed_run
 from first_answer import _mission
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -32,7 +32,7 @@ def main(argv=None) -> dict:
     ap.add_argument("-n", type=int, default=8, help="counted runs of each (default 8)")
     ap.add_argument("--figures", action="store_true", help="run with the figures")
     args = ap.parse_args(argv)
-    sides = {"this": ROOT, "baseline": Path(args.baseline).resolve()}
+    sides = {"this": ROOT, "base": Path(args.baseline).resolve()}
     text = _mission(ROOT)
     if "Kv = 100.0" not in text:
         ap.error("the mission has no 'Kv = 100.0' to edit")
@@ -47,19 +47,15 @@ def main(argv=None) -> dict:
                 figures = [] if args.figures else ["--no-figures"]
                 argv_run = [sys.executable, "-m", "usvjax", "run", str(path),
                             "--out", str(Path(tmp) / f"out_{side}"), *figures]  # fmt: skip
-                t0 = time.perf_counter()
-                proc = subprocess.run(argv_run, cwd=sides[side], capture_output=True, text=True)
-                seconds = time.perf_counter() - t0
-                if proc.returncode != 0:
-                    sys.exit(f"error: {side}: {proc.stderr.strip().splitlines()[-1]}")
+                line = f"cd {shlex.quote(str(sides[side]))} && {shlex.join(argv_run)}"
+                wall, _, _ = timed_run(line)
                 if i > 0:
-                    times[side].append(seconds)
+                    times[side].append(wall)
+    print(f"{'':<12} {'min':>9} {'median':>9} {'max':>9}")
     for side, v in times.items():
-        print(f"{side:9s} median {statistics.median(v):.3f} s  min {min(v):.3f} s  "
-              f"({', '.join(f'{x:.2f}' for x in v)})")  # fmt: skip
-    ratios = [a / b for a, b in zip(times["this"], times["baseline"], strict=True)]
-    print(f"this/baseline: median of the pairs {statistics.median(ratios):.3f} "
-          f"({min(ratios):.2f} to {max(ratios):.2f})")  # fmt: skip
+        print(_row(f"{side} wall s", v))
+    ratios = [a / b for a, b in zip(times["this"], times["base"], strict=True)]
+    print(_row("this/base", ratios, ".4f"))
     return times
 
 

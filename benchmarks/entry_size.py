@@ -1,6 +1,6 @@
 """A compiled rollout's size and load time, with each operation located by the whole
-Python stack (JAX's default) or by its own line (what ``usvjax.enable_compilation_cache``
-sets, ``usvjax/backend/cache.py``).
+Python stack (JAX's default, which usvjax keeps) or by its own line
+(``jax_include_full_tracebacks_in_locations=False``).
 
     python benchmarks/entry_size.py [--cases C4:SET2,C2:SET1] [--t-final 20] [--rounds 2]
 
@@ -33,14 +33,11 @@ import usvjax.simulation.simulate as S
 
 ctrl, traj, t_final = sys.argv[1], sys.argv[2], float(sys.argv[4])
 caught = {}
-real = S._compiled
-def capture(*key):
-    fn = real(*key)
-    def call(*args):
-        caught["fn"], caught["args"] = fn, args
-        return fn(*args)
-    return call
-S._compiled = capture
+real = S.call_in_turn
+def capture(fn, *args):  # the jitted rollout and its arguments, as simulate calls it
+    caught["fn"], caught["args"] = fn, args
+    return real(fn, *args)
+S.call_in_turn = capture
 t0 = time.perf_counter()
 usvjax.simulate(ctrl, traj, t_final=t_final, history=True)
 first_s = time.perf_counter() - t0
@@ -95,8 +92,8 @@ def main(argv=None) -> list[dict]:
         for ctrl, traj in cases:
             same = {r["results"] for r in rows
                     if (r["controller"], r["trajectory"]) == (ctrl, traj)}  # fmt: skip
-            print(f"{ctrl} {traj}: results {'the same bits' if len(same) == 1 else 'DIFFER'} "
-                  f"under both settings")  # fmt: skip
+            verdict = {0: "none (every run failed)", 1: "the same bits"}.get(len(same), "DIFFER")
+            print(f"{ctrl} {traj}: results {verdict} under both settings")
     return rows
 
 

@@ -1,17 +1,22 @@
-"""A single rollout (no fusion boundaries, as ``usvjax.simulate`` runs it) under two
-settings: compile time and best-of-3 run time, forward and gradient.
+"""A single rollout under two settings: compile time and best-of-3 run time, forward
+and gradient.
 
-    python benchmarks/single_rollout.py [--vary stages|small-loop] [--cases C2:SET1,...]
-                                        [--t-final 5] [--dt 1e-3] [--rounds 1] [--json]
+    python benchmarks/single_rollout.py [--vary stages|small-loop|boundaries]
+                                        [--cases C2:SET1,...] [--t-final 5] [--dt 1e-3]
+                                        [--rounds 1] [--json]
 
-``--vary stages`` (default): RK4's stages looped or inlined, the inlined variant forced
-by replacing ``ClosedLoop.loops_stages`` in the child (what ``usvjax.backend.loops_stages``
-decides for a batch with boundaries). ``--vary small-loop``: XLA:CPU's small-loop option
-(:mod:`usvjax.backend.runtime`) on and off, "off" being ``USVJAX_XLA_DEFAULTS=0``; the
-latency issue's measure is ``--vary small-loop --cases C4:SET2 --dt 2e-3 --t-final 20``.
+``--vary stages`` (default): without fusion boundaries, RK4's stages looped or inlined,
+the inlined variant forced by replacing ``ClosedLoop.loops_stages`` in the child (what
+``usvjax.backend.loops_stages`` decides for a batch with boundaries). ``--vary
+small-loop``: the rollout as ``usvjax.simulate`` builds it (``fusion_boundaries=True,
+single=True``) with XLA:CPU's small-loop option (:mod:`usvjax.backend.runtime`) on and
+off, "off" being ``USVJAX_XLA_DEFAULTS=0``; the latency issue's measure is ``--vary
+small-loop --cases C4:SET2 --dt 2e-3 --t-final 20``. ``--vary boundaries``: as
+``usvjax.simulate`` builds it, against no fusion boundaries (``fusion_boundaries=False``),
+both with looped stages.
 
-Each case and setting runs in a fresh process (no compilation cache), float64,
-alternating the two settings in every round. "forward" is the rollout's MIAC, "gradient"
+Each case and setting runs in a fresh process (no compilation cache), float64, the two
+settings in turn, their order swapped every round. "forward" is the rollout's MIAC, "gradient"
 that of the summed smoothed MIAC with respect to the gains.
 """
 
@@ -29,11 +34,12 @@ import json, sys, time
 import jax
 jax.config.update("jax_enable_x64", True)
 import usvjax, usvjax.simulation.closed_loop as cl
-ctrl, traj, stages, t_final, dt = sys.argv[1:4] + [float(x) for x in sys.argv[4:6]]
+ctrl, traj, stages, bounds, t_final, dt = sys.argv[1:5] + [float(x) for x in sys.argv[5:7]]
 if stages != "default":
     cl.ClosedLoop.loops_stages = property(lambda self: stages == "looped")
 g = usvjax.get_controller(ctrl).default_gains()
-r = usvjax.make_rollout(ctrl, traj, dt=dt, t_final=t_final, fusion_boundaries=False,
+on = bounds == "simulate"  # as usvjax.simulate builds it
+r = usvjax.make_rollout(ctrl, traj, dt=dt, t_final=t_final, fusion_boundaries=on, single=on,
                         abs_smoothing=(1e-4,) * 3)
 v, d = usvjax.cybership2(), usvjax.disturbance()
 e0, ed0 = usvjax.initial_state(traj)
@@ -57,10 +63,11 @@ for name, f in fns:
 print(json.dumps(row))
 """
 
-#: ``--vary``: the two settings, each ``(label, stages argument, USVJAX_XLA_DEFAULTS)``.
+#: ``--vary``: the two settings, each ``(label, stages, boundaries, USVJAX_XLA_DEFAULTS)``.
 SETTINGS = {
-    "stages": (("inlined", "inlined", None), ("looped", "looped", None)),
-    "small-loop": (("on", "default", "1"), ("off", "default", "0")),
+    "stages": (("inlined", "inlined", "none", None), ("looped", "looped", "none", None)),
+    "small-loop": (("on", "default", "simulate", "1"), ("off", "default", "simulate", "0")),
+    "boundaries": (("on", "default", "simulate", None), ("off", "default", "none", None)),
 }
 
 
@@ -78,16 +85,17 @@ def main(argv=None) -> int:
               "gradient run | MIAC x |")  # fmt: skip
         print("|---|---|---|---|---|---|---|")
     rows = []
-    for _ in range(args.rounds):
+    for n in range(args.rounds):
         for case in args.cases.split(","):
             ctrl, _, traj = case.partition(":")
-            for label, stages, defaults in SETTINGS[args.vary]:
+            settings = SETTINGS[args.vary]
+            for label, stages, bounds, defaults in settings if n % 2 == 0 else settings[::-1]:
                 env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_COMP")}
                 if defaults is not None:
                     env.pop("XLA_FLAGS", None)
                     env["USVJAX_XLA_DEFAULTS"] = defaults
-                r = fresh_row(_CHILD, ctrl, traj, stages, str(args.t_final), str(args.dt),
-                              label=case, env=env)  # fmt: skip
+                r = fresh_row(_CHILD, ctrl, traj, stages, bounds, str(args.t_final),
+                              str(args.dt), label=case, env=env)  # fmt: skip
                 if r is None:
                     return 2
                 rows.append(r | {args.vary: label})

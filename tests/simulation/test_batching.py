@@ -210,16 +210,17 @@ def test_fusion_boundaries_do_not_change_the_numbers(mode):
     ts = 0.01 if mode == "sampled" else None
     _, gains, v, dist, eta0, eta_dot0 = _setup("C4", "SET2")
     args = (gains, v, v, dist, eta0, eta_dot0)
+    # a batch's form (inlined stages), none, and one rollout's (looped stages), with them
+    forms = ({"fusion_boundaries": True}, {"fusion_boundaries": False}, {"single": True})
     runs = [
         jax.jit(
-            usvjax.make_rollout(
-                "C4", "SET2", dt=DT, t_final=T_FINAL, mode=mode, ts=ts, fusion_boundaries=fb
-            )
-        )(*args)
-        for fb in (True, False)
+            usvjax.make_rollout("C4", "SET2", dt=DT, t_final=T_FINAL, mode=mode, ts=ts, **form)
+        )(*args)  # fmt: skip
+        for form in forms
     ]
-    for a, b in zip(*runs, strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)
+    for other in runs[1:]:
+        for a, b in zip(runs[0], other, strict=True):
+            np.testing.assert_allclose(b, a, rtol=1e-12, atol=0)
 
 
 def test_boundaries_keep_booleans():

@@ -10,6 +10,7 @@ import pytest
 
 import usvjax
 from usvjax.simulation.integrator import rk4_step, rk4_step_with_breaks
+from usvjax.simulation.modes import Continuous
 
 
 def _ode(t, y):
@@ -29,13 +30,24 @@ def test_rk4_step_is_the_classical_tableau(loop_stages):
     np.testing.assert_allclose(y1, y0 * (1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24), rtol=1e-15)
 
 
-def test_the_stages_loop_on_cpu_without_boundaries_only():
+def test_the_stages_loop_on_cpu_for_one_rollout_or_without_boundaries():
     from usvjax.backend import loops_stages
 
-    assert loops_stages("cpu", False)
+    assert loops_stages("cpu", False) and loops_stages("cpu", True, single=True)
     assert not loops_stages("cpu", True) and not loops_stages("generic", False)
+    assert not loops_stages("generic", True, single=True)
     with pytest.raises(ValueError, match="'tpu'"):
         loops_stages("tpu", False)
+
+
+def test_simulate_builds_one_rollout_with_boundaries_and_looped_stages():
+    from usvjax.simulation.simulate import _compiled
+
+    # the jitted function only, nothing traced or compiled
+    fn = _compiled(usvjax.get_controller("C2"), usvjax.get_trajectory("SET1").structure(),
+                   1e-2, 1.0, Continuous(), None, False, 1e3, False)  # fmt: skip
+    rollout = fn.__wrapped__
+    assert rollout.single and rollout.fusion_boundaries
 
 
 def test_looped_stages_equal_inlined_stages():

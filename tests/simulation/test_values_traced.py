@@ -96,10 +96,9 @@ def test_moving_a_waypoint_compiles_nothing_and_is_the_new_path():
     assert _compiles(lambda: usvjax.simulate("C2", _mission(moved), **kw).metrics) == 0
     # the numbers are the moved path's: a rollout compiled with them as constants agrees
     traced = usvjax.simulate("C2", _mission(moved), **kw).metrics
-    # built as simulate builds one rollout (no fusion boundaries), so that the one
-    # difference is the path's numbers as constants
-    whole = usvjax.make_rollout("C2", _mission(moved), dt=5e-3, t_final=1.0,
-                                fusion_boundaries=False)  # fmt: skip
+    # built as simulate builds one rollout (single=True), so that the one difference is
+    # the path's numbers as constants
+    whole = usvjax.make_rollout("C2", _mission(moved), dt=5e-3, t_final=1.0, single=True)
     v, tr = usvjax.cybership2(), _mission(moved)
     const = jax.jit(whole)(usvjax.pid_gains(), v, v, usvjax.disturbance(),
                            jnp.asarray(tr.eta0), jnp.asarray(tr.eta_dot0))  # fmt: skip

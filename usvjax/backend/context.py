@@ -65,7 +65,7 @@ class StepContext:
         return materialize_cotangent(tree, self._token)
 
 
-#: No boundaries: for a single rollout, for tests, and outside ``jit``.
+#: No boundaries: for tests, for evaluations outside a rollout, and outside ``jit``.
 PLAIN = StepContext()
 
 
@@ -117,24 +117,28 @@ def devices_for(backend: str | None = None) -> str:
     return "cpu" if backend.lower() == "cpu" else "generic"
 
 
-def loops_stages(devices: str, boundaries: bool) -> bool:
+def loops_stages(devices: str, boundaries: bool, single: bool = False) -> bool:
     """Whether RK4's four stages run as a ``lax.scan`` over one copy of the right-hand
     side (:func:`usvjax.simulation.integrator.rk4_step`) rather than four inlined copies.
 
-    On XLA:CPU without fusion boundaries (a single rollout, :func:`usvjax.simulate`)
-    the inlined copies give XLA four times the fusion work and
-    recomputation, and the loop compiles in a fraction of the time and differentiates
-    faster. A batch with boundaries keeps the inlined stages: there the loop cost
-    throughput. On other backends (the plain formulation) the stages stay inlined.
-    The figures are in ``benchmarks/README.md`` (``benchmarks/single_rollout.py``).
+    On XLA:CPU without fusion boundaries (a small batch) the inlined copies give XLA four
+    times the fusion work and recomputation, and the loop compiles in a fraction of the
+    time and differentiates faster. A single rollout loops its stages with the
+    boundaries too: there a boundary is a real one (the cond's predicate is unbatched)
+    and XLA, left alone, fused a stage's shared values into each state derivative's
+    kernel again, so the program is smaller and compiles and loads sooner. A batch with
+    boundaries keeps the inlined stages: there the loop cost throughput. On other
+    backends (the plain formulation) the stages stay inlined. The figures are in
+    ``benchmarks/README.md`` (``benchmarks/single_rollout.py``).
 
     Args:
         devices: ``"cpu"`` or ``"generic"`` (:func:`devices_for`).
         boundaries: whether the evaluations place fusion boundaries.
+        single: whether the rollout is one, not ``vmap``-ed over a batch.
     """
     if devices not in ("cpu", "generic"):
         raise ValueError(f"devices must be 'cpu' or 'generic', got {devices!r}")
-    return devices == "cpu" and not boundaries
+    return devices == "cpu" and (single or not boundaries)
 
 
 #: The smallest batch whose vmapped forward rollout runs faster with fusion boundaries

@@ -150,6 +150,8 @@ class ClosedLoop(NamedTuple):
         devices: ``"cpu"`` (the XLA:CPU devices) or ``"generic"`` (the plain
             formulation, :data:`~usvjax.backend.GENERIC`); see
             :func:`~usvjax.backend.devices_for`.
+        single: a single rollout, not ``vmap``-ed over a batch (how RK4 runs its stages,
+            :func:`~usvjax.backend.loops_stages`).
         noise_now: this period's measurement noise (:meth:`at_period`).
         traced: the evaluations as functions traced once per rollout (:meth:`once`).
     """
@@ -162,16 +164,18 @@ class ClosedLoop(NamedTuple):
     dist: DisturbanceParams
     boundaries: bool = True
     devices: str = "cpu"
+    single: bool = False
     noise_now: Any = None  # one (n_eta, n_eta_dot) per measurement element
     traced: Any = None
 
     @classmethod
     def build(
-        cls, controller, trajectory, gains, plant, model, dist, boundaries=True, devices="cpu"
-    ):
+        cls, controller, trajectory, gains, plant, model, dist, boundaries=True, devices="cpu",
+        single=False,
+    ):  # fmt: skip
         """The loop, with its time-invariant terms computed (call it outside the scan)."""
         loop = cls(controller, trajectory, gains, plant, model, prepared(dist), boundaries,
-                   devices)  # fmt: skip
+                   devices, single)  # fmt: skip
         traced = traced_once(lambda noise: loop._replace(noise_now=noise), EVALUATIONS)
         return loop._replace(traced=traced)
 
@@ -200,7 +204,7 @@ class ClosedLoop(NamedTuple):
     @property
     def loops_stages(self) -> bool:
         """Whether RK4 evaluates its stages in a loop (:func:`usvjax.backend.loops_stages`)."""
-        return loops_stages(self.devices, self.boundaries)
+        return loops_stages(self.devices, self.boundaries, self.single)
 
     def context(self, t) -> StepContext:
         """The context of an evaluation at time ``t``."""

@@ -71,6 +71,7 @@ class Rollout:
             has rows for (:func:`horizon_capacity`).
         devices: ``"cpu"`` or ``"generic"``, the performance devices
             (:func:`~usvjax.backend.devices_for`).
+        single: as in :func:`make_rollout`.
     """
 
     controller: Controller
@@ -88,6 +89,7 @@ class Rollout:
     devices: str = "cpu"
     horizon_chunk: int | None = None
     horizon_capacity: int | None = None
+    single: bool = False
 
     def __call__(self, gains, plant, model, dist, eta0, eta_dot0, trajectory_values=None,
                  n_periods=None, smoothing=None) -> Any:  # fmt: skip
@@ -128,7 +130,7 @@ class Rollout:
         y0 = initial_loop_state(self.controller, gains, model, ref0, eta0, eta_dot0, current0)
         loop = ClosedLoop.build(
             self.controller, trajectory, gains, plant, model, dist,
-            self.fusion_boundaries, self.devices,
+            self.fusion_boundaries, self.devices, self.single,
         )  # fmt: skip
         y0 = loop.with_actuator_state(y0)
         eps = self.abs_smoothing
@@ -179,6 +181,7 @@ def make_rollout(
     allow_float32: bool = False,
     backend: str | None = None,
     traced_horizon: bool = False,
+    single: bool = False,
 ) -> Rollout:
     """Build ``rollout(gains, plant, model, disturbance, eta0, eta_dot0)``, pure and unjitted.
 
@@ -205,9 +208,10 @@ def make_rollout(
         checkpoint: wrap each step in ``jax.checkpoint``, so reverse mode stores one carry
             (and the divergence guard's flag) per step, not every RK4 stage.
         fusion_boundaries: share each stage's values among their consumers
-            (:mod:`usvjax.backend`): faster for a ``vmap``-ed batch on XLA:CPU, slower
-            for a single rollout, same numbers; :func:`~usvjax.simulation.simulate.simulate`
-            turns them off.
+            (:mod:`usvjax.backend`): on XLA:CPU faster for a ``vmap``-ed batch of 16 or
+            more (:func:`~usvjax.backend.boundaries_pay`), slower for a small one, and
+            with ``single`` a smaller program for one rollout; the same numbers to
+            rounding.
         allow_float32: run a controller whose float32 results are wrong
             (``Controller.float32_ok`` false) without ``jax_enable_x64`` anyway.
         backend: the platform the rollout is built for ("cpu", "gpu", "tpu"), which
@@ -216,6 +220,10 @@ def make_rollout(
         traced_horizon: the number of periods is a call argument (``n_periods``), so one
             program serves every horizon (with ``history``, every horizon up to
             :func:`horizon_capacity` of ``t_final``'s); not for reverse mode.
+        single: built for one rollout, not to be ``vmap``-ed: on XLA:CPU RK4's stages
+            then run as a loop with the boundaries too (:func:`~usvjax.backend.loops_stages`),
+            as :func:`~usvjax.simulation.simulate.simulate` takes it. A batch of these
+            is correct, only slower.
 
     Returns:
         A :class:`Rollout`; calling it gives :class:`~usvjax.simulation.metrics.Metrics`, or
@@ -249,5 +257,5 @@ def make_rollout(
         controller, trajectory, mode, float(dt), t_final, n_steps, substeps, bool(history),
         float(divergence_threshold), eps, bool(checkpoint), bool(fusion_boundaries),
         devices_for(backend), HORIZON_CHUNK if traced_horizon else None,
-        horizon_capacity(n_steps) if traced_horizon and history else None,
+        horizon_capacity(n_steps) if traced_horizon and history else None, bool(single),
     )  # fmt: skip

@@ -1,8 +1,8 @@
 """One validated, jitted rollout: :func:`simulate`.
 
 The convenience for a single run (a notebook cell, a test, ``usvjax reproduce``): every
-input is checked at the edge, the program is compiled once per static configuration,
-and the fusion boundaries are off (for one rollout they would only cost). Batches,
+input is checked at the edge, and the program is compiled once per static
+configuration, as one rollout (``make_rollout(..., single=True)``). Batches,
 sweeps and tuning build their own programs from :func:`~usvjax.simulation.rollout.make_rollout`.
 """
 
@@ -70,9 +70,10 @@ def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold,
             ts=ts,
             history=history,
             divergence_threshold=threshold,
-            fusion_boundaries=False,  # one rollout: the boundaries would only cost
+            fusion_boundaries=True,
             allow_float32=allow_float32,
             traced_horizon=traced_horizon,
+            single=True,  # its stages a loop (usvjax.backend.loops_stages)
         )
     )
 

@@ -215,7 +215,7 @@ def test_fusion_boundaries_do_not_change_the_numbers(mode):
     runs = [
         jax.jit(
             usvjax.make_rollout("C4", "SET2", dt=DT, t_final=T_FINAL, mode=mode, ts=ts, **form)
-        )(*args)  # fmt: skip
+        )(*args)
         for form in forms
     ]
     for other in runs[1:]:

@@ -124,10 +124,10 @@ def loops_stages(devices: str, boundaries: bool, single: bool = False) -> bool:
     On XLA:CPU without fusion boundaries (a small batch) the inlined copies give XLA four
     times the fusion work and recomputation, and the loop compiles in a fraction of the
     time and differentiates faster. A single rollout loops its stages with the
-    boundaries too: there a boundary is a real one (the cond's predicate is unbatched)
-    and XLA, left alone, fused a stage's shared values into each state derivative's
-    kernel again, so the program is smaller and compiles and loads sooner. A batch with
-    boundaries keeps the inlined stages: there the loop cost throughput. On other
+    boundaries on: without them XLA fused a stage's shared values (the control law, the
+    trig) into the kernel of every state derivative that reads them, and with them the
+    program is smaller, compiles and loads sooner, and mostly runs faster. A batch with boundaries
+    keeps the inlined stages: there (1,024 members) the loop cost throughput. On other
     backends (the plain formulation) the stages stay inlined. The figures are in
     ``benchmarks/README.md`` (``benchmarks/single_rollout.py``).
 

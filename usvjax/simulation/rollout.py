@@ -222,8 +222,8 @@ def make_rollout(
             :func:`horizon_capacity` of ``t_final``'s); not for reverse mode.
         single: built for one rollout, not to be ``vmap``-ed: on XLA:CPU RK4's stages
             then run as a loop with the boundaries too (:func:`~usvjax.backend.loops_stages`),
-            as :func:`~usvjax.simulation.simulate.simulate` takes it. A batch of these
-            is correct, only slower.
+            as :func:`~usvjax.simulation.simulate.simulate` takes it. A ``vmap`` of it
+            gives the same numbers; for a large batch the inlined stages run faster.
 
     Returns:
         A :class:`Rollout`; calling it gives :class:`~usvjax.simulation.metrics.Metrics`, or

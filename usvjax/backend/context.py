@@ -126,7 +126,7 @@ def loops_stages(devices: str, boundaries: bool, single: bool = False) -> bool:
     time and differentiates faster. A single rollout loops its stages with the
     boundaries on: without them XLA fused a stage's shared values (the control law, the
     trig) into the kernel of every state derivative that reads them, and with them the
-    program is smaller, compiles and loads sooner, and mostly runs faster. A batch with boundaries
+    program is smaller and compiles and loads sooner. A batch with boundaries
     keeps the inlined stages: there (1,024 members) the loop cost throughput. On other
     backends (the plain formulation) the stages stay inlined. The figures are in
     ``benchmarks/README.md`` (``benchmarks/single_rollout.py``).

@@ -44,8 +44,9 @@ def test_simulate_builds_one_rollout_with_boundaries_and_looped_stages():
     from usvjax.simulation.simulate import _compiled
 
     # the jitted function only, nothing traced or compiled
-    fn = _compiled(usvjax.get_controller("C2"), usvjax.get_trajectory("SET1").structure(),
-                   1e-2, 1.0, Continuous(), None, False, 1e3, False)  # fmt: skip
+    fn = _compiled(controller=usvjax.get_controller("C2"), dt=1e-2, t_final=1.0,
+                   trajectory=usvjax.get_trajectory("SET1").structure(), mode=Continuous(),
+                   ts=None, history=False, threshold=1e3, allow_float32=False)  # fmt: skip
     rollout = fn.__wrapped__
     assert rollout.single and rollout.fusion_boundaries
 

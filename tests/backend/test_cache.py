@@ -3,6 +3,7 @@ no number (cold and warm runs of the CLI equal bitwise)."""
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -91,9 +92,18 @@ def _entries(folder):
     return sum(1 for p in folder.rglob("*") if p.is_file()) if folder.exists() else 0
 
 
-@pytest.mark.slow  # three CLI processes, two of them compiling every program cold
+def test_the_gpu_autotuning_cache_stays_off_on_the_cpu(monkeypatch):
+    monkeypatch.delenv("JAX_PERSISTENT_CACHE_ENABLE_XLA_CACHES", raising=False)
+    assert cache.xla_caches() == "none"  # no GPU plugin on the machines the tests run on
+    monkeypatch.setenv("JAX_PERSISTENT_CACHE_ENABLE_XLA_CACHES", "all")
+    assert cache.xla_caches() == "all"  # the user's choice stands
+
+
+@pytest.mark.slow  # four CLI processes, two of them compiling every program cold
 def test_cli_cold_and_warm_equal_bitwise(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k != "JAX_COMPILATION_CACHE_DIR"}
+    # the CLI's own settings, not the ones conftest.py exports
+    suite = ("JAX_COMPILATION_CACHE_DIR", "JAX_PERSISTENT_CACHE_ENABLE_XLA_CACHES")
+    env = {k: v for k, v in os.environ.items() if k not in suite}
     env["USVJAX_CACHE_DIR"] = str(tmp_path / "c")
     folder = tmp_path / "c" / cache.version_tag()
     off = _cli(env | {"USVJAX_CACHE_DIR": ""}, "--out", str(tmp_path / "off"))
@@ -103,5 +113,10 @@ def test_cli_cold_and_warm_equal_bitwise(tmp_path):
     assert written > 0
     warm = _cli(env, "--out", str(tmp_path / "warm"))
     assert _entries(folder) == written  # every program came from the cache
+    # a copy in another folder is read too: its path is not in the keys (xla_caches)
+    shutil.copytree(tmp_path / "c", tmp_path / "moved")
+    moved = _cli(env | {"USVJAX_CACHE_DIR": str(tmp_path / "moved")},
+                 "--out", str(tmp_path / "moved_out"))  # fmt: skip
+    assert _entries(tmp_path / "moved" / cache.version_tag()) == written
     # json floats round-trip exactly: equal JSON is equal bits
-    assert off == cold == warm
+    assert off == cold == warm == moved

@@ -1,11 +1,11 @@
 """JAX's persistent compilation cache, in a per-user folder.
 
-A compiled program is keyed by its HLO, the XLA flags, the backend and the jax/jaxlib
-versions (``jax._src.cache_key``); on top of that each jax/jaxlib pair gets a folder of
-its own, so an upgrade starts a fresh folder and :func:`cache_info` can show the stale
-ones, which :func:`clear_cache` removes. A cached program is the program XLA would
-compile again: the cache changes no number (``tests/backend/test_cache.py`` runs one program
-cold and warm and compares the bits).
+A compiled program is keyed by its HLO, the XLA flags, the compile options, the backend
+and the jax/jaxlib versions (``jax._src.cache_key``); on top of that each jax/jaxlib pair
+gets a folder of its own, so an upgrade starts a fresh folder and :func:`cache_info` can
+show the stale ones, which :func:`clear_cache` removes. A cached program is the program
+XLA would compile again: the cache changes no number (``tests/backend/test_cache.py``
+runs one program cold and warm and compares the bits).
 
 Where it lives, in order:
 
@@ -13,6 +13,12 @@ Where it lives, in order:
 2. ``JAX_COMPILATION_CACHE_DIR``, when JAX is already pointed somewhere (the test suite
    does this so that its child processes share one cache);
 3. ``$XDG_CACHE_HOME/usvjax`` (default ``~/.cache/usvjax``).
+
+By default JAX also writes the folder's own path into every program's compile options
+(the GPU autotuning cache, ``jax_persistent_cache_enable_xla_caches``), and so into every
+key: a cache copied or moved to another folder would miss every entry. That cache is
+XLA:GPU's, so where no GPU plugin is installed usvjax switches it off
+(:func:`xla_caches`), and a folder reads the same wherever it lies.
 
 The command line turns it on for every subcommand (``--no-cache`` turns it off); the
 Python API leaves JAX alone unless asked: ``usvjax.enable_compilation_cache()``.
@@ -26,7 +32,10 @@ from pathlib import Path
 
 import jax
 
-__all__ = ["cache_root", "cache_info", "clear_cache", "enable_compilation_cache", "version_tag"]
+__all__ = [
+    "cache_root", "cache_info", "clear_cache", "enable_compilation_cache", "version_tag",
+    "xla_caches",
+]  # fmt: skip
 
 #: Every program, however quick to compile: a rollout's helpers (the initial state, the
 #: metrics' reductions) compile in well under JAX's default threshold of 1 s each, and
@@ -39,6 +48,24 @@ def version_tag() -> str:
     import jaxlib
 
     return f"jax-{jax.__version__}-jaxlib-{jaxlib.__version__}"
+
+
+def xla_caches() -> str:
+    """The value for ``jax_persistent_cache_enable_xla_caches``: JAX's default where a GPU
+    plugin is installed (its autotuning cache pays there), else ``"none"``, which keeps the
+    cache folder's path out of the keys. A choice in the environment stands."""
+    import pkgutil
+
+    chosen = os.environ.get("JAX_PERSISTENT_CACHE_ENABLE_XLA_CACHES")
+    if chosen is not None:
+        return chosen
+    try:
+        import jax_plugins
+    except ImportError:
+        return "none"
+    gpu = any(m.name.startswith(("xla_cuda", "xla_rocm"))
+              for m in pkgutil.iter_modules(jax_plugins.__path__))  # fmt: skip
+    return jax.config.jax_persistent_cache_enable_xla_caches if gpu else "none"
 
 
 def cache_root() -> Path | None:
@@ -79,6 +106,7 @@ def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path | No
     jax.config.update("jax_compilation_cache_dir", str(folder))
     jax.config.update("jax_persistent_cache_min_compile_time_secs", _MIN_COMPILE_TIME_S)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    jax.config.update("jax_persistent_cache_enable_xla_caches", xla_caches())
     return folder
 
 

@@ -9,6 +9,8 @@ readably; how they run fast lives here and only here:
 - :mod:`usvjax.backend.trig`: float64 sin/cos as vectorisable polynomials;
 - :mod:`usvjax.backend.compile`: ``jit`` with the backend's compiler options;
 - :func:`loops_stages`: RK4's stages as a loop over one compiled right-hand side;
+- :mod:`usvjax.backend.carry`: a batched rollout's initial carry batched like its state,
+  so that ``vmap`` batches the loop body once;
 - :func:`boundaries_pay`: from which batch a forward rollout places the boundaries;
 - :mod:`usvjax.backend.once`: the closed loop's evaluations traced once per rollout;
 - :mod:`usvjax.backend.runtime`: the XLA:CPU option that compiles a small loop as one

@@ -12,6 +12,7 @@ import jax.flatten_util
 import jax.numpy as jnp
 from jax.ad_checkpoint import checkpoint_name
 
+from usvjax.backend.carry import batched_like
 from usvjax.simulation.closed_loop import ClosedLoop, LoopState
 from usvjax.simulation.metrics import init_accumulator
 from usvjax.simulation.modes import Options
@@ -89,6 +90,8 @@ def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts:
     if opts.checkpoint:
         step = _checkpointed(step)
     carry0 = (y0, acc0, jnp.zeros((), bool), jnp.full((), jnp.nan, opts.dtype))
+    if not loop.single:  # perhaps under vmap: batch the body once (usvjax.backend.carry)
+        carry0 = batched_like(carry0, y0)
     if opts.chunk is None:
         (y_n, acc, diverged, t_div), recs = jax.lax.scan(step, carry0, jnp.arange(n_periods))
     elif opts.history:

@@ -92,9 +92,10 @@ def _entries(folder):
     return sum(1 for p in folder.rglob("*") if p.is_file()) if folder.exists() else 0
 
 
-def test_the_gpu_autotuning_cache_stays_off_on_the_cpu(monkeypatch):
+def test_the_gpu_autotuning_cache_stays_off_without_a_gpu_plugin(monkeypatch):
     monkeypatch.delenv("JAX_PERSISTENT_CACHE_ENABLE_XLA_CACHES", raising=False)
-    assert cache.xla_caches() == "none"  # no GPU plugin on the machines the tests run on
+    monkeypatch.setitem(sys.modules, "jax_plugins", None)  # importing it fails
+    assert cache.xla_caches() == "none"
     monkeypatch.setenv("JAX_PERSISTENT_CACHE_ENABLE_XLA_CACHES", "all")
     assert cache.xla_caches() == "all"  # the user's choice stands
 

@@ -7,8 +7,9 @@ its divergence flag and time as constants, unbatched, which the first step makes
 batched: three or four passes over the whole step, the loops inside it batched again in
 each. With the initial carry batched wherever the state is, one pass does (fewer
 primitives batched and traced: ``docs/performance.md``). The values are unchanged, bit
-for bit: :func:`batched_like` adds a ``select`` whose two branches are one value, which
-XLA folds away. A carried value that the fixpoint would have left unbatched (a count
+for bit: :func:`batched_like` adds a ``select`` whose two branches are one value (where
+the batch shares its initial state, the optimized program is instruction for instruction
+the one without it). A carried value that the fixpoint would have left unbatched (a count
 that no rollout of the batch changes) is batched too.
 
 Only :mod:`usvjax.simulation.scan` uses this module.

@@ -17,6 +17,8 @@ from pathlib import Path
 import jax
 import pytest
 
+from usvjax.backend.cache import xla_caches
+
 jax.config.update("jax_enable_x64", True)
 
 _cache = os.environ.get("USVJAX_TEST_JAX_CACHE") or str(
@@ -27,9 +29,9 @@ _settings = {
     # every program, however quick to compile: the test suite compiles hundreds of them
     "jax_persistent_cache_min_compile_time_secs": 0,
     "jax_persistent_cache_min_entry_size_bytes": 0,
-    # as the command line sets it (usvjax.backend.cache.xla_caches): the processes the
-    # tests start read the same entries, and the folder's path is not in the keys
-    "jax_persistent_cache_enable_xla_caches": "none",
+    # as the command line sets it: the processes the tests start read the same entries,
+    # and (without a GPU plugin) the folder's path is not in the keys
+    "jax_persistent_cache_enable_xla_caches": xla_caches(),
 }
 for _name, _value in _settings.items():
     jax.config.update(_name, _value)

@@ -41,14 +41,18 @@ def test_the_stages_loop_on_cpu_for_one_rollout_or_without_boundaries():
 
 
 def test_simulate_builds_one_rollout_with_boundaries_and_looped_stages():
-    from usvjax.simulation.simulate import _compiled
+    from usvjax.simulation.simulate import _block_program, _compiled
 
-    # the jitted function only, nothing traced or compiled
+    # the jitted functions only, nothing traced or compiled
+    structure = usvjax.get_trajectory("SET1").structure()
     fn = _compiled(controller=usvjax.get_controller("C2"), dt=1e-2, t_final=1.0,
-                   trajectory=usvjax.get_trajectory("SET1").structure(), mode=Continuous(),
-                   ts=None, history=False, threshold=1e3, allow_float32=False)  # fmt: skip
-    rollout = fn.__wrapped__
-    assert rollout.single and rollout.fusion_boundaries
+                   trajectory=structure, mode=Continuous(), ts=None, threshold=1e3,
+                   allow_float32=False)  # fmt: skip
+    block, _ = _block_program(usvjax.get_controller("C2"), structure.with_horizon(40.96), 1e-2,
+                              Continuous(), 1e3, False)  # fmt: skip
+    for rollout in (fn.__wrapped__, block.__wrapped__.__self__):
+        assert rollout.single and rollout.fusion_boundaries
+    assert block.__wrapped__.__self__.history
 
 
 def test_looped_stages_equal_inlined_stages():

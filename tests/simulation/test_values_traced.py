@@ -132,23 +132,25 @@ def test_the_horizon_of_a_metrics_only_run_compiles_nothing_and_is_that_run():
                                        rtol=1e-12, err_msg=f"{name} at {t_final}")  # fmt: skip
 
 
-def test_the_horizon_of_a_history_run_compiles_nothing_within_its_rows_and_is_that_run():
+def test_the_horizon_of_a_history_run_compiles_nothing_and_is_that_run():
     # the grid and horizons of the metrics-only test above, whose reference runs (the
-    # horizon as structure) this test's compare with: 0.01 s periods, 256 in a chunk
-    kw = {"dt": 5e-3, "mode": "sampled", "ts": 0.01, "traced_horizon": True}
-    usvjax.simulate("C4", "SET2", t_final=0.5, **kw)  # compiles once: rows for 256 periods
-    for t_final, new in ((0.37, 0), (2.55, 0), (2.56, 0), (2.57, 1)):  # 256 periods, then 257
+    # horizon as structure, one scan) this test's compare with: 0.01 s periods
+    kw = {"dt": 5e-3, "mode": "sampled", "ts": 0.01}
+    usvjax.simulate("C4", "SET2", t_final=0.5, **kw)  # compiles once, for every horizon
+    for t_final in (0.37, 2.56, 2.57):
 
         def run(t=t_final):
             return usvjax.simulate("C4", "SET2", t_final=t, **kw)
 
-        assert _compiles(run) == new, t_final
-        traced = run()
-        scanned = usvjax.simulate("C4", "SET2", t_final=t_final, **(kw | {"traced_horizon": False}))
+        assert _compiles(run) == 0, t_final
+        blocks = run()
+        roll = usvjax.make_rollout("C4", "SET2", t_final=t_final, history=True, **kw)
+        v, (e0, ed0) = usvjax.cybership2(), usvjax.initial_state("SET2")
+        scanned = jax.jit(roll)(usvjax.smc_gains(), v, v, usvjax.disturbance(), e0, ed0)
         n = round(t_final / 0.01)
-        assert traced.history.t.shape == scanned.history.t.shape == (n + 1,)
-        np.testing.assert_array_equal(traced.history.t, scanned.history.t)
-        leaves = zip(jax.tree_util.tree_flatten_with_path(traced)[0],
+        assert blocks.history.t.shape == scanned[1].t.shape == (n + 1,)
+        np.testing.assert_array_equal(blocks.history.t, scanned[1].t)
+        leaves = zip(jax.tree_util.tree_flatten_with_path(tuple(blocks))[0],
                      jax.tree_util.tree_leaves(scanned), strict=True)  # fmt: skip
         for (path, a), b in leaves:
             where = f"{jax.tree_util.keystr(path)} at {t_final}"
@@ -188,10 +190,7 @@ def test_editing_a_variation_draws_with_the_same_program():
     assert np.all(speeds <= 0.2) and np.max(speeds) > 0.1
 
 
-def test_a_horizon_past_the_history_rows_is_refused():
-    roll = usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0, history=True,
-                               traced_horizon=True)  # fmt: skip
-    assert roll.horizon_capacity == 256
-    g, v = usvjax.pid_gains(), usvjax.cybership2()
-    with pytest.raises(ValueError, match="n_periods = 257 .*256 periods"):
-        roll(g, v, v, usvjax.disturbance(), *usvjax.initial_state("SET1"), n_periods=257)
+def test_a_traced_horizon_with_a_history_is_refused():
+    with pytest.raises(ValueError, match="traced_horizon runs metrics only.*Rollout.block"):
+        usvjax.make_rollout("C2", "SET1", dt=1e-2, t_final=1.0, history=True,
+                            traced_horizon=True)  # fmt: skip

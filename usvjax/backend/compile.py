@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import jax
 
-__all__ = ["compiler_options", "jit", "call_in_turn"]
+__all__ = ["compiler_options", "jit", "call_in_turn", "trace_in_turn"]
 
 
 @functools.cache
@@ -40,8 +40,20 @@ def jit(fn: Callable, **kwargs) -> Callable:
 _TRACING = threading.RLock()
 
 
-def call_in_turn(fn, *args):
-    """``fn(*args)`` for a :func:`jit` function, its tracing and lowering taken in turn.
+def trace_in_turn(fn, *args):
+    """``fn(*args)`` for a function that traces (``jax.eval_shape``), in turn with the
+    tracing of :func:`call_in_turn`.
+
+    Args:
+        fn: the function.
+        *args: its arguments.
+    """
+    with _TRACING:
+        return fn(*args)
+
+
+def call_in_turn(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` for a :func:`jit` function, its tracing and lowering taken in turn.
 
     Tracing and lowering are Python, so threads that trace at once only share the GIL
     and all reach XLA late; under one lock the first program goes to XLA (a cache read or
@@ -52,11 +64,11 @@ def call_in_turn(fn, *args):
 
     Args:
         fn: a jitted function (:func:`jit`).
-        *args: its arguments.
+        *args, **kwargs: its arguments.
     """
-    if any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(args)):
-        return fn(*args)
+    if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((args, kwargs))):
+        return fn(*args, **kwargs)
     with _TRACING:
-        lowered = fn.lower(*args)
+        lowered = fn.lower(*args, **kwargs)
     lowered.compile()
-    return fn(*args)
+    return fn(*args, **kwargs)

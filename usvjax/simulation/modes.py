@@ -52,7 +52,6 @@ class Options(NamedTuple):
     eps: tuple | None = None
     checkpoint: bool = False
     chunk: int | None = None  # a traced horizon: periods per inner scan (run_periods)
-    capacity: int | None = None  # a traced horizon's history: periods it has rows for
 
 
 def _scored_only(rhs):

@@ -25,29 +25,16 @@ from usvjax.guidance.trajectories import Trajectory, get_trajectory
 from usvjax.simulation.closed_loop import ClosedLoop, initial_loop_state, split_per_axis_gains
 from usvjax.simulation.metrics import Metrics, finish_metrics
 from usvjax.simulation.modes import Continuous, Options, Sampled, check_grid
-from usvjax.simulation.scan import run_periods
+from usvjax.simulation.scan import run_block, run_periods, start_carry
 from usvjax.validation import float32_allowed, real
 from usvjax.vec3 import Vec3, as_vec3, to_array
 
-__all__ = ["Rollout", "make_rollout", "horizon_capacity", "DIVERGENCE_THRESHOLD"]
+__all__ = ["Rollout", "make_rollout", "DIVERGENCE_THRESHOLD"]
 
 #: A tracking error beyond this (m or rad) marks a rollout as diverged.
 DIVERGENCE_THRESHOLD = 1e3
 #: Periods per inner scan of a traced horizon (at most this many are run past it, idle).
 HORIZON_CHUNK = 256
-
-
-def horizon_capacity(n_periods: int, chunk: int = HORIZON_CHUNK) -> int:
-    """Periods a traced horizon's history has rows for: ``n_periods`` rounded up to a
-    power of two of chunks, so that every horizon up to twice as long (and any shorter)
-    shares one program, for at most twice the history's memory.
-
-    Args:
-        n_periods: the periods of the run (>= 1).
-        chunk: periods per inner scan.
-    """
-    chunks = max(1, -(-int(n_periods) // chunk))
-    return chunk * (1 << (chunks - 1).bit_length())
 
 
 @dataclass(frozen=True)
@@ -67,8 +54,6 @@ class Rollout:
         history, divergence_threshold, abs_smoothing, checkpoint, fusion_boundaries:
             as in :func:`make_rollout`.
         horizon_chunk: with a traced horizon, the periods of each inner scan.
-        horizon_capacity: with a traced horizon and a history, the periods the history
-            has rows for (:func:`horizon_capacity`).
         devices: ``"cpu"`` or ``"generic"``, the performance devices
             (:func:`~usvjax.backend.devices_for`).
         single: as in :func:`make_rollout`.
@@ -88,36 +73,10 @@ class Rollout:
     fusion_boundaries: bool = True
     devices: str = "cpu"
     horizon_chunk: int | None = None
-    horizon_capacity: int | None = None
     single: bool = False
 
-    def __call__(self, gains, plant, model, dist, eta0, eta_dot0, trajectory_values=None,
-                 n_periods=None, smoothing=None) -> Any:  # fmt: skip
-        """Metrics (and with ``history`` the :data:`~usvjax.simulation.closed_loop.History`).
-
-        Args:
-            gains: the controller's gain pytree.
-            plant: the true vessel (:class:`~usvjax.vessels.hull.VesselParams`).
-            model: the controller's nominal vessel.
-            dist: :class:`~usvjax.elements.plant.DisturbanceParams`.
-            eta0, eta_dot0: the initial pose and earth-frame velocity, (3,) each.
-            trajectory_values: None (the trajectory's own numbers), or its
-                :meth:`~usvjax.guidance.trajectories.Trajectory.values` for a rollout
-                built on its :meth:`~usvjax.guidance.trajectories.Trajectory.structure`:
-                a waypoint path's numbers as values, so another path of the same piece
-                count compiles nothing.
-            n_periods: with ``horizon_chunk`` (a traced horizon), the number of periods
-                to run (a value: another horizon compiles nothing; at most
-                ``horizon_capacity`` with a history: a larger number is refused, or
-                under ``jax.jit`` runs ``horizon_capacity``); None for ``n_steps``.
-            smoothing: None (``abs_smoothing``), or the per-axis eps of
-                ``Metrics.smooth_miac`` as values, (3,): another eps compiles nothing.
-
-        Returns:
-            :class:`~usvjax.simulation.metrics.Metrics`, or ``(Metrics, History)`` with
-            ``history``; with a traced horizon the history has ``horizon_capacity + 1``
-            rows, of which the first ``n_periods + 1`` are the run's.
-        """
+    def _loop(self, gains, plant, model, dist, eta0, eta_dot0, trajectory_values, smoothing):
+        """The closed loop, its state at t = 0, the scan's options and the smoothing eps."""
         gains = split_per_axis_gains(gains)
         eta0 = as_vec3(jnp.asarray(eta0, dtype=float))
         eta_dot0 = as_vec3(jnp.asarray(eta_dot0, dtype=float))
@@ -141,17 +100,38 @@ class Rollout:
                                  f"{smoothing.shape}")  # fmt: skip
             eps = tuple(smoothing)
         opts = Options(dtype, self.history, self.divergence_threshold, eps, self.checkpoint,
-                       self.horizon_chunk, self.horizon_capacity)  # fmt: skip
+                       self.horizon_chunk)  # fmt: skip
+        return loop, y0, opts, eps
+
+    def __call__(self, gains, plant, model, dist, eta0, eta_dot0, trajectory_values=None,
+                 n_periods=None, smoothing=None) -> Any:  # fmt: skip
+        """Metrics (and with ``history`` the :data:`~usvjax.simulation.closed_loop.History`).
+
+        Args:
+            gains: the controller's gain pytree.
+            plant: the true vessel (:class:`~usvjax.vessels.hull.VesselParams`).
+            model: the controller's nominal vessel.
+            dist: :class:`~usvjax.elements.plant.DisturbanceParams`.
+            eta0, eta_dot0: the initial pose and earth-frame velocity, (3,) each.
+            trajectory_values: None (the trajectory's own numbers), or its
+                :meth:`~usvjax.guidance.trajectories.Trajectory.values` for a rollout
+                built on its :meth:`~usvjax.guidance.trajectories.Trajectory.structure`:
+                a waypoint path's numbers as values, so another path of the same piece
+                count compiles nothing.
+            n_periods: with ``horizon_chunk`` (a traced horizon), the number of periods
+                to run (a value: another horizon compiles nothing); None for ``n_steps``.
+            smoothing: None (``abs_smoothing``), or the per-axis eps of
+                ``Metrics.smooth_miac`` as values, (3,): another eps compiles nothing.
+
+        Returns:
+            :class:`~usvjax.simulation.metrics.Metrics`, or ``(Metrics, History)`` with
+            ``history``.
+        """
+        loop, y0, opts, eps = self._loop(gains, plant, model, dist, eta0, eta_dot0,
+                                         trajectory_values, smoothing)  # fmt: skip
         n = self.n_steps
         if self.horizon_chunk is not None and n_periods is not None:
-            rows = self.horizon_capacity
-            if rows is not None and not isinstance(n_periods, jax.core.Tracer):
-                if int(n_periods) > rows:
-                    raise ValueError(f"n_periods = {int(n_periods)} is past the history's "
-                                     f"rows for {rows} periods (horizon_capacity)")  # fmt: skip
             n = jnp.asarray(n_periods, jnp.int32)
-            if rows is not None:  # traced: past the rows runs as many periods as they hold
-                n = jnp.minimum(n, rows)
         raw, hist = run_periods(self.mode, loop, y0, self.dt, n, opts)
         metrics: Metrics = finish_metrics(raw, n * self.substeps, eps)
         if not self.history:
@@ -163,6 +143,44 @@ class Rollout:
             is_leaf=lambda v: isinstance(v, Vec3),
         )
         return metrics, hist
+
+    def initial_carry(self, gains, plant, model, dist, eta0, eta_dot0, trajectory_values=None):
+        """The carry of :meth:`block` at t = 0 (its structure for the first call).
+
+        Args:
+            gains, plant, model, dist, eta0, eta_dot0, trajectory_values: as in
+                :meth:`__call__`.
+        """
+        loop, y0, opts, _ = self._loop(gains, plant, model, dist, eta0, eta_dot0,
+                                       trajectory_values, None)  # fmt: skip
+        return start_carry(self.mode, loop, y0, opts)
+
+    def block(self, gains, plant, model, dist, eta0, eta_dot0, trajectory_values, carry, k0, m):
+        """Periods ``k0 .. k0 + m - 1`` of a history run, in a block of ``n_steps`` rows:
+        the periods are values, so one program serves every horizon
+        (:func:`~usvjax.simulation.blocks.run_in_blocks` calls it block by block).
+
+        Args:
+            gains, plant, model, dist, eta0, eta_dot0, trajectory_values: as in
+                :meth:`__call__`.
+            carry: what the block before returned; at ``k0 = 0`` any value of
+                :meth:`initial_carry`'s structure (the start takes its place).
+            k0, m: the block's first period and its number of periods, ``m <= n_steps``.
+
+        Returns:
+            ``(carry, metrics, record0, rows, last)``: the carry after the block, the
+            :class:`~usvjax.simulation.metrics.Metrics` of the run up to its end, the
+            record at t = 0 (whose structure the rows have, raveled), the block's
+            ``(n_steps, width)`` raveled records (the first ``m`` are the run's) and the
+            raveled record at the block's end.
+        """
+        if not self.history:
+            raise ValueError("Rollout.block runs a history: build it with history=True")
+        loop, y0, opts, eps = self._loop(gains, plant, model, dist, eta0, eta_dot0,
+                                         trajectory_values, None)  # fmt: skip
+        carry, raw, rows, last = run_block(self.mode, loop, y0, self.dt, carry, k0, m,
+                                           self.n_steps, opts)  # fmt: skip
+        return carry, finish_metrics(raw, (k0 + m) * self.substeps, eps), raw[1], rows, last
 
 
 def make_rollout(
@@ -218,8 +236,8 @@ def make_rollout(
             picks its performance devices (:func:`~usvjax.backend.devices_for`); None for
             JAX's default backend.
         traced_horizon: the number of periods is a call argument (``n_periods``), so one
-            program serves every horizon (with ``history``, every horizon up to
-            :func:`horizon_capacity` of ``t_final``'s); not for reverse mode.
+            program serves every horizon; metrics only (a history's horizon is a value
+            in :meth:`Rollout.block`), not for reverse mode.
         single: built for one rollout, not to be ``vmap``-ed: on XLA:CPU RK4's stages
             then run as a loop with the boundaries too (:func:`~usvjax.backend.loops_stages`),
             as :func:`~usvjax.simulation.simulate.simulate` takes it. A ``vmap`` of it
@@ -248,6 +266,9 @@ def make_rollout(
     t_final = float(t_final)
     n_steps, substeps = mode.periods(t_final, dt)
     real(divergence_threshold, "divergence_threshold", positive=True)
+    if traced_horizon and history:
+        raise ValueError("traced_horizon runs metrics only: a history's horizon is a value "
+                         "in Rollout.block (usvjax.simulate runs it)")  # fmt: skip
     eps = None
     if abs_smoothing is not None:
         if not isinstance(abs_smoothing, (tuple, list)) or len(abs_smoothing) != 3:
@@ -256,6 +277,5 @@ def make_rollout(
     return Rollout(
         controller, trajectory, mode, float(dt), t_final, n_steps, substeps, bool(history),
         float(divergence_threshold), eps, bool(checkpoint), bool(fusion_boundaries),
-        devices_for(backend), HORIZON_CHUNK if traced_horizon else None,
-        horizon_capacity(n_steps) if traced_horizon and history else None, bool(single),
+        devices_for(backend), HORIZON_CHUNK if traced_horizon else None, bool(single),
     )  # fmt: skip

@@ -2,7 +2,8 @@
 
 The convenience for a single run (a notebook cell, a test, ``usvjax reproduce``): every
 input is checked at the edge, and the program is compiled once per static
-configuration, as one rollout (``make_rollout(..., single=True)``). Batches,
+configuration, as one rollout (``make_rollout(..., single=True)``); a history run's
+horizon is not part of it (:mod:`usvjax.simulation.blocks`). Batches,
 sweeps and tuning build their own programs from :func:`~usvjax.simulation.rollout.make_rollout`.
 """
 
@@ -21,10 +22,11 @@ from usvjax.controllers import Controller, get_controller
 from usvjax.elements.allocation import check_tracking
 from usvjax.elements.plant import DisturbanceParams, check_actuator_step, disturbance
 from usvjax.guidance.trajectories import Trajectory, get_trajectory
+from usvjax.simulation.blocks import HISTORY_BLOCK, carry_like, run_in_blocks
 from usvjax.simulation.closed_loop import History
 from usvjax.simulation.metrics import Metrics
 from usvjax.simulation.modes import Continuous, Sampled, check_grid
-from usvjax.simulation.rollout import DIVERGENCE_THRESHOLD, horizon_capacity, make_rollout
+from usvjax.simulation.rollout import DIVERGENCE_THRESHOLD, make_rollout
 from usvjax.simulation.stability import check_step_size
 from usvjax.validation import (
     as_float_array,
@@ -56,10 +58,10 @@ def initial_state(trajectory: Trajectory | str) -> tuple[jnp.ndarray, jnp.ndarra
 
 
 @functools.lru_cache(maxsize=64)
-def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold, allow_float32,
+def _compiled(controller, trajectory, dt, t_final, mode, ts, threshold, allow_float32,
               traced_horizon=False):  # fmt: skip
-    # one compiled program per static configuration; the arrays are its arguments (and
-    # with traced_horizon the number of periods too)
+    # a metrics-only run's one program per static configuration; the arrays are its
+    # arguments (and with traced_horizon the number of periods too)
     return jit(
         make_rollout(
             controller,
@@ -68,7 +70,6 @@ def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold,
             t_final=t_final,
             mode=mode,
             ts=ts,
-            history=history,
             divergence_threshold=threshold,
             fusion_boundaries=True,
             allow_float32=allow_float32,
@@ -76,6 +77,24 @@ def _compiled(controller, trajectory, dt, t_final, mode, ts, history, threshold,
             single=True,  # its stages a loop (usvjax.backend.loops_stages)
         )
     )
+
+
+@functools.lru_cache(maxsize=64)
+def _block_program(controller, structure, dt, mode, threshold, allow_float32):
+    # a history run's one program for every horizon (usvjax.simulation.blocks)
+    roll = make_rollout(
+        controller,
+        structure,
+        dt=dt,
+        t_final=structure.t_final,
+        mode=mode,
+        history=True,
+        divergence_threshold=threshold,
+        fusion_boundaries=True,
+        allow_float32=allow_float32,
+        single=True,  # its stages a loop (usvjax.backend.loops_stages)
+    )
+    return jit(roll.block), roll.initial_carry
 
 
 def _initial_vector(value, default, name):
@@ -106,7 +125,7 @@ def simulate(
     allow_float32: bool = False,
     traced_horizon: bool = False,
 ) -> SimulationResult:
-    """Validate the inputs, then run one jitted rollout.
+    """Validate the inputs, then run one jitted rollout (with a history, in blocks).
 
     Args:
         controller: a :class:`~usvjax.controllers.Controller` or its label ("C1"-"C4").
@@ -120,17 +139,16 @@ def simulate(
         eta0, eta_dot0: the initial pose and earth-frame velocity (3 components each);
             None for the paper's initial state of the trajectory.
         dt, t_final, mode, ts: the grid, as in :func:`make_rollout`.
-        history: return the full :data:`History` beside the metrics.
+        history: return the full :data:`History` beside the metrics. A history run
+            takes its horizon as a value (in blocks, :mod:`usvjax.simulation.blocks`):
+            another ``t_final`` compiles nothing.
         check_dt: refuse a ``dt`` outside RK4's stability region for these gains
             (:func:`check_step_size`).
         allow_float32: without ``jax_enable_x64``, run a controller that declares its
             float32 results inaccurate (``Controller.float32_ok`` false) anyway.
-        traced_horizon: make the horizon a value, so that another ``t_final`` compiles
-            nothing (with a history: any up to the history's rows,
-            :func:`~usvjax.simulation.rollout.horizon_capacity`, a power of two of 256
-            periods). A metrics-only run then takes longer (a loop of chunks), a history
-            run compiles a tenth longer and holds up to twice the rows
-            (docs/performance.md): it pays where many horizons are tried.
+        traced_horizon: make a metrics-only run's horizon a value too, so that another
+            ``t_final`` compiles nothing; the run then takes longer (a loop of chunks,
+            docs/performance.md): it pays where many horizons are tried.
 
     Returns:
         :class:`SimulationResult` ``(metrics, history)``; ``history`` is None unless asked.
@@ -167,10 +185,20 @@ def simulate(
     check_actuator_step(dist, dt)
     structure = trajectory.structure()  # its numbers are arguments (trajectory.values())
     n_periods, _ = mode.periods(t_final, float(dt))
+    # a weakly typed value (25.0 where the preset holds a float64 array) would compile
+    # the same structure again
+    args = strongly_typed((gains, plant, model, dist, eta0, eta_dot0, trajectory.values()))
+    if history:  # in blocks: every horizon one program (usvjax.simulation.blocks)
+        structure = structure.with_horizon(HISTORY_BLOCK * mode.period_length(float(dt)))
+        block, initial_carry = _block_program(controller, structure, float(dt), mode,
+                                              DIVERGENCE_THRESHOLD, allow_float32)  # fmt: skip
+        carry = carry_like(initial_carry, initial_carry, *args)
+        metrics, hist = run_in_blocks(block, args, carry, n_periods)
+        # on the device, as the program's outputs are (a transfer compiles nothing)
+        return SimulationResult(metrics, jax.tree_util.tree_map(jax.device_put, hist))
     if traced_horizon:  # the horizon is a value: one program for every t_final
-        # the smallest horizon the grid and a delay allow stands in for it in the key,
-        # and for a history the periods it has rows for
-        periods = horizon_capacity(n_periods) if history else 1 + getattr(mode, "delay", 0)
+        # the smallest horizon the grid and a delay allow stands in for it in the key
+        periods = 1 + getattr(mode, "delay", 0)
         structure = structure.with_horizon(periods * mode.period_length(float(dt)))
         explicit = True
     elif explicit:  # the trajectory's own horizon (a path's length) is then not read
@@ -182,20 +210,9 @@ def simulate(
         structure.t_final if explicit else None,
         mode,
         None,
-        history,
         DIVERGENCE_THRESHOLD,
         allow_float32,
         traced_horizon,
     )
-    # a weakly typed value (25.0 where the preset holds a float64 array) would compile
-    # the same structure again
-    args = strongly_typed((gains, plant, model, dist, eta0, eta_dot0, trajectory.values()))
-    out = call_in_turn(fn, *args, np.int32(n_periods) if traced_horizon else None)
-    if not history:
-        return SimulationResult(out, None)
-    metrics, hist = out
-    if traced_horizon:  # the run's rows, cut on the host: neither the slice of a shape
-        # nor the transfer back (device_put, not jnp.asarray) compiles a program
-        hist = jax.tree_util.tree_map(lambda a: jax.device_put(np.asarray(a)[: n_periods + 1]),
-                                      hist)  # fmt: skip
-    return SimulationResult(metrics, hist)
+    return SimulationResult(call_in_turn(fn, *args, np.int32(n_periods) if traced_horizon
+                                         else None), None)  # fmt: skip

@@ -150,3 +150,23 @@ def test_guidance_needs_a_waypoint_path_and_no_d_m(tmp_path, capsys):
         path.write_text(text)
         assert main(["run", str(path), "--out", str(tmp_path / "o")]) == 2
         assert match in capsys.readouterr().err
+
+
+@pytest.mark.usefixtures("no_stored_results")
+def test_a_history_run_of_another_horizon_compiles_nothing_and_is_the_metrics_run():
+    from tests.compiles import compiles
+
+    _run("los", n_steps=600, history=True)  # one program for every horizon
+    for n_steps in (450, 4500):  # inside one block, past it (4,096 periods)
+
+        def run(n=n_steps):
+            return _run("los", n_steps=n, history=True)
+
+        assert compiles(run) == 0, n_steps
+        metrics, (t, eta, cross, tau) = run()
+        assert t.shape == cross.shape == (n_steps + 1,)
+        assert eta.shape == tau.shape == (n_steps + 1, 3)
+        np.testing.assert_allclose(t, np.arange(n_steps + 1) * 0.02, rtol=1e-12)
+        scanned = _run("los", n_steps=n_steps)  # metrics only: one scan over the horizon
+        for a, b in zip(metrics, scanned, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)

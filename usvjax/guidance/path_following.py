@@ -51,11 +51,12 @@ from usvjax.elements.plant import disturbance
 from usvjax.guidance.autopilot import AutopilotGains, path_autopilot
 from usvjax.guidance.laws import GUIDANCE_LAWS, get_guidance_law
 from usvjax.guidance.trajectories import Reference, Trajectory
+from usvjax.simulation.blocks import HISTORY_BLOCK, carry_like, run_in_blocks
 from usvjax.simulation.closed_loop import ClosedLoop, LoopState
 from usvjax.simulation.modes import Continuous, Options
-from usvjax.simulation.scan import run_periods
+from usvjax.simulation.scan import run_block, run_periods, start_carry
 from usvjax.validation import real
-from usvjax.vec3 import Vec3, to_array
+from usvjax.vec3 import Vec3
 from usvjax.vessels.hull import VesselParams
 
 __all__ = [
@@ -209,47 +210,95 @@ def follow_path(
     """
     numbers = {f: jnp.asarray(getattr(guidance, f), dtype=float) for f in GUIDANCE_NUMBERS}
     numbers.update(tuned or {})
-    return _follow(plant, path, guidance.kind, numbers, dt=dt, n_steps=n_steps,
-                   current=current, ds_scale=ds_scale, eta0=eta0, history=history,
-                   threshold=threshold, model=model, dist=dist, mode=mode)  # fmt: skip
+    values = {"current": current, "ds_scale": ds_scale, "eta0": eta0, "threshold": threshold,
+              "model": model, "dist": dist}  # fmt: skip
+    if not history:
+        return _follow(plant, path, guidance.kind, numbers, dt=dt, n_steps=n_steps, mode=mode,
+                       **values)  # fmt: skip
+    return _follow_in_blocks(plant, path, guidance.kind, numbers, dt, n_steps, mode, values)
 
 
-@functools.partial(jax.jit, static_argnames=("kind", "dt", "n_steps", "history", "mode"))
-def _follow(plant, path, kind, numbers, *, dt, n_steps, current, ds_scale, eta0, history,
-            threshold, model, dist, mode):  # fmt: skip
-    # the one closed loop (usvjax.simulation): the autopilot as its controller, a zero
-    # reference (so that e is the pose), the elements of dist on the plant
+def _grid(mode, n_steps: int, dt: float):
+    """The mode (None: continuous), the periods of ``n_steps`` RK4 steps and the tail's
+    steps (the last 10 %, the final cross-track error's)."""
     mode = Continuous() if mode is None else mode
     n_periods, substeps = mode.periods(n_steps * dt, dt)
     if n_periods * substeps != n_steps:
         raise ValueError(f"{n_steps} steps of dt = {dt} s are not a whole number of samples "
                          f"of ts = {mode.ts} s")  # fmt: skip
+    return mode, n_periods, max(1, math.ceil(0.1 * n_steps))
+
+
+def _path_loop(plant, path, kind, numbers, n_steps, tail, current, ds_scale, eta0, model,
+               dist, *, dt, horizon):  # fmt: skip
+    """The one closed loop (usvjax.simulation) of a path-following run and its state at
+    t = 0: the autopilot as its controller, a zero reference (so that e is the pose), the
+    elements of dist on the plant. ``n_steps`` and ``tail`` may be values."""
     controller = path_autopilot(kind)
     model = plant if model is None else model
     dtype = jnp.asarray(path.start).dtype
-    tail = max(1, math.ceil(0.1 * n_steps))
     gains = AutopilotGains(path, numbers, jnp.asarray((n_steps - tail - 0.5) * dt, dtype))
     dist = _path_disturbance(dist, current, ds_scale, dtype)
     if eta0 is None:
         eta0 = jnp.stack([path.start[0, 0], path.start[0, 1], path.course[0]])
     eta0 = Vec3.of(jnp.asarray(eta0, dtype=dtype))
     zero = jnp.zeros((), dtype=dtype)
-    at_rest = Trajectory("path", lambda t: _AT_REST, n_steps * dt, (0.0,) * 3, (0.0,) * 3)
+    at_rest = Trajectory("path", lambda t: _AT_REST, horizon, (0.0,) * 3, (0.0,) * 3)
     loop = ClosedLoop.build(controller, at_rest, gains, plant, model, dist, False)
     ctrl0 = controller.init(gains, model, _AT_REST, eta0, None)
     y0 = LoopState(eta0, Vec3(zero + numbers["speed"], zero, zero), ctrl0)  # U through the water
-    y0 = loop.with_actuator_state(y0)
-    opts = Options(dtype, history, threshold)
-    (acc, _, _, diverged, t_div), hist = run_periods(mode, loop, y0, dt, n_periods, opts)
+    return loop, loop.with_actuator_state(y0), dtype
+
+
+def _path_metrics(raw, n_steps, tail) -> PathMetrics:
+    acc, _, _, diverged, t_div = raw
     nan = jnp.where(diverged, jnp.nan, 1.0)
-    metrics = PathMetrics(
+    return PathMetrics(
         acc.sum_abs_e.x / n_steps * nan, acc.max_abs_e.x * nan, acc.sum_abs_e.y / tail * nan,
         jnp.stack(list(acc.sum_abs_tau)) / n_steps * nan, diverged, t_div,
     )  # fmt: skip
-    if not history:
-        return metrics
-    steps = (hist.t, to_array(hist.eta), to_array(hist.e)[:, 0], to_array(hist.tau_delivered))
-    return metrics, steps
+
+
+@functools.partial(jax.jit, static_argnames=("kind", "dt", "n_steps", "mode"))
+def _follow(plant, path, kind, numbers, *, dt, n_steps, current, ds_scale, eta0, threshold,
+            model, dist, mode):  # fmt: skip
+    mode, n_periods, tail = _grid(mode, n_steps, dt)
+    loop, y0, dtype = _path_loop(plant, path, kind, numbers, n_steps, tail, current, ds_scale,
+                                 eta0, model, dist, dt=dt, horizon=n_steps * dt)  # fmt: skip
+    raw, _ = run_periods(mode, loop, y0, dt, n_periods, Options(dtype, False, threshold))
+    return _path_metrics(raw, n_steps, tail)
+
+
+def _path_carry(plant, path, numbers, n_steps, tail, current, ds_scale, eta0, model, dist, *,
+                kind, dt, mode):  # fmt: skip
+    loop, y0, dtype = _path_loop(plant, path, kind, numbers, n_steps, tail, current, ds_scale,
+                                 eta0, model, dist, dt=dt, horizon=HISTORY_BLOCK * dt)  # fmt: skip
+    return start_carry(mode, loop, y0, Options(dtype, True, 1.0))
+
+
+@functools.partial(jax.jit, static_argnames=("kind", "dt", "mode"))
+def _follow_block(plant, path, kind, numbers, n_steps, tail, current, ds_scale, eta0, model,
+                  dist, threshold, carry, k0, m, *, dt, mode):  # fmt: skip
+    # a history run's block (usvjax.simulation.blocks): the horizon a value
+    loop, y0, dtype = _path_loop(plant, path, kind, numbers, n_steps, tail, current, ds_scale,
+                                 eta0, model, dist, dt=dt, horizon=HISTORY_BLOCK * dt)  # fmt: skip
+    opts = Options(dtype, True, threshold)
+    carry, raw, rows, last = run_block(mode, loop, y0, dt, carry, k0, m, HISTORY_BLOCK, opts)
+    return carry, _path_metrics(raw, n_steps, tail), raw[1], rows, last
+
+
+def _follow_in_blocks(plant, path, kind, numbers, dt, n_steps, mode, values):
+    """:func:`follow_path` with its history, in blocks: every horizon one program."""
+    mode, n_periods, tail = _grid(mode, n_steps, dt)
+    kinds = np.dtype(np.int64 if jax.config.jax_enable_x64 else np.int32)
+    args = (plant, path, kind, numbers, np.asarray(n_steps, kinds), np.asarray(tail, kinds),
+            *(values[k] for k in ("current", "ds_scale", "eta0", "model", "dist")))  # fmt: skip
+    start = functools.partial(_path_carry, kind=kind, dt=dt, mode=mode)
+    carry = carry_like(("path", kind, dt, mode), start, *args[:2], *args[3:])
+    metrics, hist = run_in_blocks(_follow_block, (*args, values["threshold"]), carry, n_periods,
+                                  HISTORY_BLOCK, dt=dt, mode=mode)  # fmt: skip
+    steps = (hist.t, hist.eta, hist.e[:, 0], hist.tau_delivered)
+    return metrics, tuple(jax.device_put(a) for a in steps)
 
 
 def _path_disturbance(dist, current, ds_scale, dtype):

@@ -152,7 +152,9 @@ def run_block(mode, loop: ClosedLoop, y0: LoopState, dt, carry, k0, m, size: int
     def period(i, state):
         carry, rows = state
         carry, row = step(carry, k0 + i)
-        return carry, jax.lax.dynamic_update_slice_in_dim(rows, row[None], i, 0)
+        # as lax.scan writes its outputs: the index is >= 0, so no select wraps it
+        rows = jax.lax.dynamic_update_index_in_dim(rows, row, i, 0, allow_negative_indices=False)
+        return carry, rows
 
     rows = jnp.zeros((size, row0.size), row0.dtype)
     carry, rows = jax.lax.fori_loop(0, m, period, (carry, rows))

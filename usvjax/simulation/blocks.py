@@ -5,9 +5,10 @@ A history's length is its shape, so a scan over the whole horizon compiles once 
 periods instead (:meth:`~usvjax.simulation.rollout.Rollout.block`, whose first period
 and count are values), called from the host one after another, each from the carry the
 one before returned: every horizon runs the same program, and the history has the run's
-rows and no more. Each period is the arithmetic of :func:`~usvjax.simulation.scan.run_periods`'s
-scan, so the numbers are the scan's (``tests/simulation/test_blocks.py`` compares them
-bitwise).
+rows and no more. Each period is the step of :func:`~usvjax.simulation.scan.run_periods`'s
+scan: blocks of 64 and of 256 periods give the same bits, and one scan over the horizon the same
+numbers to rounding, XLA compiling the two loops apart (``tests/simulation/test_blocks.py``,
+docs/performance.md).
 """
 
 from __future__ import annotations

@@ -112,8 +112,6 @@ def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts:
     """
     carry0, out0 = _start(mode, loop, y0, opts)
     step = _stepper(mode, loop, dt, opts)
-    # a record of every period has the structure of the record at t = 0
-    unravel = jax.flatten_util.ravel_pytree(out0)[1]
     if opts.chunk is None:
         carry, rows = jax.lax.scan(step, carry0, jnp.arange(n_periods))
     else:
@@ -121,6 +119,8 @@ def run_periods(mode, loop: ClosedLoop, y0: LoopState, dt, n_periods: int, opts:
     raw = _end(mode, loop, carry, out0, n_periods, dt, opts)
     if not opts.history:
         return raw, None
+    # a record of every period has the structure of the record at t = 0
+    unravel = jax.flatten_util.ravel_pytree(out0)[1]
     last = jax.flatten_util.ravel_pytree(raw[2])[0][None]
     return raw, jax.vmap(unravel)(jnp.concatenate([rows, last]))
 

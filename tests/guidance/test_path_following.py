@@ -157,7 +157,9 @@ def test_a_history_run_of_another_horizon_compiles_nothing_and_is_the_metrics_ru
     from tests.compiles import compiles
 
     _run("los", n_steps=600, history=True)  # one program for every horizon
-    for n_steps in (450, 4500):  # inside one block, past it (4,096 periods)
+    # inside one block and past it (4,096 periods): the metrics-only references are the
+    # programs of the tests above
+    for n_steps in (2000, 6000):
 
         def run(n=n_steps):
             return _run("los", n_steps=n, history=True)

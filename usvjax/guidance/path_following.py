@@ -51,7 +51,7 @@ from usvjax.elements.plant import disturbance
 from usvjax.guidance.autopilot import AutopilotGains, path_autopilot
 from usvjax.guidance.laws import GUIDANCE_LAWS, get_guidance_law
 from usvjax.guidance.trajectories import Reference, Trajectory
-from usvjax.simulation.blocks import HISTORY_BLOCK, carry_like, run_in_blocks
+from usvjax.simulation.blocks import HISTORY_BLOCK, carry_like, index_dtype, run_in_blocks
 from usvjax.simulation.closed_loop import ClosedLoop, LoopState
 from usvjax.simulation.modes import Continuous, Options
 from usvjax.simulation.scan import run_block, run_periods, start_carry
@@ -290,13 +290,13 @@ def _follow_block(plant, path, kind, numbers, n_steps, tail, current, ds_scale, 
 def _follow_in_blocks(plant, path, kind, numbers, dt, n_steps, mode, values):
     """:func:`follow_path` with its history, in blocks: every horizon one program."""
     mode, n_periods, tail = _grid(mode, n_steps, dt)
-    kinds = np.dtype(np.int64 if jax.config.jax_enable_x64 else np.int32)
-    args = (plant, path, kind, numbers, np.asarray(n_steps, kinds), np.asarray(tail, kinds),
-            *(values[k] for k in ("current", "ds_scale", "eta0", "model", "dist")))  # fmt: skip
+    counts = (np.asarray(n_steps, index_dtype()), np.asarray(tail, index_dtype()))
+    rest = (*counts, *(values[k] for k in ("current", "ds_scale", "eta0", "model", "dist")))
     start = functools.partial(_path_carry, kind=kind, dt=dt, mode=mode)
-    carry = carry_like(("path", kind, dt, mode), start, *args[:2], *args[3:])
-    metrics, hist = run_in_blocks(_follow_block, (*args, values["threshold"]), carry, n_periods,
-                                  HISTORY_BLOCK, dt=dt, mode=mode)  # fmt: skip
+    carry = carry_like(("path", kind, dt, mode), start, plant, path, numbers, *rest)
+    args = (plant, path, kind, numbers, *rest, values["threshold"])
+    metrics, hist = run_in_blocks(_follow_block, args, carry, n_periods, HISTORY_BLOCK, dt=dt,
+                                  mode=mode)  # fmt: skip
     steps = (hist.t, hist.eta, hist.e[:, 0], hist.tau_delivered)
     return metrics, tuple(jax.device_put(a) for a in steps)
 

@@ -20,7 +20,7 @@ from usvjax.backend.compile import call_in_turn, trace_in_turn
 from usvjax.simulation.closed_loop import History
 from usvjax.vec3 import Vec3
 
-__all__ = ["HISTORY_BLOCK", "carry_like", "run_in_blocks"]
+__all__ = ["HISTORY_BLOCK", "carry_like", "index_dtype", "run_in_blocks"]
 
 #: Periods per block: a few milliseconds of work each, so the host's turn between two
 #: blocks costs nothing measurable, and a block's rows (a few MB) stay small.
@@ -43,6 +43,12 @@ def _unravel(rows: np.ndarray, record0) -> History:
         jax.tree_util.tree_unflatten(treedef, columns),
         is_leaf=lambda v: isinstance(v, Vec3),
     )
+
+
+def index_dtype() -> np.dtype:
+    """The dtype of a period's index, and of the counts a block takes: ``jnp.arange``'s
+    integers, as the one scan's."""
+    return np.dtype(np.int64 if jax.config.jax_enable_x64 else np.int32)
 
 
 _SHAPES: dict = {}
@@ -88,8 +94,7 @@ def run_in_blocks(block, args, carry, n_periods: int, size: int = HISTORY_BLOCK,
     """
     if n_periods < 1:
         raise ValueError(f"n_periods must be >= 1, got {n_periods}")
-    # the scan's period index: jnp.arange's integers
-    kind = np.dtype(np.int64 if jax.config.jax_enable_x64 else np.int32)
+    kind = index_dtype()
     blocks = []
     for k0 in range(0, n_periods, size):
         m = min(size, n_periods - k0)

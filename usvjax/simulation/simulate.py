@@ -57,43 +57,27 @@ def initial_state(trajectory: Trajectory | str) -> tuple[jnp.ndarray, jnp.ndarra
     return jnp.asarray(eta0), jnp.asarray(eta_dot0)
 
 
+def _single(controller, trajectory, dt, t_final, mode, threshold, allow_float32, **kw):
+    # one rollout, as simulate runs it: its stages a loop (usvjax.backend.loops_stages)
+    return make_rollout(controller, trajectory, dt=dt, t_final=t_final, mode=mode,
+                        divergence_threshold=threshold, fusion_boundaries=True,
+                        allow_float32=allow_float32, single=True, **kw)  # fmt: skip
+
+
 @functools.lru_cache(maxsize=64)
 def _compiled(controller, trajectory, dt, t_final, mode, ts, threshold, allow_float32,
               traced_horizon=False):  # fmt: skip
     # a metrics-only run's one program per static configuration; the arrays are its
     # arguments (and with traced_horizon the number of periods too)
-    return jit(
-        make_rollout(
-            controller,
-            trajectory,
-            dt=dt,
-            t_final=t_final,
-            mode=mode,
-            ts=ts,
-            divergence_threshold=threshold,
-            fusion_boundaries=True,
-            allow_float32=allow_float32,
-            traced_horizon=traced_horizon,
-            single=True,  # its stages a loop (usvjax.backend.loops_stages)
-        )
-    )
+    return jit(_single(controller, trajectory, dt, t_final, mode, threshold, allow_float32,
+                       ts=ts, traced_horizon=traced_horizon))  # fmt: skip
 
 
 @functools.lru_cache(maxsize=64)
 def _block_program(controller, structure, dt, mode, threshold, allow_float32):
     # a history run's one program for every horizon (usvjax.simulation.blocks)
-    roll = make_rollout(
-        controller,
-        structure,
-        dt=dt,
-        t_final=structure.t_final,
-        mode=mode,
-        history=True,
-        divergence_threshold=threshold,
-        fusion_boundaries=True,
-        allow_float32=allow_float32,
-        single=True,  # its stages a loop (usvjax.backend.loops_stages)
-    )
+    roll = _single(controller, structure, dt, structure.t_final, mode, threshold, allow_float32,
+                   history=True)  # fmt: skip
     return jit(roll.block), roll.initial_carry
 
 

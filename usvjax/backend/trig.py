@@ -89,9 +89,12 @@ def _kernels_f32(r):
     return sin_r, cos_r
 
 
-# Traced once per shape and dtype, then inlined (as jnp's own functions are): a rollout
-# calls sin_cos dozens of times per step, and each call re-traced the polynomial.
-@functools.partial(jax.jit, inline=True)
+# Traced once per shape and dtype, and kept a call in the jaxpr (not inlined): a rollout
+# calls sin_cos dozens of times per step, and each inlined copy was one more stretch of
+# the polynomial for vmap, differentiation and lowering to walk. XLA inlines the calls
+# before it optimises: the compiled program and its bits are the same
+# (benchmarks/trace_work.py counts the equations; docs/performance.md).
+@jax.jit
 def _sin_cos_poly(x):
     if x.dtype == jnp.float32:
         k = jnp.round(x * jnp.float32(_TWO_OVER_PI))

@@ -90,9 +90,9 @@ def _kernels_f32(r):
 
 
 # Traced once per shape and dtype, and kept a call in the jaxpr (not inlined): a rollout
-# calls sin_cos dozens of times per step, and each inlined copy was one more stretch of
-# the polynomial for vmap, differentiation and lowering to walk. XLA inlines the calls
-# before it optimises: the compiled program and its bits are the same
+# calls sin_cos dozens of times per step, and an inlined copy at each call would be one
+# more stretch of the polynomial for vmap, differentiation and lowering to walk. XLA
+# inlines the calls before it optimises, so the compiled program is the same
 # (benchmarks/trace_work.py counts the equations; docs/performance.md).
 @jax.jit
 def _sin_cos_poly(x):

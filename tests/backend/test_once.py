@@ -1,15 +1,19 @@
 """The closed loop's evaluations traced once per rollout (usvjax.backend.once): each is
 traced once; the rollout's metrics and history are bitwise those of the written-out
 evaluations, and its gradient equal to the last few bits (the cotangent of a gain is
-summed inside each call and then over the calls: another association of one sum)."""
+summed inside each call and then over the calls: another association of one sum). The
+functions kept one call (``one_call``: the RBF features, d_s) leave the bits as they
+are and stay one call in the jaxpr."""
 
 import jax
+import jax.extend
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import usvjax
-from usvjax.controllers import get_controller
+from usvjax.controllers import get_controller, rbf
+from usvjax.elements import disturbances
 from usvjax.elements.sensors import sensor_noise
 from usvjax.simulation import closed_loop
 from usvjax.simulation.closed_loop import ClosedLoop
@@ -90,3 +94,53 @@ def test_each_evaluation_traced_once(case, evaluations, monkeypatch):
     rollout, args = _rollout(case, "C2", True, False, monkeypatch)
     jax.jit(lambda *a: rollout(*a)).trace(*args)  # a new function: traced here
     assert calls == evaluations
+
+
+def _calls_named(jaxpr, name):
+    """The calls of ``name`` in ``jaxpr`` and the jaxprs inside it, each counted once."""
+    count = 0
+    for eqn in jaxpr.eqns:
+        if eqn.params.get("name") == name:
+            count += 1
+        for sub in jax.extend.core.jaxprs_in_params(eqn.params):
+            count += _calls_named(sub, name)
+    return count
+
+
+def test_one_call_functions_stay_calls_in_a_rollout(monkeypatch):
+    rollout, args = _rollout("sampled", "C4", True, False, monkeypatch)
+    jaxpr = jax.make_jaxpr(lambda *a: rollout(*a))(*args).jaxpr
+    assert _calls_named(jaxpr, "_features") >= 1
+    assert _calls_named(jaxpr, "environmental_force_from_phase_trig") >= 1
+
+
+def _one_call_work(features, force):
+    """Values and derivatives through both functions, batched: what a rollout asks."""
+
+    def work(p, centres, width, t):
+        h = features(tuple(p), centres, width, 1.0 / jnp.arange(1.0, 13.0))
+        phase = jnp.outer(jnp.arange(1.0, 4.0), jnp.array([0.3, -0.2]))
+        d = force(t, 1.5, jnp.cos(phase), jnp.sin(phase))
+        return jnp.sum(jnp.stack(h)) * (d.x + d.y + d.z)
+
+    both = jax.value_and_grad(work, argnums=(0, 1, 2, 3))
+    return jax.jit(jax.vmap(both, in_axes=(1, None, None, 0)))
+
+
+def test_one_call_functions_keep_the_bits():
+    key = jax.random.key(3)
+    p = jax.random.normal(key, (12, 7))
+    centres = rbf.default_centres(5, "paper")
+    t = jnp.linspace(0.0, 30.0, 7)
+    once = _one_call_work(rbf.rbf_features, disturbances.environmental_force_from_phase_trig)
+    once = once(p, centres, 2.0, t)
+
+    def features_written_out(p, centres, width, scale):
+        return rbf._features.__wrapped__(p, jnp.asarray(centres), width, scale)
+
+    force_written_out = disturbances.environmental_force_from_phase_trig.__wrapped__
+    written = _one_call_work(features_written_out, force_written_out)(p, centres, 2.0, t)
+    for a, b in zip(jax.tree_util.tree_leaves(once), jax.tree_util.tree_leaves(written),
+                    strict=True):  # fmt: skip
+        assert np.any(np.asarray(a) != 0)
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

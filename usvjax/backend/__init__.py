@@ -12,7 +12,9 @@ readably; how they run fast lives here and only here:
 - :mod:`usvjax.backend.carry`: a batched rollout's initial carry batched like its state,
   so that ``vmap`` batches the loop body once;
 - :func:`boundaries_pay`: from which batch a forward rollout places the boundaries;
-- :mod:`usvjax.backend.once`: the closed loop's evaluations traced once per rollout;
+- :mod:`usvjax.backend.once`: the closed loop's evaluations traced once per rollout, and
+  pure functions kept one call in the jaxpr (``one_call``: the trig polynomial, the RBF
+  features, d_s);
 - :mod:`usvjax.backend.runtime`: the XLA:CPU option that compiles a small loop as one
   kernel, set in ``XLA_FLAGS`` when usvjax is imported, before JAX's CPU client starts;
 - :mod:`usvjax.backend.shutdown`: a finished command's exit, without freeing its compiled

@@ -1,4 +1,5 @@
-"""A closed loop's evaluations, each traced once per rollout: :func:`traced_once`.
+"""A closed loop's evaluations, each traced once per rollout (:func:`traced_once`), and
+functions traced once per argument shapes for a whole process (:func:`one_call`).
 
 A rollout evaluates its closed loop in several places: continuous mode its right-hand
 side at t = 0 (the first record), for the shape of its record, in RK4's stages inside
@@ -20,7 +21,7 @@ from collections.abc import Callable
 
 import jax
 
-__all__ = ["traced_once"]
+__all__ = ["one_call", "traced_once"]
 
 
 def traced_once(make: Callable, names: tuple[str, ...]) -> dict[str, Callable]:
@@ -40,3 +41,19 @@ def traced_once(make: Callable, names: tuple[str, ...]) -> dict[str, Callable]:
         return jax.jit(lambda state, *args: getattr(make(state), name)(*args))
 
     return {name: evaluation(name) for name in names}
+
+
+def one_call(fn: Callable) -> Callable:
+    """``fn`` kept one call in the jaxpr wherever it is used: ``jax.jit(fn)``.
+
+    For a pure function of its arguments (no captured arrays) that a rollout evaluates
+    in many places and that many programs of one process share, such as the RBF
+    features (26)-(27): ``jit``'s trace cache traces it once per argument shapes and
+    dtypes, and ``vmap``, differentiation and lowering walk the one inner jaxpr once
+    per transformation instead of once per use. XLA inlines the calls before it
+    optimises, so the compiled program computes the same operations.
+
+    Args:
+        fn: a function of arrays and pytrees of arrays only.
+    """
+    return jax.jit(fn)

@@ -36,6 +36,7 @@ import jax
 import jax.numpy as jnp
 
 from usvjax.backend.fusion import materialize
+from usvjax.backend.once import one_call
 
 __all__ = ["sin_cos", "sin", "cos"]
 
@@ -94,7 +95,7 @@ def _kernels_f32(r):
 # more stretch of the polynomial for vmap, differentiation and lowering to walk. XLA
 # inlines the calls before it optimises, so the compiled program is the same
 # (benchmarks/trace_work.py counts the equations; docs/performance.md).
-@jax.jit
+@one_call
 def _sin_cos_poly(x):
     if x.dtype == jnp.float32:
         k = jnp.round(x * jnp.float32(_TWO_OVER_PI))

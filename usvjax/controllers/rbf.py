@@ -28,6 +28,8 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
+from usvjax.backend.once import one_call
+
 __all__ = [
     "INPUT_MAPS",
     "OPERATING_RANGES",
@@ -101,10 +103,14 @@ def rbf_features(p, centres: jnp.ndarray, width, scale=None) -> tuple:
     Written per node and per input so a batch stays structure-of-arrays (see
     :mod:`usvjax.vec3`).
     """
-    p = tuple(p[k] for k in range(INPUT_SIZE))
+    return _features(tuple(p[k] for k in range(INPUT_SIZE)), jnp.asarray(centres), width,
+                     scale)  # fmt: skip
+
+
+@one_call  # traced once per shapes for every law and program of a process
+def _features(p, centres, width, scale):
     if scale is not None:
         p = tuple(p_k * scale[k] for k, p_k in enumerate(p))
-    centres = jnp.asarray(centres)
     inv_b2 = 1.0 / width**2
     h = []
     for j in range(centres.shape[-2]):

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 
 from usvjax.backend.context import PLAIN, StepContext
+from usvjax.backend.once import one_call
 from usvjax.elements.actuators import smooth_clip
 from usvjax.guidance.trajectories import Reference
 from usvjax.vec3 import Vec3, Vec3Like, as_vec3
@@ -147,6 +148,7 @@ def environmental_force(t: ArrayLike, scale: Vec3Like, phase: ArrayLike) -> Vec3
     return environmental_force_from_phase_trig(t, scale, jnp.cos(phase), jnp.sin(phase))
 
 
+@one_call  # traced once per shapes: every RK4 stage of every program evaluates it
 def environmental_force_from_phase_trig(t, scale, cos_phase, sin_phase) -> Vec3:
     """d_s(t) (47) given cos and sin of the (3, 2) phase offsets.
 

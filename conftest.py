@@ -9,6 +9,11 @@ in CI, by the fast and the slow set. Results do not depend on it:
 ``tests/backend/test_compile_cache.py`` runs one program with and without it. The cache
 lives in ``USVJAX_TEST_JAX_CACHE`` (``.ci/run`` points it at a fresh folder), else in
 ``.pytest_cache/jax`` of the checkout.
+
+A test process traces hundreds of programs and owns its process, as the ``usvjax``
+command does, so it sets the garbage collector for tracing the same way
+(:func:`usvjax.backend.heap.settle_heap`, once the imports are done): Python's defaults
+spent about a tenth of the fast suite in the collector (``docs/testing.md``).
 """
 
 import os
@@ -18,6 +23,7 @@ import jax
 import pytest
 
 from usvjax.backend.cache import xla_caches
+from usvjax.backend.heap import settle_heap
 
 jax.config.update("jax_enable_x64", True)
 
@@ -36,6 +42,14 @@ _settings = {
 for _name, _value in _settings.items():
     jax.config.update(_name, _value)
     os.environ[_name.upper()] = str(_value)  # inherited by every child process
+
+settle_heap()
+
+
+def pytest_collection_finish():
+    """Freeze what collecting imported too (the test modules, matplotlib, scipy): no
+    collection need walk it again."""
+    settle_heap()
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,12 @@ _EVENTS = {
     "/jax/core/compile/jaxpr_trace_duration": "trace_s",
     "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower_s",
     "/jax/core/compile/backend_compile_duration": "compile_s",
+    # inside compile_s: reading a program back from the persistent cache
+    "/jax/compilation_cache/cache_retrieval_time_sec": "read_s",
+}
+_COUNTS = {
+    "/jax/compilation_cache/cache_hits": "cache_hits",
+    "/jax/compilation_cache/cache_misses": "cache_misses",
 }
 _current = {"test": "<collection>"}
 _per_test: dict = collections.defaultdict(lambda: collections.defaultdict(float))
@@ -41,11 +47,18 @@ def _listener(event, duration, **_):
             row["small_compiles"] += 1
 
 
+def _count(event, **_):
+    name = _COUNTS.get(event)
+    if name is not None:
+        _per_test[_current["test"]][name] += 1
+
+
 def pytest_configure(config):
     if os.environ.get("USVJAX_SUITE_PROFILE"):
         import jax.monitoring
 
         jax.monitoring.register_event_duration_secs_listener(_listener)
+        jax.monitoring.register_event_listener(_count)
 
 
 def pytest_runtest_setup(item):
@@ -88,9 +101,11 @@ def main(argv=None) -> int:
     for row in tests.values():
         total.update(row)
     print(f"{len(files)} worker file(s), {len(tests)} tests; seconds summed over workers:")
-    for k in ("wall_s", "compile_s", "trace_s", "lower_s", "small_compile_s"):
+    for k in ("wall_s", "compile_s", "read_s", "trace_s", "lower_s", "small_compile_s"):
         print(f"  {k:16s} {total[k]:8.1f}")
     print(f"  small_compiles   {int(total['small_compiles']):8d}  (each under 0.1 s)")
+    for k in ("cache_hits", "cache_misses"):
+        print(f"  {k:16s} {int(total[k]):8d}")
     print("| compile s | trace s | wall s | test |")
     print("|---|---|---|---|")
     for test, row in sorted(tests.items(), key=lambda kv: -kv[1]["compile_s"])[: args.top]:

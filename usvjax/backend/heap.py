@@ -8,10 +8,10 @@ into the permanent generation (``gc.freeze``), which no collection walks, and co
 the youngest generation less often. Reference counting still frees every acyclic object
 at once; only cycles wait longer. Numbers never depend on it.
 
-The ``usvjax`` command, which owns its process, calls it once its imports are done;
-importing usvjax never does, as a library leaves its caller's collector alone. The
-figures are in ``docs/performance.md`` ("What a process pays before its first line");
-the test suite measured no difference and keeps Python's defaults.
+The ``usvjax`` command, which owns its process, calls it once its imports are done, and
+so does the test suite's ``conftest.py``; importing usvjax never does, as a library
+leaves its caller's collector alone. The figures are in ``docs/performance.md`` ("What a
+process pays before its first line").
 """
 
 from __future__ import annotations

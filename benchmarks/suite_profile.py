@@ -6,7 +6,8 @@
     python benchmarks/suite_profile.py /tmp/p [--top 25]
 
 As a pytest plugin (``-p suite_profile``) it records, in each xdist worker, the seconds
-``jax.monitoring`` reports for tracing, lowering to MLIR and XLA compilation, and the
+``jax.monitoring`` reports for tracing, lowering to MLIR and XLA compilation (of which
+reading programs back from the persistent cache), the cache's hits and misses, and the
 test's own wall time, per test, into one JSON file per worker under
 ``USVJAX_SUITE_PROFILE``. Processes the tests start (the CLI, notebooks' kernels) are
 not counted. As a script it sums the files: the totals, the time in compilations under

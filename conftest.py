@@ -12,7 +12,8 @@ lives in ``USVJAX_TEST_JAX_CACHE`` (``.ci/run`` points it at a fresh folder), el
 
 A test process traces hundreds of programs and owns its process, as the ``usvjax``
 command does, so it sets the garbage collector for tracing the same way
-(:func:`usvjax.backend.heap.settle_heap`, once the imports are done): Python's defaults
+(:func:`usvjax.backend.heap.settle_heap`, once its imports are done and again after
+collection): Python's defaults
 spent about a tenth of the fast suite in the collector (``docs/testing.md``).
 """
 

@@ -40,6 +40,7 @@ import usvjax
 from usvjax.simulation.batching import batch_rollouts, default_block_size
 from tuning.space import GainSpace
 
+usvjax.settle_heap()
 dtype = "float64" if cfg["x64"] else "float32"
 rows = []
 for ctrl in ("C2", "C4"):

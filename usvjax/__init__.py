@@ -9,6 +9,7 @@ parts. usvjax never flips ``jax_enable_x64``: enable it yourself for float64 (th
 from usvjax._version import __version__ as __version__
 from usvjax.backend import PLAIN, StepContext, jit
 from usvjax.backend.cache import enable_compilation_cache
+from usvjax.backend.heap import settle_heap
 from usvjax.config.scenario import load_scenario
 from usvjax.controllers import (
     ASMC,
@@ -82,5 +83,5 @@ __all__ = [
     "Sampled", "Rollout", "check_grid", "register_controller", "register_trajectory",
     "register_vessel", "waypoint_trajectory", "GuidanceSpec", "follow_path", "path_of",
     "register_guidance_law",
-    "load_scenario", "run_scenario", "enable_compilation_cache",
+    "load_scenario", "run_scenario", "enable_compilation_cache", "settle_heap",
 ]  # fmt: skip

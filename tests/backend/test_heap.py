@@ -1,5 +1,6 @@
 """The collector's settings for a tracing process (usvjax.backend.heap): the ``usvjax``
-command sets them, importing usvjax leaves them alone, and cycles are still collected."""
+command sets them, importing usvjax leaves them alone (``usvjax.settle_heap()`` asks for
+them), and cycles are still collected."""
 
 import subprocess
 import sys
@@ -9,7 +10,9 @@ _CHILD = r"""
 import gc, sys
 default = gc.get_threshold()
 import usvjax, usvjax.cli.app as app
+from usvjax.backend import heap
 print("import", gc.get_threshold() == default, gc.get_freeze_count() == 0)
+print("public", usvjax.settle_heap is heap.settle_heap)
 def probe(argv=None):
     print("command", gc.get_threshold(), gc.get_freeze_count() > 0)
     return 0
@@ -23,7 +26,11 @@ def test_the_command_settles_the_heap_and_importing_usvjax_does_not():
 
     proc = subprocess.run([sys.executable, "-c", _CHILD], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.splitlines() == ["import True True", f"command {_THRESHOLDS} True"]
+    assert proc.stdout.splitlines() == [
+        "import True True",
+        "public True",
+        f"command {_THRESHOLDS} True",
+    ]
 
 
 # a cycle, then enough allocations (more cycles) for the young generation to fill: the

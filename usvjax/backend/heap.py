@@ -9,9 +9,11 @@ the youngest generation less often. Reference counting still frees every acyclic
 at once; only cycles wait longer. Numbers never depend on it.
 
 The ``usvjax`` command, which owns its process, calls it once its imports are done, and
-so does the test suite's ``conftest.py``; importing usvjax never does, as a library
-leaves its caller's collector alone. The figures are in ``docs/performance.md`` ("What a
-process pays before its first line").
+so do ``usvjax bench``'s child processes and the test suite's ``conftest.py``; importing
+usvjax never does, as a library leaves its caller's collector alone. A notebook or
+script that traces many programs asks for it in one line, ``usvjax.settle_heap()``, as
+the notebooks do. The figures are in ``docs/performance.md`` ("What a process pays
+before its first line").
 """
 
 from __future__ import annotations
@@ -26,6 +28,11 @@ _THRESHOLDS = (20_000, 20, 100)
 
 
 def settle_heap() -> None:
-    """Freeze the objects alive now and collect the young generation less often."""
+    """Freeze the objects alive now and collect the young generation less often.
+
+    Python's collector for this whole process: call it once, after the imports (what
+    is alive then is frozen), in a process that traces many programs, such as a
+    notebook's kernel. The thresholds stay until ``gc.set_threshold`` is called again.
+    """
     gc.freeze()
     gc.set_threshold(*_THRESHOLDS)

@@ -90,7 +90,14 @@ def main(argv: list[str] | None = None) -> int:
     """
     argv = sys.argv[1:] if argv is None else argv
     warnings.simplefilter("ignore")
-    print(json.dumps(rows(json.loads(argv[0]))))
+    cfg = json.loads(argv[0])
+    import jax
+
+    jax.config.update("jax_enable_x64", cfg["x64"])
+    import usvjax
+
+    usvjax.settle_heap()  # the process is the command's, as its own is (usvjax.cli.app.entry)
+    print(json.dumps(rows(cfg)))
     return 0
 
 

@@ -4,7 +4,6 @@ import json
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -113,13 +112,6 @@ def test_pd_plugin_installed_by_pip_is_found_by_its_entry_point(tmp_path):
          str(EXAMPLE)],
         check=True, capture_output=True,
     )  # fmt: skip
-    code = textwrap.dedent(
-        """
-        import sys
-        from usvjax.cli import main
-        sys.exit(main(sys.argv[1:]))
-        """
-    )
     runs = {
         "reproduce": ["reproduce", "--controllers", "C2,PD", "--t-final", "5", "--no-figures"],
         "sweep": ["sweep", "--controllers", "PD", "--n", "8", "--t-final", "2", "--no-figures",
@@ -127,12 +119,13 @@ def test_pd_plugin_installed_by_pip_is_found_by_its_entry_point(tmp_path):
         "tune": ["tune", "--controller", "PD", "--iters", "2", "--batch", "2", "--heldout", "2",
                  "--t-final", "1", "--no-figures"],
     }  # fmt: skip
-    # the CLI processes share the test run's compilation cache (conftest.py)
+    # the command, as installed (python -m usvjax), finds the plugin on PYTHONPATH; its
+    # processes share the test run's compilation cache (conftest.py)
     env = dict(os.environ, PYTHONPATH=str(target))
     for name, args in runs.items():
         out = tmp_path / name
         proc = subprocess.run(
-            [sys.executable, "-c", code, *args, "--out", str(out), "--json"],
+            [sys.executable, "-m", "usvjax", *args, "--out", str(out), "--json"],
             capture_output=True, text=True, env=env,
         )  # fmt: skip
         assert proc.returncode == 0, proc.stderr[-2000:]

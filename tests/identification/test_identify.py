@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import usvjax
+from tests.compiles import compiles
 from usvjax.cli import main
 from usvjax.config.scenario import load_scenario
 from usvjax.identification import (
@@ -31,11 +32,11 @@ FREE = ("X_u", "Y_v", "N_r", "N_rr")
 STEP, N = 0.1, 400
 
 
-def _run(seed, noise=(0.004, 0.004, 0.002)):
-    """A logged run of TRUE under piecewise-constant propeller speeds, with sensor noise."""
+def _run(seed, noise=(0.004, 0.004, 0.002), boat=TRUE):
+    """A logged run of ``boat`` under piecewise-constant propeller speeds, with sensor noise."""
     rng = np.random.default_rng(seed)
     n = np.repeat(rng.uniform(20.0, 90.0, size=(N // 40 + 1, 2)), 40, axis=0)[:N]
-    eta, nu = (np.asarray(a) for a in replay(TRUE, MODEL, n, np.zeros(3),
+    eta, nu = (np.asarray(a) for a in replay(boat, MODEL, n, np.zeros(3),
                                              np.array([1.0, 0.0, 0.0]), STEP, 10))  # fmt: skip
     nu = nu + rng.normal(0.0, noise, nu.shape)
     return Log(STEP * np.arange(N), eta, nu, n, f"run{seed}")
@@ -88,6 +89,26 @@ def test_multiple_shooting_recovers_the_coefficients_from_noisy_runs(runs):
     for name in FREE:
         true, before = float(getattr(TRUE, name)), float(getattr(START, name))
         assert abs(float(getattr(res.vessel, name)) - true) < abs(before - true), name
+
+
+def test_a_fit_of_another_boat_compiles_nothing_and_finds_that_boat(runs):
+    """The runs, the start and the weights are arguments of the fit's programs: after a
+    fit, one of another boat's runs (as many samples: the same windows) compiles nothing
+    and recovers that boat, which programs holding the first runs as constants would not."""
+    fit_simulation_error(START, MODEL, runs, FREE, window=51, substeps=10, iters=1)
+    other = TRUE._replace(X_u=TRUE.X_u * 0.8, N_r=TRUE.N_r * 0.7, N_rr=TRUE.N_rr * 1.2)
+    clean = [_run(seed, noise=(0.0, 0.0, 0.0), boat=other) for seed in (5, 6)]
+    found = {}
+
+    def fit():
+        start = equation_error(START, MODEL, clean, FREE)
+        found["fit"] = fit_simulation_error(start, MODEL, clean, FREE, window=51, substeps=10,
+                                            iters=8)  # fmt: skip
+        return found["fit"].values
+
+    assert compiles(fit) == 0
+    for name, value in zip(found["fit"].names, found["fit"].values, strict=True):
+        assert value == pytest.approx(float(getattr(other, name)), rel=1e-4), name
 
 
 def _spec(tmp_path, runs, **identify):

@@ -1,7 +1,7 @@
 """``usvjax predict`` and the ``[data]`` table: the vessel that generated a clean log
 predicts every window of it exactly, another does not; windows start every third of
 their length; VESSEL is a preset, a file or an identify folder; bad input is refused in
-one line before any work."""
+one line before any work; another vessel's prediction compiles nothing."""
 
 import json
 
@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import usvjax
+from tests.compiles import compiles
 from usvjax.cli import main
 from usvjax.identification import Log, get_input_model, replay, write_log
 from usvjax.identification.data import data_of
@@ -58,7 +59,14 @@ def test_the_generating_vessel_predicts_its_clean_log_and_another_does_not(logs)
     s = summarise(p)
     assert s["diverged"] == 0
     assert max(s["nrmse"].values()) < 1e-9 and s["position_error_m"]["p90"] < 1e-9
-    other = summarise(predict_windows(START, MODEL, logs, 5.0, substeps=10))
+    found = {}
+
+    def another():
+        found["p"] = predict_windows(START, MODEL, logs, 5.0, substeps=10)
+        return found["p"].nu
+
+    assert compiles(another) == 0  # the vessel is an argument of the replay's program
+    other = summarise(found["p"])
     assert other["nrmse"]["u"] > 0.05 and other["position_error_m"]["median"] > 0.1
 
 

@@ -35,6 +35,7 @@ for a start at zero) so that the steps are well scaled across units.
 
 from __future__ import annotations
 
+import functools
 import sys
 from typing import NamedTuple
 
@@ -130,6 +131,27 @@ def equation_error(vessel, model: InputModel, logs: list[Log], names: tuple[str,
     ins = np.vstack([g.inputs[k] for g, k in zip(logs, keep, strict=True)])
     c0 = model.coefficients if coefficients is None else coefficients
     x0, scale = _scales(vessel, names, c0)
+    res, jac = _equation_programs(model.structure(), tuple(names))
+    data = (vessel, c0, x0, scale, nu, nu_dot, ins)
+    # affine in VesselParams' coefficients (one step is the solution); a few Gauss-Newton
+    # steps where the vessel's forces are not (MMG's propeller and rudder); each axis's
+    # residual per its size at the start, so that surge does not outweigh yaw
+    p = np.zeros(len(names))
+    start = np.asarray(res(p, *data, np.ones(3))).reshape(-1, 3)
+    size = np.maximum(np.std(start, axis=0), 1e-9 * np.max(np.std(start, axis=0)))
+    linear = isinstance(vessel, VesselParams) and all(n in vessel._fields for n in names)
+    for _ in range(1 if linear else 5):
+        r0, J = res(p, *data, size), jac(p, *data, size)
+        p = p + np.linalg.lstsq(np.asarray(J), -np.asarray(r0), rcond=None)[0]
+    return _with(vessel, names, jnp.asarray(x0 + scale * p), coefficients)
+
+
+@functools.lru_cache(maxsize=16)
+def _equation_programs(model: InputModel, names: tuple[str, ...]):
+    """The equation error's residual and its Jacobian, one program each per input model
+    and free coefficients: the vessel, the data and the start are their arguments, so
+    that another fit of the same structure compiles nothing (eagerly, each operation
+    on the data would be a program of its own)."""
 
     def residual(p, vessel, c0, x0, scale, nu, nu_dot, ins, force_scale):
         v, c = _with(vessel, names, x0 + scale * p, c0)
@@ -143,21 +165,33 @@ def equation_error(vessel, model: InputModel, logs: list[Log], names: tuple[str,
 
         return (jax.vmap(one)(nu, nu_dot, ins) / force_scale).ravel()
 
-    # the residual and its Jacobian as two programs, the data and the start their
-    # arguments (eagerly, each operation on the data would be a program of its own)
-    res, jac = jax.jit(residual), jax.jit(jax.jacfwd(residual))
-    data = (vessel, c0, x0, scale, nu, nu_dot, ins)
-    # affine in VesselParams' coefficients (one step is the solution); a few Gauss-Newton
-    # steps where the vessel's forces are not (MMG's propeller and rudder); each axis's
-    # residual per its size at the start, so that surge does not outweigh yaw
-    p = np.zeros(len(names))
-    start = np.asarray(res(p, *data, np.ones(3))).reshape(-1, 3)
-    size = np.maximum(np.std(start, axis=0), 1e-9 * np.max(np.std(start, axis=0)))
-    linear = isinstance(vessel, VesselParams) and all(n in vessel._fields for n in names)
-    for _ in range(1 if linear else 5):
-        r0, J = res(p, *data, size), jac(p, *data, size)
-        p = p + np.linalg.lstsq(np.asarray(J), -np.asarray(r0), rcond=None)[0]
-    return _with(vessel, names, jnp.asarray(x0 + scale * p), coefficients)
+    return jax.jit(residual), jax.jit(jax.jacfwd(residual))
+
+
+@functools.lru_cache(maxsize=16)
+def _shooting_programs(model: InputModel, names: tuple[str, ...], substeps: int, hold: str):
+    """The windows' residuals with their Jacobians, and the cost, one program each per
+    input model, free coefficients, substeps and hold: the data, the start, the weights
+    and the sample interval are their arguments.
+
+    Returns:
+        ``res_jac(p, d, *data)`` (residuals ``(G, 3W)`` and their Jacobians in ``p`` and
+        ``d``) and ``cost_of(p, d, *data)``; ``data = (inputs, eta0, nu0, nu, vessel, c0,
+        x0, scale, weights, start_scale, step)``.
+    """
+
+    def window_residual(p, d, u, e, n, meas, vessel, c0, x0, scale, w, start_scale, step):
+        # one window from its corrected start; its first sample is measured too
+        v, c = _with(vessel, names, x0 + scale * p, c0)
+        sim = replay(v, model, u, e, n + start_scale * d, step, substeps, hold, c)[1]
+        return ((sim - meas) * w).ravel()
+
+    axes = (None, 0, 0, 0, 0, 0, *[None] * 7)  # a window's start and data; shared the rest
+    batched = jax.vmap(window_residual, in_axes=axes)
+    jac = jax.vmap(jax.jacfwd(window_residual, argnums=(0, 1)), in_axes=axes)
+    res_jac = jax.jit(lambda p, d, *data: (batched(p, d, *data), *jac(p, d, *data)))
+    cost_of = jax.jit(lambda p, d, *data: 0.5 * jnp.sum(batched(p, d, *data) ** 2))
+    return res_jac, cost_of
 
 
 def windows_of(logs: list[Log], length: int):
@@ -238,23 +272,15 @@ def fit_simulation_error(
     lo = np.array([bounds.get(n, (-np.inf, np.inf))[0] for n in names])
     hi = np.array([bounds.get(n, (-np.inf, np.inf))[1] for n in names])
 
-    def window_residual(p, d, u, e, n, meas):
-        # one window from its corrected start; its first sample is measured too
-        v, c = _with(vessel, names, jnp.asarray(x0) + jnp.asarray(scale) * p, c0)
-        sim = replay(v, model, u, e, n + start_scale * d, step, substeps, hold, c)[1]
-        return ((sim - meas) * w).ravel()
-
-    batched = jax.vmap(window_residual, in_axes=(None, 0, 0, 0, 0, 0))
-    jac = jax.vmap(jax.jacfwd(window_residual, argnums=(0, 1)), in_axes=(None, 0, 0, 0, 0, 0))
-    data = (ins, eta0, nu0, nu_meas)
-    res_jac = jax.jit(lambda p, d: (batched(p, d, *data), *jac(p, d, *data)))
-    cost_of = jax.jit(lambda p, d: 0.5 * jnp.sum(batched(p, d, *data) ** 2))
+    res_jac, cost_of = _shooting_programs(model.structure(), tuple(names), int(substeps), hold)
+    data = (ins, eta0, nu0, nu_meas, vessel, c0, jnp.asarray(x0), jnp.asarray(scale), w,
+            start_scale, jnp.asarray(step, dtype=float))  # fmt: skip
 
     def prior_residual(p):
         return (x0[prior_idx] + scale[prior_idx] * p[prior_idx] - prior_mean) / prior_std
 
     def total_cost(p, d):
-        return float(cost_of(jnp.asarray(p), jnp.asarray(d))) + 0.5 * float(
+        return float(cost_of(jnp.asarray(p), jnp.asarray(d), *data)) + 0.5 * float(
             np.sum(prior_residual(p) ** 2))  # fmt: skip
 
     # the priors' residuals are linear in p: their Jacobian is a constant
@@ -262,7 +288,7 @@ def fit_simulation_error(
     Jp[np.arange(len(prior_idx)), prior_idx] = scale[prior_idx] / prior_std
 
     def linearise(p, d):
-        r, Jt, Jd = (np.asarray(a) for a in res_jac(jnp.asarray(p), jnp.asarray(d)))
+        r, Jt, Jd = (np.asarray(a) for a in res_jac(jnp.asarray(p), jnp.asarray(d), *data))
         return r, Jt, Jd, prior_residual(p)
 
     G = ins.shape[0]

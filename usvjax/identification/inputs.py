@@ -32,6 +32,11 @@ class InputModel(NamedTuple):
     force: Callable
     coefficients: dict = {}
 
+    def structure(self) -> InputModel:
+        """The model without its coefficients, which the fit's and the prediction's
+        programs take as arguments: what those are compiled for (hashable)."""
+        return self._replace(coefficients=None)
+
 
 INPUT_MODELS = {
     "tau": InputModel("tau", ("X", "Y", "N"), lambda u, c: Vec3(u[0], u[1], u[2])),

@@ -15,6 +15,7 @@ go through one ``vmap``: one compiled program per vessel type, window length and
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -84,9 +85,9 @@ def predict_windows(vessel, model: InputModel, logs, seconds: float, *, substeps
     eta0 = jnp.asarray(np.stack([w.eta[0] for w in windows]))
     nu0 = jnp.asarray(np.stack([w.nu[0] for w in windows]))
     c = model.coefficients if coefficients is None else coefficients
-    run = jax.jit(jax.vmap(lambda u, e, n: replay(vessel, model, u, e, n, step, substeps, hold,
-                                                   c)))  # fmt: skip
-    eta, nu = (np.asarray(a) for a in run(ins, eta0, nu0))
+    run = _replay_program(model.structure(), int(substeps), hold)
+    eta, nu = (np.asarray(a) for a in run(vessel, c, jnp.asarray(step, dtype=float), ins,
+                                          eta0, nu0))  # fmt: skip
     meas_nu = np.stack([w.nu for w in windows])
     meas_eta = np.stack([w.eta for w in windows])
     std = np.stack([np.std(logs[i].nu, axis=0) for i, _ in idx])
@@ -97,6 +98,18 @@ def predict_windows(vessel, model: InputModel, logs, seconds: float, *, substeps
     finite = np.isfinite(eta).all(axis=(1, 2)) & np.isfinite(nu).all(axis=(1, 2))
     t0 = np.array([logs[i].t[s] for i, s in idx])
     return Prediction(np.array([i for i, _ in idx]), t0, rmse / std, pos, eta, nu, finite)
+
+
+@functools.lru_cache(maxsize=16)
+def _replay_program(model: InputModel, substeps: int, hold: str):
+    """The windows' replay, one program per input model, substeps and hold: the vessel,
+    the input model's coefficients, the sample interval and the windows are its
+    arguments, so that predicting with another fit's vessel compiles nothing."""
+
+    def one(vessel, c, step, u, e, n):
+        return replay(vessel, model, u, e, n, step, substeps, hold, c)
+
+    return jax.jit(jax.vmap(one, in_axes=(None, None, None, 0, 0, 0)))
 
 
 def summarise(p: Prediction) -> dict:

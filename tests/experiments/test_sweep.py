@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import usvjax
+from tests.compiles import compiles
 from usvjax.experiments.sweep import SweepConfig, load_results, run_sweep, sensitivity
 from usvjax.experiments.variation import VariationSpec, sample
 
@@ -242,6 +243,15 @@ def test_sensitivity_matches_finite_differences():
         np.testing.assert_allclose(
             sens[a]["elasticity"]["m"], fd[j] * float(v.m) / sens[a]["miac"], rtol=1e-4
         )
+    # the gains are arguments of its programs: others compile nothing and give their MIAC
+    wide = SweepConfig(**(SMALL | dict(controllers=("C4",), gains={"C4": {"width": 5.0}})))
+    found = {}
+    assert compiles(lambda: found.setdefault("C4", sensitivity(wide)["C4"])["x"]["miac"]) == 0
+    want = usvjax.simulate("C4", "SET1", gains=usvjax.smc_gains(width=5.0), dt=2e-3,
+                           t_final=1.0, history=False).metrics.miac  # fmt: skip
+    got = [found["C4"][a]["miac"] for a in usvjax.AXES]
+    np.testing.assert_allclose(got, np.asarray(want), rtol=1e-12)
+    assert got != [sens[a]["miac"] for a in usvjax.AXES]
 
 
 @pytest.mark.slow

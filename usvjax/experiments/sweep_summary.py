@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -147,6 +149,19 @@ def summarise(cfg, results: dict) -> dict:
 # ------------------------------------------------------------------------- sensitivity
 
 
+@functools.lru_cache(maxsize=32)
+def _sensitivity_programs(rollout):
+    """MIAC and its forward-mode Jacobian in (plant, d_m scales, d_s scales), one program
+    each per rollout: the gains, the vessels, the sea, the start and the path's numbers
+    are their arguments, so that another sweep of the same structure compiles nothing."""
+
+    def miac_of(plant, dm_scale, ds_scale, gains, model, dist0, eta0, eta_dot0, values):
+        dist = dist0._replace(dm_scale=dm_scale, ds_scale=ds_scale)
+        return rollout(gains, plant, model, dist, eta0, eta_dot0, values).miac
+
+    return jit(miac_of), jit(jax.jacfwd(miac_of, argnums=(0, 1, 2)))
+
+
 def sensitivity(cfg) -> dict:
     """d MIAC / d theta by forward-mode autodiff through the rollout, at the nominal point.
 
@@ -170,14 +185,11 @@ def sensitivity(cfg) -> dict:
     out = {}
     for name in cfg.controllers:
         gains, rollout, values = cfg.rollout_of(name)
-
-        def miac_of(plant, dm_scale, ds_scale, gains=gains, rollout=rollout, values=values):
-            dist = dist0._replace(dm_scale=dm_scale, ds_scale=ds_scale)
-            return rollout(gains, plant, nominal, dist, eta0, eta_dot0, values).miac
-
-        value = jit(miac_of)(nominal, dist0.dm_scale, dist0.ds_scale)
-        jac = jit(jax.jacfwd(miac_of, argnums=(0, 1, 2)))(nominal, dist0.dm_scale, dist0.ds_scale)
-        d_plant, d_dm, d_ds = jac
+        value_of, jacobian_of = _sensitivity_programs(rollout)
+        at = (nominal, dist0.dm_scale, dist0.ds_scale, gains, nominal, dist0, eta0, eta_dot0,
+              values)  # fmt: skip
+        value = value_of(*at)
+        d_plant, d_dm, d_ds = jacobian_of(*at)
         value = np.asarray(value)
         per_axis = {}
         for j, a in enumerate(AXES):

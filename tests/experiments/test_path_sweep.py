@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.compiles import compiles
 from tests.missions import otter_mission
 from usvjax.cli import main
 from usvjax.config.scenario import parse_scenario
@@ -38,6 +39,26 @@ def test_without_variation_each_sample_is_the_single_run(tmp_path):
             # the current goes through (V, beta) -> v_c -> (V, beta): equal to rounding
             np.testing.assert_allclose(results[f"{kind}.{f}"], single[kind][f], rtol=1e-9)
         assert summary["guidance"][kind]["n_diverged"] == 0
+
+
+def test_a_moved_waypoint_and_another_lookahead_compile_nothing(tmp_path):
+    """The path, the guidance numbers, the model and the file's sea are arguments of the
+    sweep's programs: after one sweep, another of a moved waypoint (as many legs, the same
+    horizon) and another lookahead compiles nothing and runs that file's mission."""
+    first = PathSweepConfig(file=_file(MISSION + CURRENT), n=2, variation=VariationSpec(0.0))
+    run_path_sweep(first, tmp_path / "a", progress=False, figures=False)
+    moved = otter_mission([[0.0, 0.0], [25.0, 0.0], [25.0, 40.0]], 60.0) + CURRENT
+    moved = moved.replace("lookahead = 5.0", "lookahead = 7.0")
+    cfg = PathSweepConfig(file=_file(moved), n=2, variation=VariationSpec(0.0))
+    assert compiles(lambda: run_path_sweep(cfg, tmp_path / "b", progress=False,
+                                           figures=False)) == 0  # fmt: skip
+    single, _ = run_path_following(parse_scenario(_file(moved)), quiet=True)
+    results = np.load(tmp_path / "b" / "results.npz")
+    first_results = np.load(tmp_path / "a" / "results.npz")
+    for kind in ("los", "ilos"):
+        f = "final_abs_cross_track"
+        np.testing.assert_allclose(results[f"{kind}.{f}"], single[kind][f], rtol=1e-9)
+        assert not np.allclose(results[f"{kind}.{f}"], first_results[f"{kind}.{f}"])
 
 
 def test_ilos_removes_the_offset_on_every_sampled_vessel(tmp_path):

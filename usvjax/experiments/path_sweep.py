@@ -21,6 +21,7 @@ adopted).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
@@ -48,7 +49,7 @@ from usvjax.experiments.runfiles import (
 from usvjax.experiments.sweep import default_chunk
 from usvjax.experiments.sweep_summary import stats
 from usvjax.experiments.variation import VariationSpec, sample, varied_fields
-from usvjax.guidance.path_following import follow_path, path_of
+from usvjax.guidance.path_following import GUIDANCE_NUMBERS, GuidanceSpec, follow_path, path_of
 from usvjax.simulation.batching import batch_mesh, batch_shardings, shard_batch
 from usvjax.validation import dtype_name, integer
 from usvjax.validation import seed as check_seed
@@ -148,7 +149,6 @@ def _program(cfg: PathSweepConfig):
     start = (float(path.start[0, 0]), float(path.start[0, 1]), float(path.course[0]))
     eta0 = jnp.asarray(sc.eta0 or start, dtype=float)
     file_current = jnp.asarray(current_velocity(*sc.current), dtype=float)
-    ds = sc.dist.ds_scale
 
     def draw(indices):  # one program per structure: the spreads are its arguments
         s = sample(cfg.variation, sc.plant, eta0, jnp.zeros(3), cfg.seed, indices)
@@ -156,20 +156,36 @@ def _program(cfg: PathSweepConfig):
             jnp.stack(list(file_current)), (indices.shape[0], 3))  # fmt: skip
         return s, v_c
 
-    def one(spec, plant, ds_scale, v_c, e0):
-        # follow_path takes the current as (speed, direction)
+    programs = _runs(tuple(spec.kind for spec in sc.guidance), sc.dt, n_steps, mode)
+    shared = (path, sc.model, sc.dist)
+    runs = {}
+    for spec in sc.guidance:
+        numbers = {f: jnp.asarray(getattr(spec, f), dtype=float) for f in GUIDANCE_NUMBERS}
+        runs[spec.kind] = functools.partial(programs[spec.kind], numbers, *shared)
+    return runs, draw, n_steps
+
+
+@functools.lru_cache(maxsize=16)
+def _runs(kinds: tuple[str, ...], dt: float, n_steps: int, mode) -> dict:
+    """``{kind: run(numbers, path, model, dist, plants, ds_scales, currents, eta0s)}``: the
+    batched runs of each law, one program per law, grid and mode, the guidance numbers,
+    the path, the model and the file's sea their arguments (another lookahead or a moved
+    waypoint compiles nothing)."""
+
+    def one(kind, numbers, path, model, dist, plant, ds_scale, v_c, e0):
+        # follow_path takes the current as (speed, direction); the spec's numbers are
+        # replaced by the traced ones (``tuned``)
         current = (jnp.hypot(v_c[0], v_c[1]), jnp.arctan2(v_c[1], v_c[0]))
-        return follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=current,
-                           ds_scale=ds_scale * ds, eta0=e0, model=sc.model,
-                           dist=sc.dist, mode=mode)  # fmt: skip
+        return follow_path(plant, path, GuidanceSpec(kind), dt=dt, n_steps=n_steps,
+                           current=current, ds_scale=ds_scale * dist.ds_scale, eta0=e0,
+                           model=model, dist=dist, mode=mode, tuned=numbers)  # fmt: skip
 
     # the batch split over the devices as every batched program is (usvjax.simulation.batching)
-    mesh, axes = batch_mesh(), (0, 0, 0, 0)
+    mesh, axes = batch_mesh(), (None, None, None, None, 0, 0, 0, 0)
     ins, out = batch_shardings(axes, mesh)
-    runs = {spec.kind: jax.jit(shard_batch(jax.vmap(lambda *a, spec=spec: one(spec, *a)), axes,
-                                           mesh), in_shardings=ins, out_shardings=out)
-            for spec in sc.guidance}  # fmt: skip
-    return runs, draw, n_steps
+    return {kind: jax.jit(shard_batch(jax.vmap(functools.partial(one, kind), in_axes=axes),
+                                      axes, mesh), in_shardings=ins, out_shardings=out)
+            for kind in kinds}  # fmt: skip
 
 
 def run_path_sweep(

@@ -18,6 +18,7 @@ switches are where the gradient ignores a jump). Adam as for the gains
 
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -42,7 +43,13 @@ from usvjax.experiments.runfiles import (
 )
 from usvjax.experiments.variation import VariationSpec, sample
 from usvjax.guidance.laws import get_guidance_law
-from usvjax.guidance.path_following import LAW_GAINS, follow_path, path_of
+from usvjax.guidance.path_following import (
+    GUIDANCE_NUMBERS,
+    LAW_GAINS,
+    GuidanceSpec,
+    follow_path,
+    path_of,
+)
 from usvjax.validation import dtype_name, integer, real, strongly_typed
 from usvjax.validation import seed as check_seed
 
@@ -81,7 +88,8 @@ def draw_vessels(file, variation: VariationSpec, seed: int, size: int):
 
 class PathLossData(NamedTuple):
     """The numbers of a guidance law's loss: the arguments of its programs
-    (:class:`~tuning.loss.Loss`), so that another seed compiles nothing."""
+    (:class:`~tuning.loss.Loss`), so that another seed, a moved waypoint or another
+    untuned guidance number compiles nothing."""
 
     plant: Any  # the batch's vessels
     ds_scale: jnp.ndarray  # (batch,) d_s scales
@@ -89,6 +97,10 @@ class PathLossData(NamedTuple):
     eta0: jnp.ndarray  # (batch, 3) initial poses
     scale: jnp.ndarray  # (3,) the batch means at the starting values
     effort_weight: jnp.ndarray  # () w
+    path: Any  # the file's legs (a Path)
+    numbers: dict  # the law's guidance numbers that are not tuned
+    model: Any  # the file's model vessel, or None
+    dist: Any  # the file's elements (DisturbanceParams)
 
 
 def path_loss(file, kind: str, batch, tuned: tuple[str, ...], effort_weight: float = 0.1):
@@ -110,35 +122,46 @@ def path_loss(file, kind: str, batch, tuned: tuple[str, ...], effort_weight: flo
         raise ValueError(f"guidance law {kind!r} is not in the file's [guidance] {list(specs)}")
     spec = specs[kind]
     s, v_c = batch
-    ds = sc.dist.ds_scale
+    raw, fn = _path_loss_fns(spec.kind, tuple(tuned), sc.dt, n_steps, mode)
+    theta0 = jnp.log(jnp.asarray([float(getattr(spec, f)) for f in tuned]))
+    numbers = {f: jnp.asarray(getattr(spec, f), dtype=float) for f in GUIDANCE_NUMBERS
+               if f not in tuned}  # fmt: skip
+    data = strongly_typed(PathLossData(
+        s.plant, s.dist.ds_scale, v_c, s.eta0, jnp.ones(3), jnp.asarray(float(effort_weight)),
+        path, numbers, sc.model, sc.dist,
+    ))  # fmt: skip
+    start = np.asarray(raw(theta0, data))
+    if not np.all(np.isfinite(start)):
+        raise ValueError(f"the {kind} law's starting values diverge on part of the batch")
+    data = data._replace(scale=jnp.asarray(np.mean(start, axis=0)))
+    return Loss(fn, data), theta0
 
-    def one(values, plant, ds_scale, current, e0):
+
+@functools.lru_cache(maxsize=16)
+def _path_loss_fns(kind: str, tuned: tuple[str, ...], dt: float, n_steps: int, mode):
+    """``(raw, fn)`` of a guidance law's loss (:func:`path_loss`), one pair per law, tuned
+    numbers, grid and mode: ``raw(theta, data)`` (jitted) the per-sample (cross, tau_X,
+    tau_N), ``fn(theta, data)`` the loss, every number in ``data``."""
+
+    def one(values, numbers, path, model, dist, plant, ds_scale, current, e0):
         polar = (jnp.hypot(current[0], current[1]), jnp.arctan2(current[1], current[0]))
-        m = follow_path(plant, path, spec, dt=sc.dt, n_steps=n_steps, current=polar,
-                        ds_scale=ds_scale * ds, eta0=e0, model=sc.model, dist=sc.dist,
-                        mode=mode,
-                        tuned=dict(zip(tuned, values, strict=True)))  # fmt: skip
+        numbers = {**numbers, **dict(zip(tuned, values, strict=True))}
+        m = follow_path(plant, path, GuidanceSpec(kind), dt=dt, n_steps=n_steps,
+                        current=polar, ds_scale=ds_scale * dist.ds_scale, eta0=e0,
+                        model=model, dist=dist, mode=mode, tuned=numbers)  # fmt: skip
         return jnp.stack([m.mean_abs_cross_track, m.mean_abs_tau[0], m.mean_abs_tau[2]])
 
     def raw(theta, d: PathLossData):
-        values = jnp.exp(theta)
-        return jax.vmap(one, in_axes=(None, 0, 0, 0, 0))(values, d.plant, d.ds_scale,
-                                                           d.current, d.eta0)  # fmt: skip
+        shared = (jnp.exp(theta), d.numbers, d.path, d.model, d.dist)
+        return jax.vmap(one, in_axes=(None,) * 5 + (0,) * 4)(*shared, d.plant, d.ds_scale,
+                                                             d.current, d.eta0)  # fmt: skip
 
     def fn(theta, d: PathLossData):
         parts = raw(theta, d) / d.scale
         per_sample = parts[:, 0] + d.effort_weight * 0.5 * (parts[:, 1] + parts[:, 2])
         return jnp.mean(per_sample), parts * d.scale
 
-    theta0 = jnp.log(jnp.asarray([float(getattr(spec, f)) for f in tuned]))
-    data = strongly_typed(PathLossData(
-        s.plant, s.dist.ds_scale, v_c, s.eta0, jnp.ones(3), jnp.asarray(float(effort_weight)),
-    ))  # fmt: skip
-    start = np.asarray(jax.jit(raw)(theta0, data))
-    if not np.all(np.isfinite(start)):
-        raise ValueError(f"the {kind} law's starting values diverge on part of the batch")
-    data = data._replace(scale=jnp.asarray(np.mean(start, axis=0)))
-    return Loss(fn, data), theta0
+    return jax.jit(raw), fn
 
 
 def _evaluate(loss_fn: Loss, theta) -> dict:

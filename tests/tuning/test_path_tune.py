@@ -52,17 +52,22 @@ def test_tuning_lowers_the_loss_and_writes_a_guidance_table(tmp_path):
         tune_guidance(FILE, tmp_path / "t", **(kwargs | {"iters": 5}))
 
 
-@pytest.mark.slow  # two path-following losses traced and lowered: ~5 s warm, ~8 s cold
-def test_another_seed_lowers_to_the_same_program():
-    """The vessels are values of the loss's program: another seed's batch lowers to the
-    same program, which JAX's persistent cache then serves to the next run (a batch baked
-    in as constants would change it)."""
-    texts = []
-    for seed in (0, 1):
-        batch = draw_vessels(FILE, VariationSpec(0.1), seed, 2)
-        loss, theta0 = path_loss(FILE, "ilos", batch, TUNED, effort_weight=0.5)
+@pytest.mark.slow  # three path-following losses traced and lowered: ~7 s warm, ~10 s cold
+def test_another_seed_a_moved_waypoint_and_an_untuned_number_lower_to_the_same_program():
+    """The vessels, the path and the untuned guidance numbers are values of the loss's
+    program: another seed's batch, a moved waypoint (as many legs) and another zeta lower
+    to the same program, which JAX's persistent cache then serves to the next run (values
+    baked in as constants would change it)."""
+    moved = otter_mission([[0.0, 0.0], [25.0, 0.0], [25.0, 30.0]], 40.0, current_deg=0.0)
+    moved = tomllib.loads(moved.replace("wn = 1.0", "wn = 1.0\nzeta = 0.8"))
+    texts, scales = [], []
+    for seed, file in ((0, FILE), (1, FILE), (0, moved)):
+        batch = draw_vessels(file, VariationSpec(0.1), seed, 2)
+        loss, theta0 = path_loss(file, "ilos", batch, TUNED, effort_weight=0.5)
         texts.append(jax.jit(loss.fn).lower(theta0, loss.data).as_text())
-    assert texts[0] == texts[1]
+        scales.append(np.asarray(loss.data.scale))
+    assert texts[0] == texts[1] == texts[2]
+    assert not np.allclose(scales[0], scales[2])  # the moved path's own start
 
 
 def test_bad_requests_fail_in_one_line(tmp_path, capsys):

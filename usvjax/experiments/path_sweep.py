@@ -141,7 +141,8 @@ def _record_fields(kinds, plant) -> list[str]:
 
 
 def _program(cfg: PathSweepConfig):
-    """``(kinds, draw, run)``: the laws, the jitted sampler and the jitted batched runs."""
+    """``(runs, draw, n_steps)``: each law's batched run (the file's numbers bound), the
+    sampler and the grid's RK4 steps."""
     sc = as_scenario(cfg.file)
     traj = sc.source["trajectory"]
     path = path_of(traj["points"], closed=traj.get("closed", False))

@@ -52,7 +52,7 @@ def test_tuning_lowers_the_loss_and_writes_a_guidance_table(tmp_path):
         tune_guidance(FILE, tmp_path / "t", **(kwargs | {"iters": 5}))
 
 
-@pytest.mark.slow  # three path-following losses traced and lowered: ~7 s warm, ~10 s cold
+@pytest.mark.slow  # three path-following losses traced and lowered: ~1.5 s warm, ~4 s cold
 def test_another_seed_a_moved_waypoint_and_an_untuned_number_lower_to_the_same_program():
     """The vessels, the path and the untuned guidance numbers are values of the loss's
     program: another seed's batch, a moved waypoint (as many legs) and another zeta lower

@@ -43,13 +43,7 @@ from usvjax.experiments.runfiles import (
 )
 from usvjax.experiments.variation import VariationSpec, sample
 from usvjax.guidance.laws import get_guidance_law
-from usvjax.guidance.path_following import (
-    GUIDANCE_NUMBERS,
-    LAW_GAINS,
-    GuidanceSpec,
-    follow_path,
-    path_of,
-)
+from usvjax.guidance.path_following import LAW_GAINS, GuidanceSpec, follow_path, path_of
 from usvjax.validation import dtype_name, integer, real, strongly_typed
 from usvjax.validation import seed as check_seed
 
@@ -124,8 +118,7 @@ def path_loss(file, kind: str, batch, tuned: tuple[str, ...], effort_weight: flo
     s, v_c = batch
     raw, fn = _path_loss_fns(spec.kind, tuple(tuned), sc.dt, n_steps, mode)
     theta0 = jnp.log(jnp.asarray([float(getattr(spec, f)) for f in tuned]))
-    numbers = {f: jnp.asarray(getattr(spec, f), dtype=float) for f in GUIDANCE_NUMBERS
-               if f not in tuned}  # fmt: skip
+    numbers = {f: v for f, v in spec.numbers().items() if f not in tuned}
     data = strongly_typed(PathLossData(
         s.plant, s.dist.ds_scale, v_c, s.eta0, jnp.ones(3), jnp.asarray(float(effort_weight)),
         path, numbers, sc.model, sc.dist,

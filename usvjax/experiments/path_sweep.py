@@ -49,7 +49,7 @@ from usvjax.experiments.runfiles import (
 from usvjax.experiments.sweep import default_chunk
 from usvjax.experiments.sweep_summary import stats
 from usvjax.experiments.variation import VariationSpec, sample, varied_fields
-from usvjax.guidance.path_following import GUIDANCE_NUMBERS, GuidanceSpec, follow_path, path_of
+from usvjax.guidance.path_following import GuidanceSpec, follow_path, path_of
 from usvjax.simulation.batching import batch_mesh, batch_shardings, shard_batch
 from usvjax.validation import dtype_name, integer
 from usvjax.validation import seed as check_seed
@@ -161,8 +161,7 @@ def _program(cfg: PathSweepConfig):
     shared = (path, sc.model, sc.dist)
     runs = {}
     for spec in sc.guidance:
-        numbers = {f: jnp.asarray(getattr(spec, f), dtype=float) for f in GUIDANCE_NUMBERS}
-        runs[spec.kind] = functools.partial(programs[spec.kind], numbers, *shared)
+        runs[spec.kind] = functools.partial(programs[spec.kind], spec.numbers(), *shared)
     return runs, draw, n_steps
 
 

@@ -117,6 +117,11 @@ class GuidanceSpec(NamedTuple):
         """The :class:`~usvjax.guidance.laws.GuidanceLaw` of ``kind``."""
         return get_guidance_law(self.kind)
 
+    def numbers(self) -> dict:
+        """``{field: float array}`` of :data:`GUIDANCE_NUMBERS`: the run's traced values
+        (``kind`` is its structure)."""
+        return {f: jnp.asarray(getattr(self, f), dtype=float) for f in GUIDANCE_NUMBERS}
+
 
 class PathMetrics(NamedTuple):
     """Cross-track statistics of one run [m], mean |tau| per axis, divergence."""
@@ -208,7 +213,7 @@ def follow_path(
     Returns:
         :class:`PathMetrics`, or ``(PathMetrics, history)``.
     """
-    numbers = {f: jnp.asarray(getattr(guidance, f), dtype=float) for f in GUIDANCE_NUMBERS}
+    numbers = guidance.numbers()
     numbers.update(tuned or {})
     values = {"current": current, "ds_scale": ds_scale, "eta0": eta0, "threshold": threshold,
               "model": model, "dist": dist}  # fmt: skip
